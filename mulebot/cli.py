@@ -1,0 +1,69 @@
+"""The ``mulebot`` command line: one subcommand per job, each in its own module, imported only when run.
+
+Each subcommand module exposes ``configure(parser: argparse.ArgumentParser) -> None`` and
+``run(args: argparse.Namespace) -> int``. ``mulebot --help`` lists them without importing any of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from mulebot import __version__
+from mulebot.errors import MulebotError
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "urdf": ("mulebot.commands.urdf", "print the robot's URDF (generated from robot/spec.py) on stdout"),
+    "validate": ("mulebot.commands.validate", "compare our FK/IK against pybullet on the same URDF; print tables"),
+    "schemas": ("mulebot.commands.schemas", "export every message's JSON Schema into a directory"),
+    "up": ("services.supervisor.up", "start a Zenoh router and every service, supervised; Ctrl-C stops all"),
+    "health": ("services.supervisor.health", "list the live services (from their liveliness tokens)"),
+    "ik": ("services.ik.node", "run the IK service (mulebot/ik/leg, mulebot/ik/arm, and the foot-target stream)"),
+    "fk": ("services.fk.node", "run the FK service (mulebot/fk, and joint states to frame states)"),
+    "sim": ("sim.node", "run the pybullet simulator service"),
+    "gait": ("services.gait.node", "run the gait scheduler service"),
+    "walk": ("services.gait.walk", "walk the robot in the sim through the whole stack and print a summary"),
+    "record": ("services.recorder.node", "record mulebot/** (or a filter) into an MCAP file"),
+    "replay": ("services.replay.node", "publish a recording back onto Zenoh with its original timing"),
+    "info": ("services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
+    "recover": ("services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
+    "plot": ("services.analysis.plot", "draw gait diagram, foot trajectories, speed and attitude from a recording"),
+    "demo": ("mulebot.commands.demo", "the main job on the embedded default: validate, walk, record"),
+}
+
+
+def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mulebot",
+        description="mulebot: a four-legged delivery robot with two arms, as Zenoh microservices.",
+    )
+    parser.add_argument("--version", action="version", version=f"mulebot {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    chosen = next((a for a in argv if not a.startswith("-")), None)
+    for name, (module_name, summary) in COMMANDS.items():
+        command_parser = sub.add_parser(name, help=summary, description=summary)
+        if name == chosen:
+            module = importlib.import_module(module_name)
+            module.configure(command_parser)
+            command_parser.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``mulebot`` console script."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    parser = _build_parser(args_list)
+    args = parser.parse_args(args_list)
+    try:
+        return int(args._run(args))
+    except MulebotError as exc:
+        print(f"mulebot {args.command}: error [{exc.code}]: {exc.message}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

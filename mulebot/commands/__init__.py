@@ -1,0 +1,1 @@
+"""Subcommands of the ``mulebot`` CLI that are not services."""
