@@ -1,0 +1,145 @@
+"""The one topology of mulebot: each key-expression pattern with its messages, publishers and subscribers.
+
+This module is data; lookups and the generated table are in :mod:`schemas.registry`.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Final, Literal
+
+from mulebot.errors import ConfigError
+from robot.names import JointGroup
+from schemas.base import StrictModel
+from schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, JointCommand, VelocityCommand
+from schemas.error_reply import ErrorReply
+from schemas.foxglove import FrameTransforms, SceneUpdate
+from schemas.health import SERVICES, ServiceHealth, ServiceName
+from schemas.kinematics import (
+    FkReply,
+    FkRequest,
+    IkArmBatchReply,
+    IkArmBatchRequest,
+    IkArmReply,
+    IkArmRequest,
+    IkLegBatchReply,
+    IkLegBatchRequest,
+    IkLegReply,
+    IkLegRequest,
+)
+from schemas.recorder import RecorderControlRequest, RecorderStatus
+from schemas.sim import SimControlReply, SimControlRequest
+from schemas.state import BaseState, FootContacts, FrameStates, JointState, SimClock
+
+Kind = Literal["pub", "query", "liveliness"]
+PLACEHOLDERS: Final[tuple[str, ...]] = ("<robot>", "<service>")
+_PLACEHOLDER = re.compile(r"<[^>]*>")
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One key-expression pattern: what travels on it, who publishes (or serves) and who listens (or asks)."""
+
+    pattern: str
+    model: type[StrictModel]
+    kind: Kind
+    publishers: tuple[ServiceName, ...]
+    subscribers: tuple[ServiceName, ...]
+    description: str
+    reply_model: type[StrictModel] | None = None
+    error_model: type[StrictModel] | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        unknown = [p for p in _PLACEHOLDER.findall(self.pattern) if p not in PLACEHOLDERS]
+        bad = [s for s in self.publishers + self.subscribers if s not in SERVICES]
+        if unknown or bad or not self.pattern.startswith("mulebot/"):
+            raise ConfigError(f"bad key spec {self.pattern!r}", placeholders=unknown, services=bad)
+        if (self.kind == "query") != (self.reply_model is not None):
+            raise ConfigError(f"{self.pattern!r}: a query, and only a query, has a reply_model")
+        object.__setattr__(self, "error_model", ErrorReply if self.kind == "query" else None)
+
+    @property
+    def schema_name(self) -> str:
+        """The recorded schema name of ``model``: ``mulebot.<Model>`` or ``foxglove.<Message>``."""
+        return self.model.schema_name()
+
+
+STATE_JOINTS: Final = "mulebot/<robot>/state/joints"
+STATE_BASE: Final = "mulebot/<robot>/state/base"
+STATE_CONTACTS: Final = "mulebot/<robot>/state/contacts"
+STATE_FRAMES: Final = "mulebot/<robot>/state/frames"
+CLOCK: Final = "mulebot/<robot>/clock"
+CMD_JOINTS: Final[dict[JointGroup, str]] = {
+    "legs": "mulebot/<robot>/cmd/joints/legs",
+    "arms": "mulebot/<robot>/cmd/joints/arms",
+    "grippers": "mulebot/<robot>/cmd/joints/grippers",
+}
+CMD_FEET: Final = "mulebot/<robot>/cmd/feet"
+CMD_VELOCITY: Final = "mulebot/<robot>/cmd/velocity"
+CMD_BODY: Final = "mulebot/<robot>/cmd/body"
+CMD_GAIT: Final = "mulebot/<robot>/cmd/gait"
+SIM_CONTROL: Final = "mulebot/<robot>/sim/control"
+RECORDER_CONTROL: Final = "mulebot/<robot>/recorder/control"
+IK_LEG: Final = "mulebot/ik/leg"
+IK_LEG_BATCH: Final = "mulebot/ik/leg/batch"
+IK_ARM: Final = "mulebot/ik/arm"
+IK_ARM_BATCH: Final = "mulebot/ik/arm/batch"
+FK: Final = "mulebot/fk"
+VIZ_TF: Final = "mulebot/<robot>/viz/tf"
+VIZ_SCENE: Final = "mulebot/<robot>/viz/scene"
+ALIVE: Final = "mulebot/<robot>/alive/<service>"
+
+_ALL_BUT_SIM: tuple[ServiceName, ...] = tuple(s for s in SERVICES if s not in ("sim", "client"))
+_DEPLOYED: tuple[ServiceName, ...] = tuple(s for s in SERVICES if s != "client")
+_OPERATORS: tuple[ServiceName, ...] = ("client", "mission")
+
+# fmt: off
+SPECS: Final[tuple[KeySpec, ...]] = (
+    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("fk", "gait", "arms", "recorder"),
+            "Measured joint positions, velocities and efforts."),
+    KeySpec(STATE_BASE, BaseState, "pub", ("sim",), ("gait", "viz", "recorder"),
+            "Base pose and velocity in the world frame, IMU-like rates and specific force."),
+    KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "recorder"),
+            "Contact flag and normal force of each foot."),
+    KeySpec(STATE_FRAMES, FrameStates, "pub", ("fk",), ("gait", "arms", "viz", "recorder"),
+            "Foot and tool frames in the base frame, from FK of the measured joints."),
+    KeySpec(CLOCK, SimClock, "pub", ("sim",), _ALL_BUT_SIM,
+            "Sim time; every service takes its time from here, never from the wall clock."),
+    KeySpec(CMD_JOINTS["legs"], JointCommand, "pub", ("ik",), ("sim", "recorder"),
+            "Leg joint targets (group 'legs')."),
+    KeySpec(CMD_JOINTS["arms"], JointCommand, "pub", ("arms",), ("sim", "recorder"),
+            "Arm joint targets (group 'arms')."),
+    KeySpec(CMD_JOINTS["grippers"], JointCommand, "pub", ("arms",), ("sim", "recorder"),
+            "Gripper finger targets (group 'grippers')."),
+    KeySpec(CMD_FEET, FootTargets, "pub", ("gait",), ("ik", "recorder"),
+            "Foot-centre targets in the base frame, for IK."),
+    KeySpec(CMD_VELOCITY, VelocityCommand, "pub", _OPERATORS, ("gait", "recorder"),
+            "Desired forward speed and yaw rate."),
+    KeySpec(CMD_BODY, BodyPoseCommand, "pub", _OPERATORS, ("gait", "recorder"),
+            "Desired base height and pitch."),
+    KeySpec(CMD_GAIT, GaitCommand, "pub", _OPERATORS, ("gait", "recorder"),
+            "Which gait to run."),
+    KeySpec(SIM_CONTROL, SimControlRequest, "query", ("sim",), _OPERATORS,
+            "Status, reset, pause, resume, step and mode of the simulator.", SimControlReply),
+    KeySpec(RECORDER_CONTROL, RecorderControlRequest, "query", ("recorder",), _OPERATORS,
+            "Start, stop, split or inspect the MCAP recording.", RecorderStatus),
+    KeySpec(IK_LEG, IkLegRequest, "query", ("ik",), _OPERATORS,
+            "IK of one leg: hip and knee for a foot centre.", IkLegReply),
+    KeySpec(IK_LEG_BATCH, IkLegBatchRequest, "query", ("ik",), _OPERATORS,
+            "IK of one leg for up to 1,000,000 foot centres.", IkLegBatchReply),
+    KeySpec(IK_ARM, IkArmRequest, "query", ("ik",), _OPERATORS,
+            "IK of one arm: shoulder, elbow and wrist for a tool position and pitch.", IkArmReply),
+    KeySpec(IK_ARM_BATCH, IkArmBatchRequest, "query", ("ik",), _OPERATORS,
+            "IK of one arm for up to 1,000,000 tool positions.", IkArmBatchReply),
+    KeySpec(FK, FkRequest, "query", ("fk",), _OPERATORS,
+            "FK: foot and tool frames in the base frame for given joints.", FkReply),
+    KeySpec(VIZ_TF, FrameTransforms, "pub", ("viz",), ("recorder",),
+            "Transforms world -> base -> feet and tools, for Foxglove."),
+    KeySpec(VIZ_SCENE, SceneUpdate, "pub", ("viz",), ("recorder",),
+            "Terrain boxes, parcels and the support polygon, for Foxglove."),
+    KeySpec(ALIVE, ServiceHealth, "liveliness", _DEPLOYED, _OPERATORS,
+            "Liveliness token of each running service (readiness); a get answers ServiceHealth."),
+)
+# fmt: on
+"""Every key-expression pattern, in the order of the generated table."""
