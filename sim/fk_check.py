@@ -66,6 +66,22 @@ class PybulletKinematics:
         )
         return tuple(state[0]), tuple(state[1])
 
+    def link_masses(self) -> dict[str, float]:
+        """Mass (kg) of every link as pybullet loaded them (with a fixed base, pybullet reports the base as 0)."""
+        masses = {"base_link": self._pb.getDynamicsInfo(self.body, -1, physicsClientId=self._client)[0]}
+        for name, index in self.link_index.items():
+            masses[name] = self._pb.getDynamicsInfo(self.body, index, physicsClientId=self._client)[0]
+        return masses
+
+    def link_com(self, link: str) -> Vec3:
+        """World position of a link's centre of mass (the base sits at the origin)."""
+        if link == "base_link":
+            return tuple(self._pb.getBasePositionAndOrientation(self.body, physicsClientId=self._client)[0])
+        state = self._pb.getLinkState(
+            self.body, self.link_index[link], computeForwardKinematics=True, physicsClientId=self._client
+        )
+        return tuple(state[0])
+
     def inverse_kinematics(self, frame: str, target_m: Vec3, damping: float = 1e-3) -> dict[str, float]:
         """pybullet's own damped-least-squares IK for one frame, as {joint name: angle}."""
         movable = [n for n in self.joint_index if n in ALL_JOINTS]
