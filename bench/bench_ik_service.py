@@ -1,0 +1,248 @@
+"""IK service benchmark, each number beside its anchor from the same run.
+
+1. Query round trip of ``mulebot/ik/leg`` against a bare echo queryable on the same router (both child
+   processes, same payload): medians of per-run medians and their ratio (aim: ≤ 1.10×).
+2. Batch IK through Zenoh (``mulebot/ik/leg/batch``): leg solutions per second, end to end (client JSON
+   encoding and reply validation included) and on the wire (request sent → reply bytes back). Aim: ≥ 500k/s.
+3. Local IK (``robot.kinematics``, per call and batch) against ``pybullet.calculateInverseKinematics`` on the
+   same URDF (jointDamping 1e-3), with each one's position error (pybullet's via its double-precision COM
+   position, the foot link's COM being its frame origin).
+
+``python -m bench ik_service [--runs N] [--queries N] [--batches 10000,100000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
+from robot.names import LegName, foot_frame
+from robot.spec import DEFAULT_SPEC
+from schemas.kinematics import IkLegBatchReply
+from schemas.registry import IK_LEG, IK_LEG_BATCH
+from services.common import add_service_flags, open_session, router_config, zenoh_config
+from services.common.context import JSON
+
+ECHO_KEY = "bench/echo"
+ECHO_TOKEN = "bench/echo/alive"
+ROBOT = "bench"
+LEG: LegName = "left_front"
+READY_S = 30.0
+REQUEST = json.dumps({"leg": LEG, "foot": [0.1016, 0.1038, -0.16]}).encode()
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def serve_echo(args: argparse.Namespace) -> int:
+    """Child mode: a queryable on ``bench/echo`` that replies each query's payload, until SIGTERM."""
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    with open_session(args) as session:
+
+        def echo(query: zenoh.Query) -> None:
+            payload = query.payload
+            query.reply(ECHO_KEY, payload.to_bytes() if payload is not None else b"", encoding=JSON)
+
+        queryable = session.declare_queryable(ECHO_KEY, echo)
+        token = session.liveliness().declare_token(ECHO_TOKEN)
+        stop.wait()
+        token.undeclare()  # type: ignore[no-untyped-call]
+        queryable.undeclare()  # type: ignore[no-untyped-call]
+    return 0
+
+
+def _wait_token(session: zenoh.Session, key: str, timeout_s: float) -> None:
+    seen = threading.Event()
+    subscriber = session.liveliness().declare_subscriber(
+        key, lambda s: seen.set() if s.kind == zenoh.SampleKind.PUT else None, history=True
+    )
+    try:
+        if not seen.wait(timeout_s):
+            raise TimeoutError(f"no liveliness token {key!r} within {timeout_s} s")
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+@contextmanager
+def child(session: zenoh.Session, command: list[str], token: str) -> Iterator[subprocess.Popen[bytes]]:
+    """A child process, yielded once its liveliness token is up; SIGTERM (then SIGKILL) by pid on exit."""
+    process = subprocess.Popen(command, cwd=ROOT)
+    try:
+        _wait_token(session, token, READY_S)
+        yield process
+    finally:
+        process.terminate()
+        try:
+            process.wait(10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def _round_trips_s(session: zenoh.Session, key: str, payload: bytes, n: int) -> list[float]:
+    times = []
+    for _ in range(n):
+        start = time.perf_counter()
+        replies = list(session.get(key, payload=payload, encoding=JSON))
+        times.append(time.perf_counter() - start)
+        if len(replies) != 1 or replies[0].ok is None:
+            raise RuntimeError(f"{key}: expected one good reply, got {len(replies)}")
+    return times
+
+
+def bench_round_trip(session: zenoh.Session, runs: int, queries: int) -> list[tuple[str, str]]:
+    """Median round trip of the IK query and of the echo, over ``runs`` interleaved runs."""
+    ik_medians: list[float] = []
+    echo_medians: list[float] = []
+    for run in range(runs):
+        pair = [(ik_medians, IK_LEG), (echo_medians, ECHO_KEY)]
+        for medians, key in pair if run % 2 == 0 else pair[::-1]:
+            medians.append(statistics.median(_round_trips_s(session, key, REQUEST, queries)))
+    ik_s, echo_s = statistics.median(ik_medians), statistics.median(echo_medians)
+    return [
+        ("IK leg query round trip (median)", f"{ik_s * 1e6:.0f} µs"),
+        ("echo queryable round trip (median)", f"{echo_s * 1e6:.0f} µs"),
+        ("ratio IK / echo (aim ≤ 1.10)", f"{ik_s / echo_s:.3f}"),
+        ("per-run ratios", ", ".join(f"{i / e:.2f}" for i, e in zip(ik_medians, echo_medians, strict=True))),
+    ]
+
+
+def _reachable_feet(n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    limits = DEFAULT_SPEC.leg
+    hip = rng.uniform(limits.hip_limit.lower, limits.hip_limit.upper, n)
+    knee = rng.uniform(0.05, limits.knee_limit.upper, n)
+    return feet_in_base_m_batch(LEG, hip, knee)
+
+
+def bench_batches(session: zenoh.Session, sizes: Sequence[int], repeats: int) -> list[tuple[str, str]]:
+    """Leg solutions per second through Zenoh for each batch size (best-of and median of ``repeats``)."""
+    rows = []
+    for n in sizes:
+        feet = _reachable_feet(n, seed=n)
+        end_to_end, wire = [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            body = json.dumps({"leg": LEG, "feet": feet.tolist()})
+            sent = time.perf_counter()
+            replies = list(session.get(IK_LEG_BATCH, payload=body, encoding=JSON, timeout=120))
+            if len(replies) != 1 or replies[0].ok is None:
+                raise RuntimeError(f"batch of {n}: no good reply")
+            received = time.perf_counter()
+            reply = IkLegBatchReply.model_validate_json(replies[0].ok.payload.to_bytes())
+            done = time.perf_counter()
+            if reply.failures:
+                raise RuntimeError(f"batch of {n}: {len(reply.failures)} failures on reachable feet")
+            end_to_end.append(n / (done - start))
+            wire.append(n / (received - sent))
+        rows.append((f"batch {n:>7,} end to end (median of {repeats})", f"{statistics.median(end_to_end):,.0f} /s"))
+        rows.append((f"batch {n:>7,} request → reply bytes (median)", f"{statistics.median(wire):,.0f} /s"))
+    return rows
+
+
+def _median_call_s(call: Callable[[int], object], n: int) -> float:
+    times = []
+    for i in range(n):
+        start = time.perf_counter()
+        call(i)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def bench_local_vs_pybullet(calls: int) -> list[tuple[str, str]]:
+    """Per-call and batch local IK against pybullet's IK on the same URDF, with position errors."""
+    from sim.fk_check import PybulletKinematics  # pybullet only for this part
+
+    feet = _reachable_feet(calls, seed=7)
+    targets: list[tuple[float, float, float]] = [(x, y, z) for x, y, z in feet.tolist()]
+    ours_s = _median_call_s(lambda i: leg_ik(LEG, targets[i]), calls)
+    ours_err = 0.0
+    for target in targets:
+        hip_rad, knee_rad = leg_ik(LEG, target).angles_rad
+        ours_err = max(ours_err, math.dist(foot_in_base_m(LEG, hip_rad, knee_rad), target))
+    big = _reachable_feet(100_000, seed=8)
+    start = time.perf_counter()
+    leg_ik_batch(LEG, big)
+    batch_rate = big.shape[0] / (time.perf_counter() - start)
+    frame = foot_frame(LEG)
+    errors, times = [], []
+    with PybulletKinematics() as pb:
+        zeros = dict.fromkeys(pb.joint_index, 0.0)
+        for target in targets:
+            pb.set_joints(zeros)  # every solve starts from the zero pose
+            start = time.perf_counter()
+            solution = pb.inverse_kinematics(frame, target, damping=1e-3)
+            times.append(time.perf_counter() - start)
+            pb.set_joints(solution)
+            errors.append(math.dist(pb.link_com(frame), target))
+    pb_s = statistics.median(times)
+    return [
+        ("local leg_ik per call (median)", f"{ours_s * 1e6:.1f} µs"),
+        ("local leg_ik max position error", f"{ours_err:.1e} m"),
+        ("local leg_ik_batch, 100,000 feet", f"{batch_rate:,.0f} /s"),
+        ("pybullet calculateInverseKinematics per call (median)", f"{pb_s * 1e6:.1f} µs"),
+        ("pybullet IK position error median / max", f"{statistics.median(errors):.1e} / {max(errors):.1e} m"),
+        ("pybullet per call / local per call", f"{pb_s / ours_s:.1f}×"),
+    ]
+
+
+def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
+    width = max(len(name) for name, _ in rows)
+    print(f"\n{title}\n" + "\n".join(f"  {name.ljust(width)}  {value}" for name, value in rows), flush=True)
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the three parts and print their tables."""
+    parser = argparse.ArgumentParser(prog="python -m bench ik_service", description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=7, help="interleaved round-trip runs (default: 7)")
+    parser.add_argument("--queries", type=int, default=300, help="queries per run (default: 300)")
+    parser.add_argument("--batches", default="10000,100000", help="batch sizes, comma-separated")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats per batch size (default: 3)")
+    parser.add_argument("--pybullet-calls", type=int, default=2000, help="IK calls for the pybullet part")
+    parser.add_argument("--serve-echo", action="store_true", help=argparse.SUPPRESS)
+    add_service_flags(parser)
+    args = parser.parse_args(argv)
+    if args.serve_echo:
+        return serve_echo(args)
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    with (
+        zenoh.open(router_config([endpoint])),
+        zenoh.open(zenoh_config(parser.parse_args(["--connect", endpoint]))) as s,
+    ):
+        ik_cmd = [sys.executable, "-m", "services.ik", "--connect", endpoint, "--robot", ROBOT, "--log-level", "error"]
+        echo_cmd = [sys.executable, "-m", "bench.bench_ik_service", "--serve-echo", "--connect", endpoint]
+        with child(s, ik_cmd, f"mulebot/{ROBOT}/alive/ik"), child(s, echo_cmd, ECHO_TOKEN):
+            _round_trips_s(s, IK_LEG, REQUEST, 50)  # warm up both paths
+            _round_trips_s(s, ECHO_KEY, REQUEST, 50)
+            _print_table(
+                "IK query vs echo, one router, both child processes", bench_round_trip(s, args.runs, args.queries)
+            )
+            sizes = [int(n) for n in args.batches.split(",") if n]
+            _print_table("Batch leg IK through Zenoh", bench_batches(s, sizes, args.repeats))
+    _print_table("Local IK vs pybullet (same URDF, jointDamping 1e-3)", bench_local_vs_pybullet(args.pybullet_calls))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

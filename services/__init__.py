@@ -1,0 +1,1 @@
+"""The Zenoh services of mulebot: one package per service, plus ``services.common``, the frame they share."""

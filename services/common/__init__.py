@@ -1,0 +1,79 @@
+"""The frame every mulebot service runs in: flags, Zenoh session, context, queries, lifecycle.
+
+A service module provides ``configure(parser)`` and ``run(args) -> int`` (the ``mulebot`` CLI calls them)
+and a ``__main__.py`` so that ``python -m services.<name>`` works::
+
+    from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
+
+    def configure(parser: argparse.ArgumentParser) -> None:
+        add_service_flags(parser)
+
+    def setup(ctx: ServiceContext) -> None:          # declare everything here; it runs before readiness
+        declare_json_queryable(ctx, IK_LEG, IkLegRequest, solve_leg)   # handler: request model -> reply model
+        ctx.subscribe(CMD_FEET, FootTargets, on_feet)                    # callback: validated model
+        ctx.publish(CMD_JOINTS["legs"], command)                         # JSON, application/json
+
+    def run(args: argparse.Namespace) -> int:
+        return run_service("ik", args, setup)
+
+Flags (:func:`add_service_flags`): ``--connect ENDPOINT`` and ``--listen ENDPOINT`` (repeatable), ``--mode
+{client,peer,router}``, ``--config FILE`` (Zenoh JSON5; else ``$ZENOH_CONFIG``), ``--robot ID`` (default
+``mule1``; ``add_service_flags(parser, robot_default=None)`` makes it an optional filter), ``--log-level``.
+The file is read first and flags override it. Without a file: client mode,
+``tcp/127.0.0.1:7447``, multicast scouting off (services reach each other through a router; peers with
+gossip off cannot find each other through one).
+
+:func:`run_service` ``(name, args, setup, *, follow_clock=True) -> int``: opens the session (``with``),
+builds the :class:`ServiceContext`, subscribes the sim clock (unless ``follow_clock=False``), calls
+``setup(ctx)``, then declares the liveliness token ``mulebot/<robot>/alive/<name>`` (readiness = token
+present) plus a queryable on the same key answering :class:`schemas.health.ServiceHealth`. It waits on
+``ctx.stop`` (set by SIGINT/SIGTERM or ``ctx.shutdown(code)``), undeclares everything, closes the session
+and returns the exit code; an exception while opening or in ``setup`` is logged and returns 1.
+:func:`started_service` is the same as a context manager without signal handling (tests run a service
+in-process with it).
+
+:class:`ServiceContext`:
+
+- ``session``, ``service``, ``robot``, ``log`` (JSON lines on stderr: ``ts_ns, level, service, robot, msg``
+  and keyword fields: ``ctx.log.info("msg", leg=...)``), ``stop`` (threading.Event), ``counters``.
+- ``key(pattern, **params)``: ``schemas.registry.key_for`` with this robot; ``resolve(key)`` fills a pattern
+  and leaves a concrete key alone. Every ``key`` argument below takes either.
+- ``publisher(key)``: cached, ``application/json``; congestion control BLOCK on ``/cmd/`` and ``/state/``
+  keys (a lost command or state sample is a wrong robot; a fast burst with DROP lost half), DROP elsewhere.
+- ``publish(key, model)``: ``model.model_dump_json()`` on that publisher.
+- ``subscribe(key, model, callback)``: validates each sample into ``model``; invalid samples and callback
+  exceptions are logged (rate-limited) and counted in ``counters`` (``invalid:<key>``,
+  ``callback_error:<key>``), never raised. Callbacks run on Zenoh's threads.
+- ``now_ns()``: the latest ``mulebot/<robot>/clock`` stamp while the sim publishes it, else
+  ``time.time_ns()`` (as ROS's use_sim_time; stale after 2 s, see :mod:`services.common.clock`).
+- ``keep(entity)``: undeclare ``entity`` at close; ``shutdown(code)``: stop the service with ``code``.
+
+Queries (:mod:`services.common.query`): ``declare_json_queryable(ctx, key, RequestModel, handler)``
+answers every bad request with ``reply_err`` and an ErrorReply (``invalid_json``, ``invalid_request``, the
+MulebotError's code and details, or ``internal``). ``query_json(session, key, payload, timeout_s=10,
+*, reply_model=None)`` returns the reply model (default from the registry) or raises ServiceError whose
+``details["reply"]`` is the error reply as a dict (``details["reply"]["error"] == "unreachable"``).
+
+Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, config_file=None)``.
+"""
+
+from services.common.config import DEFAULT_ROUTER, add_service_flags, open_session, router_config, zenoh_config
+from services.common.context import JSON, ServiceContext
+from services.common.log import ServiceLogger
+from services.common.query import declare_json_queryable, query_json
+from services.common.service import run_service, started_service
+
+__all__ = [
+    "DEFAULT_ROUTER",
+    "JSON",
+    "ServiceContext",
+    "ServiceLogger",
+    "add_service_flags",
+    "declare_json_queryable",
+    "open_session",
+    "query_json",
+    "router_config",
+    "run_service",
+    "started_service",
+    "zenoh_config",
+]

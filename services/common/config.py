@@ -1,0 +1,115 @@
+"""The shared command-line flags of every service and the Zenoh configuration built from them.
+
+Precedence: a Zenoh JSON5 config file (``--config FILE``, else the ``ZENOH_CONFIG`` environment
+variable) is read first; the flags given on the command line override it. Without a file, a service is a
+**client** that connects to ``tcp/127.0.0.1:7447`` with multicast scouting **off**: services reach each
+other through a router (``mulebot up`` starts one), and peers with gossip off cannot find each other
+through a router, so scouting would only add start-up traffic and surprise links on shared networks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import zenoh
+
+from mulebot.errors import ConfigError
+
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+"""Where a client connects when neither the flags nor the config file name an endpoint."""
+
+CONFIG_ENV = "ZENOH_CONFIG"
+"""Environment variable holding a Zenoh config file path, used when ``--config`` is not given."""
+
+LOG_LEVELS = ("debug", "info", "warning", "error")
+
+
+def add_service_flags(parser: argparse.ArgumentParser, robot_default: str | None = "mule1") -> None:
+    """Add ``--connect``, ``--listen``, ``--mode``, ``--config``, ``--robot`` and ``--log-level`` to ``parser``.
+
+    ``robot_default=None`` makes ``--robot`` an optional filter (default: every robot), as for ``mulebot health``.
+    """
+    group = parser.add_argument_group("zenoh and service")
+    group.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help=f"endpoint to connect to, repeatable (client default: {DEFAULT_ROUTER})",
+    )
+    group.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="endpoint to listen on")
+    group.add_argument(
+        "--mode",
+        choices=("client", "peer", "router"),
+        default=None,
+        help="zenoh mode (default: the config file's, else client)",
+    )
+    group.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help=f"a Zenoh JSON5 config file (default: ${CONFIG_ENV} if set); flags override it",
+    )
+    robot_help = "only this robot (default: every robot)" if robot_default is None else f"default: {robot_default}"
+    group.add_argument("--robot", default=robot_default, help=f"robot id in the key expressions ({robot_help})")
+    group.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="log level (default: info)")
+
+
+def _config_file(args: argparse.Namespace) -> Path | None:
+    path: Path | None = args.config
+    if path is None and os.environ.get(CONFIG_ENV):
+        path = Path(os.environ[CONFIG_ENV])
+    return path
+
+
+def _insert(conf: zenoh.Config, key: str, value: object) -> None:
+    conf.insert_json5(key, json.dumps(value))
+
+
+def _get(conf: zenoh.Config, key: str) -> object:
+    return json.loads(conf.get_json(key))
+
+
+def zenoh_config(args: argparse.Namespace) -> zenoh.Config:
+    """The Zenoh config of a service: the config file, if any, then the flags on top."""
+    path = _config_file(args)
+    if path is None:
+        conf = zenoh.Config()
+        _insert(conf, "scouting/multicast/enabled", False)
+    else:
+        if not path.is_file():
+            raise ConfigError(f"zenoh config file {str(path)!r} does not exist", path=str(path))
+        try:
+            conf = zenoh.Config.from_file(str(path))
+        except Exception as exc:  # zenoh raises a bare ZError for a malformed file
+            raise ConfigError(f"cannot read zenoh config {str(path)!r}: {exc}", path=str(path)) from exc
+    if args.mode is not None or path is None:
+        _insert(conf, "mode", args.mode or "client")
+    if args.connect:
+        _insert(conf, "connect/endpoints", list(args.connect))
+    if args.listen:
+        _insert(conf, "listen/endpoints", list(args.listen))
+    if _get(conf, "mode") == "client" and not _get(conf, "connect/endpoints"):
+        _insert(conf, "connect/endpoints", [DEFAULT_ROUTER])
+    return conf
+
+
+def router_config(listen: Sequence[str], config_file: Path | None = None) -> zenoh.Config:
+    """A router's config: ``config_file`` if given, then mode router listening on ``listen``, scouting off."""
+    args = argparse.Namespace(config=config_file, mode="router", connect=[], listen=list(listen))
+    return zenoh_config(args)
+
+
+def open_session(args: argparse.Namespace) -> zenoh.Session:
+    """A Zenoh session configured from the service flags (see :func:`zenoh_config`)."""
+    conf = zenoh_config(args)
+    try:
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh raises a bare ZError when no endpoint answers
+        endpoints = _get(conf, "connect/endpoints") or _get(conf, "listen/endpoints")
+        raise ConfigError(f"cannot open a zenoh session ({endpoints}): {exc}", endpoints=endpoints) from exc

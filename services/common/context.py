@@ -1,0 +1,137 @@
+"""The handle a service gets: its session, robot, logger, stop event, keys, publishers, subscribers and clock."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import zenoh
+from pydantic import BaseModel, ValidationError
+
+from schemas.registry import CLOCK, key_for
+from schemas.state import SimClock
+from services.common.clock import ServiceClock
+from services.common.log import ServiceLogger
+
+M = TypeVar("M", bound=BaseModel)
+
+JSON = zenoh.Encoding.APPLICATION_JSON
+BLOCKING_SEGMENTS = ("/cmd/", "/state/")
+"""Keys with these segments are published with congestion control BLOCK: a lost command or state sample is
+a wrong robot, and a measured fast burst with DROP lost about half of it. Other keys (clock, viz) DROP, so
+a slow subscriber cannot stall the publisher."""
+
+LOGGED_REPEATS = 10
+"""Invalid samples of one key logged one by one before logging only every ``LOG_EVERY``-th."""
+LOG_EVERY = 1000
+
+
+def should_log(count: int) -> bool:
+    """True for the first ``LOGGED_REPEATS`` occurrences of a problem, then every ``LOG_EVERY``-th."""
+    return count <= LOGGED_REPEATS or count % LOG_EVERY == 0
+
+
+class ServiceContext:
+    """Everything a service's setup and callbacks use; built by :func:`services.common.run_service`."""
+
+    def __init__(self, session: zenoh.Session, service: str, robot: str, log: ServiceLogger) -> None:
+        self.session = session
+        self.service = service
+        self.robot = robot
+        self.log = log
+        self.stop = threading.Event()
+        self.exit_code = 0
+        self.clock = ServiceClock()
+        self.counters: Counter[str] = Counter()
+        self._lock = threading.Lock()
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._declared: list[Any] = []
+
+    def key(self, pattern: str, **params: str) -> str:
+        """The concrete key of a registered ``pattern`` for this robot (``schemas.registry.key_for``)."""
+        return key_for(pattern, robot=self.robot, **params)
+
+    def resolve(self, key: str) -> str:
+        """A pattern with placeholders filled in for this robot; a concrete key unchanged."""
+        return self.key(key) if "<" in key else key
+
+    def count(self, name: str) -> int:
+        """Add one to counter ``name`` and return its new value (thread-safe)."""
+        with self._lock:
+            self.counters[name] += 1
+            return self.counters[name]
+
+    def keep(self, declared: Any) -> Any:
+        """Hold a subscriber, queryable or token until :meth:`close`, then undeclare it; returns it."""
+        with self._lock:
+            self._declared.append(declared)
+        return declared
+
+    def publisher(self, key: str) -> zenoh.Publisher:
+        """The (cached) JSON publisher of ``key``: BLOCK for cmd/ and state/ keys, else DROP."""
+        concrete = self.resolve(key)
+        with self._lock:
+            if concrete not in self._publishers:
+                block = any(s in concrete for s in BLOCKING_SEGMENTS)
+                congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+                self._publishers[concrete] = self.session.declare_publisher(
+                    concrete, encoding=JSON, congestion_control=congestion
+                )
+            return self._publishers[concrete]
+
+    def publish(self, key: str, message: BaseModel) -> None:
+        """Put ``message`` as JSON on ``key`` (a pattern or a concrete key)."""
+        self.publisher(key).put(message.model_dump_json())
+
+    def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> zenoh.Subscriber[None]:
+        """Call ``callback`` with each sample on ``key`` validated as ``model``.
+
+        An invalid sample, or an exception in ``callback``, is logged and counted (``invalid:<key>``,
+        ``callback_error:<key>``), never raised into Zenoh.
+        """
+        concrete = self.resolve(key)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                message = model.model_validate_json(sample.payload.to_bytes())
+            except ValidationError as exc:
+                n = self.count(f"invalid:{concrete}")
+                if should_log(n):
+                    errors = exc.errors(include_url=False, include_input=False, include_context=False)
+                    self.log.warning(
+                        "invalid sample", key=str(sample.key_expr), model=model.__name__, count=n, errors=errors[:3]
+                    )
+                return
+            try:
+                callback(message)
+            except Exception:
+                n = self.count(f"callback_error:{concrete}")
+                if should_log(n):
+                    self.log.exception("subscriber callback failed", key=str(sample.key_expr), count=n)
+
+        return self.keep(self.session.declare_subscriber(concrete, on_sample))  # type: ignore[no-any-return]
+
+    def follow_sim_clock(self) -> None:
+        """Make :meth:`now_ns` follow ``mulebot/<robot>/clock`` (see :mod:`services.common.clock`)."""
+        self.subscribe(CLOCK, SimClock, lambda c: self.clock.observe(c.stamp_ns, time.time_ns()))
+
+    def now_ns(self) -> int:
+        """Sim time while the sim clock is being published (after :meth:`follow_sim_clock`), else wall time."""
+        return self.clock.now_ns(time.time_ns())
+
+    def shutdown(self, exit_code: int = 0) -> None:
+        """Ask the service to stop with ``exit_code`` (callable from any thread)."""
+        self.exit_code = exit_code
+        self.stop.set()
+
+    def close(self) -> None:
+        """Undeclare everything declared through this context, newest first."""
+        with self._lock:
+            declared = self._declared[::-1] + list(self._publishers.values())
+            self._declared.clear()
+            self._publishers.clear()
+        for entity in declared:
+            entity.undeclare()

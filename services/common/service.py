@@ -1,0 +1,96 @@
+"""The lifecycle of a service: session, setup, liveliness token, wait for stop, clean close."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+import zenoh
+
+from mulebot import __version__
+from schemas.health import ServiceHealth
+from schemas.registry import ALIVE
+from services.common.config import open_session
+from services.common.context import JSON, ServiceContext
+from services.common.log import ServiceLogger
+
+Setup = Callable[[ServiceContext], None]
+
+
+def _declare_alive(ctx: ServiceContext) -> None:
+    """Declare the liveliness token ``mulebot/<robot>/alive/<service>`` and a queryable answering ServiceHealth."""
+    key = ctx.key(ALIVE, service=ctx.service)
+    fields = {"service": ctx.service, "robot": ctx.robot, "pid": os.getpid(), "started_ns": time.time_ns()}
+    health = ServiceHealth.model_validate({**fields, "version": __version__}).model_dump_json()
+
+    def on_query(query: zenoh.Query) -> None:
+        query.reply(key, health, encoding=JSON)
+
+    ctx.keep(ctx.session.declare_queryable(key, on_query))
+    ctx.keep(ctx.session.liveliness().declare_token(key))
+
+
+@contextmanager
+def started_service(
+    name: str, args: argparse.Namespace, setup: Setup, *, follow_clock: bool = True, log: ServiceLogger | None = None
+) -> Iterator[ServiceContext]:
+    """A running service: session open, ``setup(ctx)`` done, liveliness token declared; all undone on exit.
+
+    ``follow_clock`` subscribes the sim clock first so that ``ctx.now_ns()`` follows it (the sim passes False).
+    ``log`` defaults to a new JSON-lines logger on stderr, closed on exit.
+    """
+    own_log = log is None
+    logger = ServiceLogger(name, args.robot, args.log_level) if log is None else log
+    try:
+        with open_session(args) as session:
+            ctx = ServiceContext(session, name, args.robot, logger)
+            try:
+                if follow_clock:
+                    ctx.follow_sim_clock()
+                setup(ctx)
+                _declare_alive(ctx)
+                logger.info("ready", pid=os.getpid())
+                yield ctx
+            finally:
+                ctx.stop.set()
+                ctx.close()
+    finally:
+        if own_log:
+            logger.close()
+
+
+def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clock: bool = True) -> int:
+    """Run service ``name`` until SIGINT or SIGTERM (or ``ctx.shutdown``); return its exit code.
+
+    Any exception in opening the session or in ``setup`` is logged and gives exit code 1.
+    """
+    stop_requested: list[int] = []
+    contexts: list[ServiceContext] = []
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stop_requested.append(signum)
+        for ctx in contexts:
+            ctx.stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    log = ServiceLogger(name, args.robot, args.log_level)
+    try:
+        with started_service(name, args, setup, follow_clock=follow_clock, log=log) as ctx:
+            contexts.append(ctx)
+            if stop_requested:
+                ctx.stop.set()
+            ctx.stop.wait()
+            log.info("stopping", signal=stop_requested[0] if stop_requested else None, exit_code=ctx.exit_code)
+            return ctx.exit_code
+    except Exception as exc:
+        log.exception("service failed", error=getattr(exc, "code", type(exc).__name__))
+        return 1
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        log.close()

@@ -1,0 +1,43 @@
+"""The FK node: declares ``mulebot/fk`` and turns ``state/joints`` into ``state/frames``."""
+
+from __future__ import annotations
+
+import argparse
+
+from mulebot.errors import MulebotError
+from schemas.kinematics import FkRequest
+from schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
+from schemas.state import JointState
+from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from services.common.context import should_log
+from services.fk.frames import frame_states, solve_fk
+
+NAME = "fk"
+
+
+def setup(ctx: ServiceContext) -> None:
+    """Declare the FK queryable and the joint-state stream."""
+    declare_json_queryable(ctx, FK, FkRequest, solve_fk)
+
+    def on_joints(state: JointState) -> None:
+        try:
+            frames = frame_states(state)
+        except MulebotError as exc:
+            n = ctx.count(f"stream_error:{exc.code}")
+            if should_log(n):
+                ctx.log.warning("joint state has no FK", count=n, **exc.to_dict())
+            return
+        if frames is not None:
+            ctx.publish(STATE_FRAMES, frames)
+
+    ctx.subscribe(STATE_JOINTS, JointState, on_joints)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The FK service's flags: the shared service flags."""
+    add_service_flags(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the FK service until stopped. Frames carry their joint state's stamp, so it needs no clock."""
+    return run_service(NAME, args, setup, follow_clock=False)

@@ -1,0 +1,10 @@
+"""``python -m services.ik``: run the IK service."""
+
+import argparse
+import sys
+
+from services.ik.node import configure, run
+
+parser = argparse.ArgumentParser(prog="python -m services.ik", description="The mulebot IK service.")
+configure(parser)
+sys.exit(run(parser.parse_args()))

@@ -1,0 +1,1 @@
+"""The viz service: Foxglove-ready transforms and scene entities computed from the robot's state."""

@@ -1,0 +1,96 @@
+"""The FK service over real Zenoh: the query agrees with frames_in_base, bad requests get typed errors, and
+joint states stream into frame states with the same stamp."""
+
+from __future__ import annotations
+
+import queue
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import zenoh
+
+from mulebot.errors import ServiceError
+from robot.kinematics import frames_in_base
+from robot.names import ARM_JOINTS, GRIPPER_JOINTS, LEG_JOINTS
+from schemas.kinematics import FkReply
+from schemas.registry import FK
+from schemas.state import FrameStates, JointState
+from services.common import ServiceContext, query_json, started_service
+from services.fk.node import setup
+from tests.zenoh_fixtures import TokenWatch, service_args
+
+ROBOT = "fktest"
+EXACT = 1e-12
+WAIT_S = 10.0
+
+
+@pytest.fixture(scope="module")
+def fk(router: str, tokens: TokenWatch) -> Iterator[ServiceContext]:
+    """The FK service running in this process, connected to the module's router, ready."""
+    with started_service("fk", service_args(router, "--robot", ROBOT), setup, follow_clock=False) as ctx:
+        tokens.wait(f"mulebot/{ROBOT}/alive/fk", WAIT_S)
+        yield ctx
+
+
+def _joints(rng: np.random.Generator) -> dict[str, float]:
+    return {name: float(rng.uniform(-1.0, 1.0)) for name in LEG_JOINTS + ARM_JOINTS}
+
+
+def test_fk_query_agrees_with_frames_in_base(fk: ServiceContext, zenoh_client: zenoh.Session) -> None:
+    """For seeded random joints, every frame's position and quaternion equal frames_in_base's within 1e-12."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        joints = _joints(rng)
+        reply = query_json(zenoh_client, FK, {"joints": joints}, reply_model=FkReply)
+        local = frames_in_base(joints)
+        assert reply.frames.keys() == local.keys()
+        for frame, (position_m, orientation_xyzw) in local.items():
+            pose = reply.frames[frame]
+            assert np.abs(np.subtract(pose.position_m, position_m)).max() <= EXACT
+            assert np.abs(np.subtract(pose.orientation_xyzw, orientation_xyzw)).max() <= EXACT
+
+
+def test_fk_of_one_limb_gives_its_frame_only(fk: ServiceContext, zenoh_client: zenoh.Session) -> None:
+    """Joints of one leg (and a gripper) give only that leg's foot frame."""
+    joints = {"right_front_hip": 0.3, "right_front_knee": 0.7, GRIPPER_JOINTS[0]: 0.01}
+    reply = query_json(zenoh_client, FK, {"joints": joints}, reply_model=FkReply)
+    assert list(reply.frames) == ["right_front_foot"]
+
+
+@pytest.mark.parametrize(
+    ("payload", "code"),
+    [
+        (b"not json", "invalid_json"),
+        (b'{"joints": {"tail": 1.0}}', "invalid_request"),
+        (b'{"joints": {"left_front_hip": NaN, "left_front_knee": 0.0}}', "invalid_request"),
+        (b'{"joints": {}}', "invalid_request"),
+        (b'{"joints": {"left_front_hip": 0.1}}', "kinematics_error"),
+    ],
+)
+def test_bad_fk_requests_get_typed_error_replies(
+    fk: ServiceContext, zenoh_client: zenoh.Session, payload: bytes, code: str
+) -> None:
+    """Malformed JSON, unknown joints, NaN, no joints and a half-given limb each get their error code."""
+    with pytest.raises(ServiceError) as caught:
+        query_json(zenoh_client, FK, payload)
+    assert caught.value.details["reply"]["error"] == code
+
+
+def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client: zenoh.Session) -> None:
+    """A JointState on state/joints gives FrameStates on state/frames with the same stamp and FK poses."""
+    frames: queue.Queue[FrameStates] = queue.Queue()
+    subscriber = zenoh_client.declare_subscriber(
+        f"mulebot/{ROBOT}/state/frames", lambda s: frames.put(FrameStates.model_validate_json(s.payload.to_bytes()))
+    )
+    try:
+        joints = _joints(np.random.default_rng(6))
+        state = JointState(stamp_ns=987_654_321, position_rad=joints)
+        zenoh_client.put(f"mulebot/{ROBOT}/state/joints", state.model_dump_json())
+        got = frames.get(timeout=WAIT_S)
+        assert got.stamp_ns == 987_654_321
+        local = frames_in_base(joints)
+        assert got.frames.keys() == local.keys()
+        assert all(np.abs(np.subtract(got.frames[f].position_m, p)).max() <= EXACT for f, (p, _q) in local.items())
+    finally:
+        subscriber.undeclare()

@@ -1,0 +1,219 @@
+"""services.common: flags and config precedence, the clock, the logger, and a context on a real router."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from mulebot.errors import ConfigError, MulebotError, ServiceError, UnknownNameError
+from schemas.health import ServiceHealth
+from schemas.kinematics import FkReply, FkRequest
+from schemas.registry import CLOCK, CMD_FEET, STATE_JOINTS, VIZ_TF
+from schemas.state import JointState, SimClock
+from services.common import ServiceContext, ServiceLogger, declare_json_queryable, query_json, started_service
+from services.common.clock import ServiceClock
+from services.common.config import DEFAULT_ROUTER, router_config, zenoh_config
+from services.common.service import run_service
+from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args, stop_process
+
+WAIT_S = 10.0
+
+
+def _get(conf: zenoh.Config, key: str) -> object:
+    return json.loads(conf.get_json(key))
+
+
+def test_defaults_are_a_client_of_the_local_router_without_scouting() -> None:
+    """No file, no flags: client mode, connect to tcp/127.0.0.1:7447, multicast scouting off."""
+    args = service_args(None)
+    conf = zenoh_config(args)
+    assert _get(conf, "mode") == "client"
+    assert _get(conf, "connect/endpoints") == [DEFAULT_ROUTER]
+    assert _get(conf, "scouting/multicast/enabled") is False
+    assert args.robot == "mule1"
+
+
+def test_config_file_is_read_then_flags_override(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A config file (also via ZENOH_CONFIG) sets mode and endpoints; --mode and --connect override it."""
+    path = tmp_path / "z.json5"
+    path.write_text('{ mode: "peer", connect: { endpoints: ["tcp/127.0.0.1:9"] }, // comment\n }')
+    from_file = zenoh_config(service_args(None, "--config", str(path)))
+    assert _get(from_file, "mode") == "peer"
+    assert _get(from_file, "connect/endpoints") == ["tcp/127.0.0.1:9"]
+    monkeypatch.setenv("ZENOH_CONFIG", str(path))
+    overridden = zenoh_config(service_args("tcp/127.0.0.1:2", "--mode", "client"))
+    assert _get(overridden, "mode") == "client"
+    assert _get(overridden, "connect/endpoints") == ["tcp/127.0.0.1:2"]
+
+
+def test_bad_config_file_is_a_config_error(tmp_path: Path) -> None:
+    """A missing or malformed config file raises ConfigError naming the path."""
+    with pytest.raises(ConfigError, match="does not exist"):
+        zenoh_config(service_args("tcp/127.0.0.1:1", "--config", str(tmp_path / "missing.json5")))
+    bad = tmp_path / "bad.json5"
+    bad.write_text("{ mode: ")
+    with pytest.raises(ConfigError, match="cannot read zenoh config"):
+        zenoh_config(service_args("tcp/127.0.0.1:1", "--config", str(bad)))
+
+
+def test_router_config_listens_where_asked() -> None:
+    """router_config gives mode router on the given endpoints with scouting off."""
+    conf = router_config(["tcp/127.0.0.1:7999"])
+    assert _get(conf, "mode") == "router"
+    assert _get(conf, "listen/endpoints") == ["tcp/127.0.0.1:7999"]
+    assert _get(conf, "scouting/multicast/enabled") is False
+
+
+def test_clock_follows_sim_then_falls_back_to_wall() -> None:
+    """ServiceClock returns wall time before any sample, the sim stamp while fresh, wall time once stale."""
+    clock = ServiceClock(stale_ns=100)
+    assert clock.now_ns(5_000) == 5_000
+    clock.observe(sim_stamp_ns=42, wall_ns=5_000)
+    assert clock.now_ns(5_100) == 42 and clock.following_sim(5_100)
+    assert clock.now_ns(5_101) == 5_101 and not clock.following_sim(5_101)
+
+
+def test_logger_writes_one_json_object_per_line(capsys: pytest.CaptureFixture[str]) -> None:
+    """Each log call is one JSON line with ts_ns, level, service, robot, msg and the extra fields."""
+    log = ServiceLogger("ik", "mule3", "info")
+    log.debug("hidden")
+    log.warning("hello", leg="left_front", count=2)
+    log.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1
+    line = json.loads(lines[0])
+    assert isinstance(line.pop("ts_ns"), int)
+    assert line == {
+        "level": "warning",
+        "service": "ik",
+        "robot": "mule3",
+        "msg": "hello",
+        "leg": "left_front",
+        "count": 2,
+    }
+
+
+def test_publish_subscribe_validates_and_counts_invalid(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """A subscriber gets valid samples as models; an invalid sample is counted and does not stop it."""
+    received: list[JointState] = []
+    got = threading.Event()
+
+    def on_state(message: JointState) -> None:
+        received.append(message)
+        got.set()
+
+    def setup(ctx: ServiceContext) -> None:
+        ctx.subscribe(STATE_JOINTS, JointState, on_state)
+
+    with started_service("fk", service_args(router, "--robot", "frame1"), setup, follow_clock=False) as ctx:
+        tokens.wait("mulebot/frame1/alive/fk", WAIT_S)
+        zenoh_client.put("mulebot/frame1/state/joints", b'{"stamp_ns": -1}')
+        state = JointState(stamp_ns=7, position_rad={"left_front_hip": 0.25})
+        zenoh_client.put("mulebot/frame1/state/joints", state.model_dump_json())
+        assert got.wait(WAIT_S)
+        assert received == [state]
+        assert ctx.counters["invalid:mulebot/frame1/state/joints"] == 1
+
+
+def test_publishers_block_on_command_and_state_keys(router: str) -> None:
+    """cmd/ and state/ publishers use congestion control BLOCK, other keys DROP, all application/json."""
+    with started_service("gait", service_args(router, "--robot", "frame2"), lambda ctx: None) as ctx:
+        assert ctx.publisher(CMD_FEET).congestion_control == zenoh.CongestionControl.BLOCK
+        assert ctx.publisher(STATE_JOINTS).congestion_control == zenoh.CongestionControl.BLOCK
+        assert ctx.publisher(VIZ_TF).congestion_control == zenoh.CongestionControl.DROP
+        assert str(ctx.publisher(VIZ_TF).encoding) == "application/json"
+        assert ctx.key(CMD_FEET) == "mulebot/frame2/cmd/feet"
+        with pytest.raises(UnknownNameError):
+            ctx.key("mulebot/<robot>/nope")
+
+
+def test_now_ns_follows_the_published_sim_clock(router: str, zenoh_client: zenoh.Session, tokens: TokenWatch) -> None:
+    """ctx.now_ns() is wall time until the sim clock is published, then the sim stamp."""
+    with started_service("gait", service_args(router, "--robot", "frame3"), lambda ctx: None) as ctx:
+        tokens.wait("mulebot/frame3/alive/gait", WAIT_S)
+        assert ctx.now_ns() > 10**18
+        clock = SimClock(stamp_ns=123_000, step=123, real_time_factor=1.0)
+        zenoh_client.put(ctx.key(CLOCK), clock.model_dump_json())
+        for _ in range(1000):  # the callback runs on a Zenoh thread: poll, bounded
+            if ctx.now_ns() == 123_000:
+                break
+            time.sleep(0.01)
+        assert ctx.now_ns() == 123_000
+
+
+def test_query_handler_errors_become_typed_error_replies(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """A MulebotError gives its own code, any other exception 'internal', no payload 'invalid_json'."""
+
+    def handler(request: FkRequest) -> FkReply:
+        if "left_front_hip" in request.joints:
+            raise MulebotError("deliberate", where="here")
+        raise RuntimeError("boom")
+
+    def setup(ctx: ServiceContext) -> None:
+        declare_json_queryable(ctx, "mulebot/fk", FkRequest, handler)
+
+    with started_service("fk", service_args(router, "--robot", "frame4"), setup) as ctx:
+        tokens.wait("mulebot/frame4/alive/fk", WAIT_S)
+        cases = [
+            ({"joints": {"left_front_hip": 0.0}}, "mulebot_error"),
+            ({"joints": {"left_arm_elbow": 0.0}}, "internal"),
+        ]
+        for payload, code in cases:
+            with pytest.raises(ServiceError) as caught:
+                query_json(zenoh_client, "mulebot/fk", payload)
+            assert caught.value.details["reply"]["error"] == code
+        assert caught.value.details["reply"]["message"] == "RuntimeError: boom"
+        error = next(iter(zenoh_client.get("mulebot/fk", timeout=WAIT_S))).err
+        assert error is not None and json.loads(error.payload.to_bytes())["error"] == "invalid_json"
+        assert ctx.counters["query_error:mulebot/fk:internal"] == 1
+
+
+def test_query_json_without_a_service_raises_service_error(zenoh_client: zenoh.Session) -> None:
+    """A query nobody answers raises ServiceError naming the key, after the timeout."""
+    with pytest.raises(ServiceError, match="no reply"):
+        query_json(zenoh_client, "mulebot/ik/arm", {"arm": "left", "tool": [0.3, 0.125, 0.0]}, timeout_s=0.2)
+
+
+def test_alive_key_answers_service_health(router: str, zenoh_client: zenoh.Session, tokens: TokenWatch) -> None:
+    """A get on a service's liveliness key answers its ServiceHealth (name, robot, pid, version)."""
+    with started_service("fk", service_args(router, "--robot", "frame5"), lambda ctx: None):
+        tokens.wait("mulebot/frame5/alive/fk", WAIT_S)
+        health = query_json(zenoh_client, "mulebot/frame5/alive/fk", b"", reply_model=ServiceHealth)
+    assert (health.service, health.robot, health.pid) == ("fk", "frame5", os.getpid())
+
+
+def test_setup_failure_exits_non_zero(router: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """An exception in setup is logged and run_service returns 1 without declaring the token."""
+
+    def setup(ctx: ServiceContext) -> None:
+        raise RuntimeError("cannot start")
+
+    assert run_service("fk", service_args(router, "--robot", "frame6"), setup) == 1
+    logged = [json.loads(line) for line in capsys.readouterr().err.splitlines()]
+    assert logged[-1]["msg"] == "service failed" and "cannot start" in logged[-1]["traceback"]
+
+
+def test_sigint_stops_a_service_process_cleanly(router: str, tokens: TokenWatch) -> None:
+    """python -m services.fk exits 0 on SIGINT and its liveliness token disappears."""
+    command = [sys.executable, "-m", "services.fk", "--connect", router, "--robot", "frame7"]
+    process = subprocess.Popen(command, cwd=REPO, env=python_env(), stderr=subprocess.DEVNULL)
+    try:
+        tokens.wait("mulebot/frame7/alive/fk")
+        os.kill(process.pid, signal.SIGINT)
+        assert process.wait(WAIT_S) == 0
+        tokens.wait_gone("mulebot/frame7/alive/fk")
+    finally:
+        stop_process(process)

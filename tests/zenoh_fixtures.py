@@ -1,0 +1,140 @@
+"""Helpers for integration tests: a router in the test process, client sessions, services in-process or as
+child processes, and readiness from liveliness tokens (never sleeps)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import zenoh
+
+from services.common import add_service_flags, router_config, zenoh_config
+
+REPO = Path(__file__).resolve().parent.parent
+READY_TIMEOUT_S = 30.0
+STOP_GRACE_S = 10.0
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that was free a moment ago (bound to port 0, then released)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+def free_endpoint() -> str:
+    """A ``tcp/127.0.0.1:<free port>`` endpoint."""
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+@contextmanager
+def router_session(endpoint: str) -> Iterator[zenoh.Session]:
+    """A Zenoh router session listening on ``endpoint``, multicast scouting off."""
+    with zenoh.open(router_config([endpoint])) as session:
+        yield session
+
+
+def service_args(endpoint: str | None, *extra: str) -> argparse.Namespace:
+    """Parsed service flags connecting to ``endpoint`` (none if None) plus ``extra``, as run() gets them."""
+    parser = argparse.ArgumentParser()
+    add_service_flags(parser)
+    return parser.parse_args([*(["--connect", endpoint] if endpoint else []), *extra])
+
+
+def client_session(endpoint: str, wait_s: float = 0.0) -> zenoh.Session:
+    """A client session connected to the router at ``endpoint``; use it with ``with``.
+
+    ``wait_s`` > 0 lets the open wait that long for a router that is still starting (Zenoh's connect timeout).
+    """
+    conf = zenoh_config(service_args(endpoint))
+    if wait_s > 0:
+        conf.insert_json5("connect/timeout_ms", str(int(wait_s * 1000)))
+    return zenoh.open(conf)
+
+
+class TokenWatch:
+    """Tracks which liveliness tokens under ``selector`` are alive, from a subscriber with history."""
+
+    def __init__(self, session: zenoh.Session, selector: str = "mulebot/**") -> None:
+        self._appeared: dict[str, int] = {}  # key -> how many times it appeared
+        self._alive: set[str] = set()
+        self._changed = threading.Condition()
+        self._subscriber = session.liveliness().declare_subscriber(selector, self._on_sample, history=True)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        with self._changed:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._appeared[key] = self._appeared.get(key, 0) + 1
+                self._alive.add(key)
+            else:
+                self._alive.discard(key)
+            self._changed.notify_all()
+
+    def wait(self, key: str, timeout_s: float = READY_TIMEOUT_S, *, appearances: int = 1) -> None:
+        """Block until ``key`` is alive and has appeared at least ``appearances`` times."""
+        with self._changed:
+            ready = self._changed.wait_for(
+                lambda: key in self._alive and self._appeared.get(key, 0) >= appearances, timeout_s
+            )
+            if not ready:
+                raise TimeoutError(f"liveliness token {key!r} not seen {appearances}x within {timeout_s} s")
+
+    def wait_gone(self, key: str, timeout_s: float = READY_TIMEOUT_S) -> None:
+        """Block until ``key`` has disappeared."""
+        with self._changed:
+            if not self._changed.wait_for(lambda: key not in self._alive, timeout_s):
+                raise TimeoutError(f"liveliness token {key!r} still alive after {timeout_s} s")
+
+    def close(self) -> None:
+        """Undeclare the subscriber."""
+        self._subscriber.undeclare()
+
+
+def python_env() -> dict[str, str]:
+    """The environment for child processes: this repo on PYTHONPATH."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def stop_process(process: subprocess.Popen[bytes], grace_s: float = STOP_GRACE_S) -> int:
+    """SIGTERM ``process`` (by its pid), SIGKILL it after ``grace_s``; return its exit code."""
+    if process.poll() is None:
+        os.kill(process.pid, signal.SIGTERM)
+        try:
+            return process.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            os.kill(process.pid, signal.SIGKILL)
+    return process.wait(grace_s)
+
+
+@contextmanager
+def service_process(
+    module: str, endpoint: str, watch: TokenWatch, service: str, extra: Sequence[str] = (), robot: str = "mule1"
+) -> Iterator[subprocess.Popen[bytes]]:
+    """``python -m module --connect endpoint``, yielded once its token ``mulebot/<robot>/alive/<service>`` is up."""
+    command = [sys.executable, "-m", module, "--connect", endpoint, "--robot", robot, *extra]
+    with tempfile.TemporaryFile() as log:
+        process = subprocess.Popen(command, cwd=REPO, env=python_env(), stderr=log)
+        try:
+            try:
+                watch.wait(f"mulebot/{robot}/alive/{service}")
+            except TimeoutError as exc:
+                log.seek(0)
+                raise TimeoutError(
+                    f"{exc}; exit code {process.poll()}; stderr:\n{log.read()[-4000:].decode()}"
+                ) from exc
+            yield process
+        finally:
+            stop_process(process)
