@@ -37,6 +37,6 @@ class RecorderStatus(StrictModel):
     messages: int = Field(ge=0, description="Messages written to the current file.")
     bytes: int = Field(ge=0, description="Bytes written to the current file.")
     rate_hz: float = Field(ge=0.0, description="Messages per second over the last second.")
-    dropped: int = Field(ge=0, description="Messages received but not written (queue full).")
+    dropped: int = Field(ge=0, description="Messages received but not written (their payload was not JSON).")
     gaps: int = Field(ge=0, description="Detected gaps in a channel's stamps (missed messages).")
     channels: int = Field(ge=0, description="Channels registered in the current file.")
