@@ -15,8 +15,9 @@ from types import ModuleType
 
 def import_pybullet() -> ModuleType:
     """The ``pybullet`` module, imported with its banner sent to stderr instead of stdout."""
-    if "pybullet" in sys.modules:
-        return sys.modules["pybullet"]
+    cached: ModuleType | None = sys.modules.get("pybullet")
+    if cached is not None:
+        return cached
     sys.stdout.flush()
     saved = os.dup(1)
     try:
@@ -26,4 +27,5 @@ def import_pybullet() -> ModuleType:
         ctypes.CDLL(None).fflush(None)  # the banner sits in C's stdio buffer until flushed
         os.dup2(saved, 1)
         os.close(saved)
-    return pybullet
+    module: ModuleType = pybullet
+    return module

@@ -1,0 +1,126 @@
+"""Sim benchmark: the sim service's free-running physics rate beside bare pybullet stepping the same scene.
+
+1. Anchor, bare pybullet: the scene a :class:`sim.world.SimWorld` builds (flat ground, the generated URDF,
+   the stand under position control, 1 kHz), advanced by ``pybullet.stepSimulation`` alone, in this process.
+2. The core, in this process, no Zenoh: ``SimWorld.step(4)`` then every readout and its four messages
+   (what the node does per publish at 250 Hz).
+3. The service: ``python -m sim --sim-mode lockstep`` as a child process on a router in this process, with
+   subscribers here on its four output keys; switched to ``free`` for ``--seconds``, its rate taken from
+   the step counts of two ``status`` replies.
+
+Runs are interleaved; each figure is the median over ``--runs``; the ratios are service / bare and
+core / bare (aim: service ≥ 0.7× bare).
+
+``python -m bench sim [--runs N] [--steps N] [--seconds S]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+
+import zenoh
+
+from bench.bench_ik_service import child
+from schemas.registry import CLOCK, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from schemas.sim import SimControlReply
+from services.common import add_service_flags, query_json, router_config, zenoh_config
+from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message
+from sim.world import SimWorld
+
+ROBOT = "bench"
+PUBLISH_EVERY = 4
+
+
+def bare_steps_per_s(steps: int) -> float:
+    """``stepSimulation`` alone on a SimWorld's scene."""
+    with SimWorld() as world:
+        p, client = world.pybullet, world.client
+        start = time.perf_counter()
+        for _ in range(steps):
+            p.stepSimulation(physicsClientId=client)
+        return steps / (time.perf_counter() - start)
+
+
+def core_steps_per_s(steps: int) -> float:
+    """``SimWorld.step(4)`` plus every readout and its message, as the node publishes at 250 Hz."""
+    with SimWorld() as world:
+        start = time.perf_counter()
+        for _ in range(steps // PUBLISH_EVERY):
+            world.step(PUBLISH_EVERY)
+            state = world.state()
+            joint_state_message(state.joints).model_dump_json()
+            base_state_message(state.base).model_dump_json()
+            contacts_message(state.contacts).model_dump_json()
+            clock_message(state.clock, 1.0).model_dump_json()
+        return PUBLISH_EVERY * (steps // PUBLISH_EVERY) / (time.perf_counter() - start)
+
+
+def service_steps_per_s(session: zenoh.Session, seconds: float) -> float:
+    """Free-running steps per second of the sim service over ``seconds`` of wall time."""
+    key = key_for(SIM_CONTROL, robot=ROBOT)
+    first = query_json(session, key, {"op": "set_mode", "mode": "free"}, reply_model=SimControlReply)
+    start = time.perf_counter()
+    time.sleep(seconds)  # the measurement window: the service runs flat out meanwhile
+    last = query_json(session, key, {"op": "set_mode", "mode": "lockstep"}, reply_model=SimControlReply)
+    return (last.step - first.step) / (time.perf_counter() - start)
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the three measurements interleaved and print the medians and ratios."""
+    parser = argparse.ArgumentParser(prog="python -m bench sim", description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="interleaved runs (default: 5)")
+    parser.add_argument("--steps", type=int, default=5000, help="steps per in-process run (default: 5000)")
+    parser.add_argument("--seconds", type=float, default=3.0, help="wall time per service run (default: 3)")
+    args = parser.parse_args(argv)
+    flags = argparse.ArgumentParser()
+    add_service_flags(flags)
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    with (
+        zenoh.open(router_config([endpoint])),
+        zenoh.open(zenoh_config(flags.parse_args(["--connect", endpoint]))) as session,
+    ):
+        # Ring-channel subscribers: every sample crosses the network to this process, none costs a Python call.
+        patterns = (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, CLOCK)
+        subscribers = [
+            session.declare_subscriber(key_for(p, robot=ROBOT), zenoh.handlers.RingChannel(1)) for p in patterns
+        ]
+        command = [sys.executable, "-m", "sim", "--connect", endpoint, "--robot", ROBOT]
+        command += ["--sim-mode", "lockstep", "--log-level", "error"]
+        bare, core, service = [], [], []
+        with child(session, command, f"mulebot/{ROBOT}/alive/sim"):
+            for _ in range(args.runs):
+                bare.append(bare_steps_per_s(args.steps))
+                core.append(core_steps_per_s(args.steps))
+                service.append(service_steps_per_s(session, args.seconds))
+        last_clock = subscribers[-1].try_recv()
+        for subscriber in subscribers:
+            subscriber.undeclare()  # type: ignore[no-untyped-call]
+    b, c, s = statistics.median(bare), statistics.median(core), statistics.median(service)
+    rows = [
+        ("bare pybullet stepSimulation (anchor)", f"{b:,.0f} steps/s"),
+        ("SimWorld core + readouts + messages, no Zenoh", f"{c:,.0f} steps/s  ({c / b:.2f}× bare)"),
+        ("sim service, free-running, over Zenoh", f"{s:,.0f} steps/s  ({s / b:.2f}× bare; aim ≥ 0.70×)"),
+        ("service real-time factor at 1 kHz", f"{s / 1000:.1f}×"),
+        ("per-run service / bare", ", ".join(f"{x / y:.2f}" for x, y in zip(service, bare, strict=True))),
+        ("last clock sample received here", "none" if last_clock is None else last_clock.payload.to_string()),
+    ]
+    width = max(len(name) for name, _ in rows)
+    print(f"\nSim stepping rate, medians of {args.runs} interleaved runs")
+    print("\n".join(f"  {name.ljust(width)}  {value}" for name, value in rows), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

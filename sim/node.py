@@ -1,0 +1,193 @@
+"""The sim node: :class:`sim.runner.SimRunner` on Zenoh.
+
+Subscribes ``mulebot/<robot>/cmd/joints/{legs,arms,grippers}`` (JointCommand); publishes
+``state/joints``, ``state/base``, ``state/contacts`` (BLOCK) and ``clock`` (DROP: the frame's rule for
+keys outside cmd/ and state/) every ``physics_hz / publish_hz`` steps; serves ``sim/control``
+(SimControlRequest → SimControlReply). The physics runs on one thread of its own; on SIGINT/SIGTERM the
+loop ends, the robot is left in the safe stand, then the world and the session close. An exception in
+the loop is logged, leaves the safe stand and stops the service with exit code 1.
+
+``--sim-mode`` picks realtime/free/lockstep: the shared ``--mode`` flag is Zenoh's (client/peer/router).
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+from collections.abc import Callable
+from typing import TypeVar, get_args
+
+from pydantic import ValidationError
+
+from mulebot.errors import ConfigError
+from robot.names import JOINT_GROUPS, JointGroup
+from schemas.commands import JointCommand
+from schemas.registry import CLOCK, CMD_JOINTS, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS
+from schemas.sim import SimControlRequest, SimMode
+from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from services.common.context import should_log
+from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message
+from sim.readouts import SimState
+from sim.runner import SimRunner
+from sim.terrain import Terrain, parse_terrain
+from sim.world import DEFAULT_PHYSICS_HZ, SimWorld
+
+T = TypeVar("T")
+NAME = "sim"
+DEFAULT_PUBLISH_HZ = 250
+JOIN_TIMEOUT_S = 10.0
+
+
+def publish_every(publish_hz: int, physics_hz: int = DEFAULT_PHYSICS_HZ) -> int:
+    """Physics steps per published state; ``publish_hz`` must divide ``physics_hz``."""
+    if not 1 <= publish_hz <= physics_hz or physics_hz % publish_hz:
+        raise ConfigError(
+            f"--publish-hz must divide the physics rate {physics_hz} Hz (e.g. 250, 500, 1000), got {publish_hz}",
+            publish_hz=publish_hz,
+            physics_hz=physics_hz,
+        )
+    return physics_hz // publish_hz
+
+
+class _Loop:
+    """The physics thread, kept by the context so that closing it joins the thread before the publishers go."""
+
+    def __init__(self, ctx: ServiceContext, runner: SimRunner) -> None:
+        self.ctx = ctx
+        self.runner = runner
+        self.thread = threading.Thread(target=self._run, name="sim-physics", daemon=True)
+
+    def _run(self) -> None:
+        try:
+            self.runner.run(self.ctx.stop)
+        except Exception:
+            self.ctx.log.exception("sim loop failed; the robot is left in the safe stand")
+            self.ctx.shutdown(1)
+
+    def undeclare(self) -> None:
+        """Stop and join the physics thread, then close the world (left open if the thread will not end)."""
+        self.ctx.stop.set()
+        self.thread.join(JOIN_TIMEOUT_S)
+        if self.thread.is_alive():
+            self.ctx.log.error("the physics thread did not stop; leaving the world open", timeout_s=JOIN_TIMEOUT_S)
+            return
+        self.runner.world.close()
+
+
+def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
+    """The service's setup for ``args``: the world, the runner, the subscribers, the queryable, the thread."""
+    terrain = args.terrain if isinstance(args.terrain, Terrain) else parse_terrain(args.terrain)
+    every = publish_every(args.publish_hz)
+
+    def setup(ctx: ServiceContext) -> None:
+        keys = {p: ctx.key(p) for p in (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, CLOCK)}
+
+        def on_watchdog(holding: bool, stamp_ns: int) -> None:
+            if holding:
+                ctx.log.warning("no joint command for 0.25 s of sim time: holding the safe stand", stamp_ns=stamp_ns)
+            else:
+                ctx.log.info("joint commands resumed", stamp_ns=stamp_ns)
+
+        def publish(state: SimState, real_time_factor: float) -> None:
+            ctx.publish(keys[STATE_JOINTS], joint_state_message(state.joints))
+            ctx.publish(keys[STATE_BASE], base_state_message(state.base))
+            ctx.publish(keys[STATE_CONTACTS], contacts_message(state.contacts))
+            ctx.publish(keys[CLOCK], clock_message(state.clock, real_time_factor))
+
+        world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=on_watchdog)
+        inbox = _CommandInbox(ctx)
+        runner = SimRunner(world, publish, inbox.pending, ctx.log, mode=args.sim_mode, publish_every=every)
+        declare_json_queryable(ctx, SIM_CONTROL, SimControlRequest, runner.control)
+        loop = _Loop(ctx, runner)
+        ctx.keep(loop)
+        loop.thread.start()
+        ctx.log.info("sim world ready", terrain=str(terrain), seed=args.seed, mode=args.sim_mode, publish_every=every)
+
+    return setup
+
+
+class _CommandInbox:
+    """The three ``cmd/joints/<group>`` subscribers, each on a FIFO channel that the physics thread drains.
+
+    Zenoh fills a channel on its receive thread, in arrival order, before it hands a later query to the
+    queryable's own thread; so when a control request is carried out, every command sent before it is
+    in a channel. (Callback subscribers run on a thread of their own and could lose that race.)
+    """
+
+    def __init__(self, ctx: ServiceContext) -> None:
+        self.ctx = ctx
+        self.subscribers = {g: ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS[g]))) for g in JOINT_GROUPS}
+
+    def pending(self) -> list[dict[str, float]]:
+        """The targets of every valid command received since the last call; bad ones are logged and dropped."""
+        targets = []
+        for group, subscriber in self.subscribers.items():
+            while (sample := subscriber.try_recv()) is not None:
+                command = self._parse(group, sample.payload.to_bytes())
+                if command is not None:
+                    targets.append(dict(command.position_rad))
+        return targets
+
+    def _parse(self, group: JointGroup, payload: bytes) -> JointCommand | None:
+        try:
+            command = JointCommand.model_validate_json(payload)
+        except ValidationError as exc:
+            errors = exc.errors(include_url=False, include_input=False, include_context=False)[:3]
+            self._warn(f"invalid:{group}", "invalid joint command", group=group, errors=errors)
+            return None
+        if command.group != group:
+            self._warn(f"wrong_group:{group}", "joint command of another group", key_group=group, group=command.group)
+            return None
+        return command
+
+    def _warn(self, counter: str, msg: str, **fields: object) -> None:
+        n = self.ctx.count(counter)
+        if should_log(n):
+            self.ctx.log.warning(msg, count=n, **fields)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The sim's flags: the shared service flags plus the world's and the loop's."""
+    add_service_flags(parser)
+    group = parser.add_argument_group("simulator")
+    group.add_argument("--gui", action="store_true", help="open the pybullet GUI (default: headless DIRECT)")
+    group.add_argument(
+        "--terrain", type=_checked(parse_terrain), default=Terrain("flat"),
+        help="flat | slope:DEG | steps:HEIGHT_M | rough:AMPLITUDE_M[:SEED] (default: flat)",
+    )  # fmt: skip
+    group.add_argument("--seed", type=int, default=0, help="world seed: a rough terrain's noise (default: 0)")
+    group.add_argument(
+        "--sim-mode", choices=get_args(SimMode), default="realtime",
+        help="realtime: paced to the wall clock; free: as fast as possible; lockstep: steps only on sim/control "
+        "step requests (default: realtime)",
+    )  # fmt: skip
+    group.add_argument(
+        "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,
+        help=f"state publish rate in sim time, dividing the {DEFAULT_PHYSICS_HZ} Hz physics (default: 250)",
+    )  # fmt: skip
+
+
+def _publish_hz(text: str) -> int:
+    try:
+        hz = int(text)
+    except ValueError:
+        raise ConfigError(f"--publish-hz must be an integer, got {text!r}") from None
+    publish_every(hz)
+    return hz
+
+
+def _checked(parse: Callable[[str], T]) -> Callable[[str], T]:
+    """An argparse ``type`` that turns the parser's ConfigError into argparse's usage error."""
+
+    def convert(text: str) -> T:
+        try:
+            return parse(text)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(exc.message) from None
+
+    return convert
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sim service until stopped; bad ``--terrain`` or ``--publish-hz`` raise ConfigError first."""
+    return run_service(NAME, args, build_setup(args), follow_clock=False)
