@@ -54,4 +54,7 @@ class SimControlReply(StrictModel):
     paused: bool = Field(description="True while physics is paused.")
     step: int = Field(ge=0, description="Physics steps since the last reset.")
     stamp_ns: StampNs = Field(description="Sim time now, ns since the last reset.")
+    holding_stand: bool = Field(
+        default=False, description="True while the command watchdog holds the safe stand (no command for 0.25 s)."
+    )
     message: str = Field(default="", description="What was done, or why not.")

@@ -195,6 +195,7 @@ class SimRunner:
             paused=self.paused,
             step=self.world.step_count,
             stamp_ns=self.world.time_ns,
+            holding_stand=self.world.holding_stand,
             message=message,
         )
 

@@ -18,7 +18,8 @@ friction anchors) and every terrain body (:data:`sim.terrain_bodies.GROUND_LATER
 multiplies the two: μ = 1.0 foot on ground. Other links keep pybullet's 0.5.
 
 Watchdog: once commanded, if no :meth:`SimWorld.set_joint_targets` call comes for 0.25 s of sim time,
-the legs go to the stand and the arms to the stow pose (grippers keep their target); ``on_watchdog`` is
+the legs go to the stand and the arms to the stow pose (grippers keep their target), blended from the last
+targets over :data:`HOLD_RAMP_NS` with a smoothstep (a jump would make the robot hop); ``on_watchdog`` is
 called with ``(True, stamp_ns)`` then and ``(False, stamp_ns)`` when commands resume (default: a line
 on the ``sim.world`` logger).
 """
@@ -49,6 +50,10 @@ DEFAULT_PHYSICS_HZ: Final = 1000
 POSITION_GAIN: Final = 0.5
 VELOCITY_GAIN: Final = 1.0
 NS_PER_S: Final = 1_000_000_000
+HOLD_RAMP_NS: Final = 500_000_000
+"""How long the watchdog takes to blend the last targets into the safe stand, ns of sim time."""
+HOLD_RAMP_EVERY_STEPS: Final = 10
+"""The blend's targets are refreshed every this many physics steps (100 Hz at 1 kHz)."""
 RAY_TOP_M: Final = 100.0
 STATIC_COLLISION_GROUP: Final = 2
 """Bullet's StaticFilter: pybullet puts every mass-0 body (all terrain) in it, and the robot's links not."""
@@ -130,6 +135,7 @@ class SimWorld:
         self._steps = 0
         self._previous_velocity = (0.0, 0.0, 0.0)
         self._watchdog.reset()
+        self._ramp: tuple[int, dict[str, float], dict[str, float]] | None = None  # (start ns, from, to)
 
     def close(self) -> None:
         """Disconnect from pybullet; the world cannot be used afterwards."""
@@ -168,6 +174,7 @@ class SimWorld:
                     upper_rad=high,
                     excess_rad=max(low - value, value - high),
                 )
+        self._ramp = None
         self._targets.update({name: float(value) for name, value in targets_rad.items()})
         self._send_targets()
         if self._watchdog.command(self.time_ns):
@@ -182,6 +189,8 @@ class SimWorld:
             if self._watchdog.check(self._steps * self.dt_ns):
                 self.hold_safe_stand()
                 self.on_watchdog(True, self.time_ns)
+            elif self._ramp is not None and self._steps % HOLD_RAMP_EVERY_STEPS == 0:
+                self._advance_ramp()
             if i == n - 1:  # the IMU's finite difference needs the velocity one step before the readout
                 self._previous_velocity = p.getBaseVelocity(body, physicsClientId=client)[0]
             p.stepSimulation(physicsClientId=client)
@@ -197,10 +206,22 @@ class SimWorld:
     def hold_safe_stand(self) -> None:
         """Target the stand (legs) and the stow pose (arms), keeping the grippers' targets, as the watchdog does.
 
-        It does not feed the watchdog; the next :meth:`set_joint_targets` applies on top of it.
+        The targets blend from where they are over :data:`HOLD_RAMP_NS`. It does not feed the watchdog; the
+        next :meth:`set_joint_targets` ends the blend and applies on top of it.
         """
-        self._targets.update(safe_stand_targets(self.spec))
+        goal = safe_stand_targets(self.spec)
+        self._ramp = (self.time_ns, {name: self._targets[name] for name in goal}, goal)
+        self._advance_ramp()
+
+    def _advance_ramp(self) -> None:
+        assert self._ramp is not None
+        start_ns, source, goal = self._ramp
+        s = min(1.0, (self.time_ns - start_ns) / HOLD_RAMP_NS)
+        w = s * s * (3.0 - 2.0 * s)
+        self._targets.update({name: source[name] + w * (goal[name] - source[name]) for name in goal})
         self._send_targets()
+        if s >= 1.0:
+            self._ramp = None
 
     def _send_targets(self) -> None:
         names = list(self._targets)

@@ -17,7 +17,7 @@ from sim.contacts import FootReadout, foot_contacts
 from sim.pose import STOWED_ARM_RAD, initial_targets, safe_stand_targets, stand_leg_targets
 from sim.rate import RateLimiter, RealTimeFactor
 from sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
-from sim.world import GRAVITY_M_S2, SimWorld
+from sim.world import GRAVITY_M_S2, HOLD_RAMP_NS, SimWorld
 
 pytestmark = pytest.mark.sim
 
@@ -119,7 +119,7 @@ def test_bad_targets_raise_typed_errors_and_change_nothing(world: SimWorld) -> N
 
 
 def test_watchdog_holds_the_stand_after_0_25_s_without_commands(world: SimWorld) -> None:
-    """After 0.25 s of sim time without commands the legs go to the stand and arms stow; commands resume it."""
+    """After 0.25 s without commands the legs blend to the stand and arms stow over 0.5 s; commands resume it."""
     events: list[tuple[bool, int]] = []
     world.on_watchdog = lambda holding, stamp_ns: events.append((holding, stamp_ns))
     crouch = stand_leg_targets(foot_z_in_base_m=-0.14)
@@ -131,9 +131,11 @@ def test_watchdog_holds_the_stand_after_0_25_s_without_commands(world: SimWorld)
     world.step(1)
     assert world.holding_stand
     assert events == [(True, 250_000_000)]
+    assert world.targets[LEG_JOINTS[0]] == crouch[LEG_JOINTS[0]]  # blending starts from the last targets
+    world.step(HOLD_RAMP_NS // world.dt_ns)
     assert {n: world.targets[n] for n in safe_stand_targets()} == safe_stand_targets()
     assert world.targets[gripper_joint("left")] == 0.02  # the grip is kept
-    world.step(500)
+    world.step(300)
     assert events == [(True, 250_000_000)]  # logged once
     joints = world.joint_state()
     for name, target in safe_stand_targets().items():
