@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property, lru_cache
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -90,9 +90,11 @@ _STATUS_CODES = {
 }
 
 
-@dataclass(frozen=True)
-class LimbSolution:
-    """One IK answer: joint angles (rad) in chain order, the branch, and the distal pitch (rad)."""
+class LimbSolution(NamedTuple):
+    """One IK answer: joint angles (rad) in chain order, the branch, and the distal pitch (rad).
+
+    A named tuple rather than a dataclass: it is built once per IK call, and this keeps a call fast.
+    """
 
     limb: str
     joint_names: tuple[str, ...]
@@ -353,9 +355,13 @@ def _solve(
             reach_max_m=r_max,
         )
     positive, negative = solve_two_link(u, v, chain.l1, chain.l2)
-    candidates: dict[str, tuple[float, ...]] = {}
-    for name, (q1, q2) in zip(chain.branches, (positive, negative), strict=True):
-        candidates[name] = (q1, q2) if pitch is None else (q1, q2, wrap_angle_rad(pitch - q1 - q2))
+    if pitch is None:
+        candidates: dict[str, tuple[float, ...]] = {chain.branches[0]: positive, chain.branches[1]: negative}
+    else:
+        candidates = {
+            name: (q1, q2, wrap_angle_rad(pitch - q1 - q2))
+            for name, (q1, q2) in zip(chain.branches, (positive, negative), strict=True)
+        }
     order = _branch_order(chain, candidates, branch, current_rad)
     for name in order:
         angles = candidates[name]
@@ -378,7 +384,10 @@ def _solve(
 
 
 def _within_limits(chain: _Chain, angles: tuple[float, ...]) -> bool:
-    return all(lo - LIMIT_EPS_RAD <= a <= hi + LIMIT_EPS_RAD for a, (lo, hi) in zip(angles, chain.bounds, strict=True))
+    for angle, (lower, upper) in zip(angles, chain.bounds, strict=True):
+        if not lower - LIMIT_EPS_RAD <= angle <= upper + LIMIT_EPS_RAD:
+            return False
+    return True
 
 
 def _limit_excess(chain: _Chain, angles: tuple[float, ...]) -> tuple[float, str, float, JointLimit]:

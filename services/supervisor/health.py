@@ -22,6 +22,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_service_flags(parser, robot_default=None)
     parser.add_argument("--timeout", type=float, default=TIMEOUT_S, metavar="S", help="query timeout (default: 3)")
     parser.add_argument("--json", action="store_true", help="print one JSON object per live service")
+    parser.add_argument(
+        "--service",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="exit 1 unless this service is live (repeatable); for health checks",
+    )
 
 
 def live_tokens(session: zenoh.Session, timeout_s: float, robot: str | None = None) -> list[str]:
@@ -52,7 +59,7 @@ def _row(key: str, health: ServiceHealth | None, now_ns: int) -> dict[str, objec
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the live services; exit 0 if there is any, 1 if none is reachable."""
+    """Print the live services; exit 0 if there is any (and every ``--service`` is among them), else 1."""
     with open_session(args) as session:
         keys = live_tokens(session, args.timeout, args.robot)
         rows = [_row(key, service_health(session, key, args.timeout), time.time_ns()) for key in keys]
@@ -60,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         where = args.connect or "the configured router"
         print(f"mulebot health: no live services reachable via {where}", flush=True)
         return 1
+    missing = sorted(set(args.service) - {str(row["service"]) for row in rows})
     if args.json:
         for row in rows:
             print(json.dumps(row))
@@ -69,4 +77,7 @@ def run(args: argparse.Namespace) -> int:
         widths = [max(len(r[i]) for r in table) for i in range(len(columns))]
         for r in table:
             print("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip())
+    if missing:
+        print(f"mulebot health: not live: {', '.join(missing)}", flush=True)
+        return 1
     return 0
