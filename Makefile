@@ -22,7 +22,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 
 typecheck: $(STAMP)
-	$(BIN)/mypy robot schemas
+	$(BIN)/mypy robot schemas sim services bench mulebot
 
 unit: $(STAMP)
 	$(BIN)/pytest -q

@@ -52,7 +52,7 @@ def _leg_row(pb: PybulletKinematics, leg: LegName, case: str, angles: tuple[floa
     ours = foot_in_base_m(leg, *angles)
     theirs = pb.frame_pose(foot_frame(leg))[0]
     solution = leg_ik(leg, ours, current_rad=dict(zip(names, angles, strict=True)))
-    back = foot_in_base_m(leg, *solution.angles_rad)
+    back = foot_in_base_m(leg, solution.angles_rad[0], solution.angles_rad[1])
     return Row(
         leg,
         case,
