@@ -45,6 +45,8 @@ class LegSpec:
     shank_mass_kg: float = 0.05
     foot_radius_m: float = 0.012
     foot_mass_kg: float = 0.01
+    foot_contact_stiffness_n_m: float = 1.0e4
+    foot_contact_damping_n_s_m: float = 50.0
     hip_x_m: float = 4.0 * INCH_M
     hip_lateral_offset_m: float = 0.0149
     hip_z_m: float = 0.0

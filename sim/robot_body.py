@@ -59,7 +59,15 @@ def load_robot(p: ModuleType, client: int, spec: RobotSpec, position_m: Vec3, or
         raise ConfigError("base_link's centre of mass must sit at its origin, unrotated", com=list(inertial_position))
     foot_links = {links[foot_frame(leg)]: leg for leg in LEGS}
     for link in foot_links:
-        p.changeDynamics(body, link, lateralFriction=FOOT_LATERAL_FRICTION, frictionAnchor=1, physicsClientId=client)
+        p.changeDynamics(
+            body,
+            link,
+            lateralFriction=FOOT_LATERAL_FRICTION,
+            frictionAnchor=1,
+            contactStiffness=spec.leg.foot_contact_stiffness_n_m,
+            contactDamping=spec.leg.foot_contact_damping_n_s_m,
+            physicsClientId=client,
+        )
     return RobotBody(
         body_id=body,
         joint_index={name: joints[name][0] for name in ALL_JOINTS},
