@@ -17,7 +17,6 @@ import argparse
 import json
 import math
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -35,7 +34,7 @@ from robot.names import LegName, foot_frame
 from robot.spec import DEFAULT_SPEC
 from schemas.kinematics import IkLegBatchReply
 from schemas.registry import IK_LEG, IK_LEG_BATCH
-from services.common import add_service_flags, open_session, router_config, zenoh_config
+from services.common import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
 from services.common.context import JSON
 
 ECHO_KEY = "bench/echo"
@@ -205,13 +204,6 @@ def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
     print(f"\n{title}\n" + "\n".join(f"  {name.ljust(width)}  {value}" for name, value in rows), flush=True)
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the three parts and print their tables."""
     parser = argparse.ArgumentParser(prog="python -m bench ik_service", description=__doc__.splitlines()[0])
@@ -225,7 +217,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.serve_echo:
         return serve_echo(args)
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = free_loopback_endpoint()
     with (
         zenoh.open(router_config([endpoint])),
         zenoh.open(zenoh_config(parser.parse_args(["--connect", endpoint]))) as s,

@@ -17,7 +17,6 @@ FrameStates of every frame, leg JointCommand), built with the schemas.
 from __future__ import annotations
 
 import argparse
-import socket
 import statistics
 import subprocess
 import sys
@@ -35,7 +34,7 @@ from schemas.base import KINEMATIC_FRAMES, Pose
 from schemas.commands import JointCommand
 from schemas.recorder import RecorderControlRequest, RecorderStatus
 from schemas.state import BaseState, FootContact, FootContacts, FrameStates, JointState, SimClock
-from services.common import add_service_flags, query_json, router_config, zenoh_config
+from services.common import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
 from services.recorder.channels import MESSAGE_ENCODING, schema_for_key
 from services.recorder.provenance import provenance
 from services.recorder.reader import iter_messages
@@ -201,7 +200,7 @@ def sustained_run(recorder: Recorder, publishers: dict[str, zenoh.Publisher], pa
 
 def bench_zenoh(rates: list[float], seconds: float) -> None:
     print(f"2. sustained through Zenoh (recorder subprocess, BLOCK publishers), normal stack load {NORMAL_RATE_HZ:.0f}")
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     with (
         tempfile.TemporaryDirectory() as tmp,
         zenoh.open(router_config([endpoint])),
@@ -224,13 +223,6 @@ def bench_zenoh(rates: list[float], seconds: float) -> None:
                 )
         finally:
             recorder.close()
-
-
-def free_endpoint() -> str:
-    """A ``tcp/127.0.0.1:<port>`` endpoint whose port was free a moment ago."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{sock.getsockname()[1]}"
 
 
 def client_config(endpoint: str) -> zenoh.Config:

@@ -17,7 +17,6 @@ core / bare (aim: service ≥ 0.7× bare).
 from __future__ import annotations
 
 import argparse
-import socket
 import statistics
 import sys
 import time
@@ -28,7 +27,7 @@ import zenoh
 from bench.bench_ik_service import child
 from schemas.registry import CLOCK, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from schemas.sim import SimControlReply
-from services.common import add_service_flags, query_json, router_config, zenoh_config
+from services.common import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
 from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message
 from sim.world import SimWorld
 
@@ -70,13 +69,6 @@ def service_steps_per_s(session: zenoh.Session, seconds: float) -> float:
     return (last.step - first.step) / (time.perf_counter() - start)
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the three measurements interleaved and print the medians and ratios."""
     parser = argparse.ArgumentParser(prog="python -m bench sim", description=__doc__.splitlines()[0])
@@ -86,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     flags = argparse.ArgumentParser()
     add_service_flags(flags)
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = free_loopback_endpoint()
     with (
         zenoh.open(router_config([endpoint])),
         zenoh.open(zenoh_config(flags.parse_args(["--connect", endpoint]))) as session,

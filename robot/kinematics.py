@@ -320,13 +320,7 @@ def _solve(
             **chain.where,
             target=[repr(c) for c in target],
         )
-    if branch is not None and branch not in chain.branches:
-        raise KinematicsError(
-            f"{limb.name}: no branch {branch!r}; use one of {list(chain.branches)}",
-            **chain.where,
-            branch=branch,
-            valid=list(chain.branches),
-        )
+    _check_branch(chain, branch)
     oy = limb.origin_in_base_m[1]
     if abs(y - oy) > PLANE_TOLERANCE_M:
         raise OutOfPlaneError(
@@ -381,6 +375,16 @@ def _solve(
         upper_rad=limit.upper,
         excess_rad=amount,
     )
+
+
+def _check_branch(chain: _Chain, branch: str | None) -> None:
+    if branch is not None and branch not in chain.branches:
+        raise KinematicsError(
+            f"{chain.limb.name}: no branch {branch!r}; use one of {list(chain.branches)}",
+            **chain.where,
+            branch=branch,
+            valid=list(chain.branches),
+        )
 
 
 def _within_limits(chain: _Chain, angles: tuple[float, ...]) -> bool:
@@ -456,12 +460,7 @@ def _solve_batch(chain: _Chain, targets: FloatArray, pitches: FloatArray | None,
         raise KinematicsError(
             f"{limb.name}: targets must have shape (N, 3), got {targets.shape}", shape=list(targets.shape)
         )
-    if branch is not None and branch not in chain.branches:
-        raise KinematicsError(
-            f"{limb.name}: no branch {branch!r}; use one of {list(chain.branches)}",
-            branch=branch,
-            valid=list(chain.branches),
-        )
+    _check_branch(chain, branch)
     n = targets.shape[0]
     finite = np.asarray(np.isfinite(targets).all(axis=1))
     if pitches is not None:

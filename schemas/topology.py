@@ -11,6 +11,7 @@ from typing import Final, Literal
 
 from mulebot.errors import ConfigError
 from robot.names import JointGroup
+from schemas.arms import ArmGoal, ArmStatus
 from schemas.base import StrictModel
 from schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, JointCommand, VelocityCommand
 from schemas.error_reply import ErrorReply
@@ -76,6 +77,8 @@ CMD_JOINTS: Final[dict[JointGroup, str]] = {
     "grippers": "mulebot/<robot>/cmd/joints/grippers",
 }
 CMD_FEET: Final = "mulebot/<robot>/cmd/feet"
+CMD_ARM_GOAL: Final = "mulebot/<robot>/cmd/arms/goal"
+STATE_ARM_STATUS: Final = "mulebot/<robot>/state/arms/status"
 CMD_VELOCITY: Final = "mulebot/<robot>/cmd/velocity"
 CMD_BODY: Final = "mulebot/<robot>/cmd/body"
 CMD_GAIT: Final = "mulebot/<robot>/cmd/gait"
@@ -114,6 +117,10 @@ SPECS: Final[tuple[KeySpec, ...]] = (
             "Gripper finger targets (group 'grippers')."),
     KeySpec(CMD_FEET, FootTargets, "pub", ("gait",), ("ik", "recorder"),
             "Foot-centre targets in the base frame, for IK."),
+    KeySpec(CMD_ARM_GOAL, ArmGoal, "pub", _OPERATORS, ("arms", "recorder"),
+            "Cartesian tool goals for one or both arms (and gripper targets), planned by the arms service."),
+    KeySpec(STATE_ARM_STATUS, ArmStatus, "pub", ("arms",), ("mission", "client", "recorder"),
+            "Progress, completion or failure of the current arm goal."),
     KeySpec(CMD_VELOCITY, VelocityCommand, "pub", _OPERATORS, ("gait", "recorder"),
             "Desired forward speed and yaw rate."),
     KeySpec(CMD_BODY, BodyPoseCommand, "pub", _OPERATORS, ("gait", "recorder"),

@@ -52,6 +52,7 @@ from schemas import (
     parse_request,
 )
 from schemas import foxglove as fg
+from schemas.arms import ArmGoal, ArmStatus, ToolTarget
 from schemas.export import schema_for
 from schemas.registry import all_models
 from schemas.state import rpy_from_xyzw, xyzw_from_rpy
@@ -133,6 +134,8 @@ SAMPLES: list[StrictModel] = [
     VelocityCommand(stamp_ns=0, vx_m_s=0.3, yaw_rate_rad_s=-0.1),
     BodyPoseCommand(stamp_ns=0, height_m=0.18, pitch_rad=0.05),
     GaitCommand(stamp_ns=0, gait="trot"),
+    ArmGoal(stamp_ns=0, goal_id="g1", tools={"left": ToolTarget(tool_in_base_m=(0.3, 0.125, -0.1))}, payload_kg=0.5),
+    ArmStatus(stamp_ns=1, goal_id="g1", state="moving", progress=0.5, duration_s=2.0),
     SimControlRequest(op="reset", seed=3, base_position_m=(0.0, 0.0, 0.3), base_yaw_rad=0.5),
     SimControlReply(ok=True, mode="lockstep", paused=False, step=10, stamp_ns=10_000_000, message="reset"),
     RecorderControlRequest(op="start", path="recordings/a.mcap"),

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -17,24 +16,16 @@ from pathlib import Path
 
 import zenoh
 
-from services.common import add_service_flags, router_config, zenoh_config
+from services.common import add_service_flags, free_loopback_endpoint, router_config, zenoh_config
 
 REPO = Path(__file__).resolve().parent.parent
 READY_TIMEOUT_S = 30.0
 STOP_GRACE_S = 10.0
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago (bound to port 0, then released)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        port: int = sock.getsockname()[1]
-        return port
-
-
 def free_endpoint() -> str:
     """A ``tcp/127.0.0.1:<free port>`` endpoint."""
-    return f"tcp/127.0.0.1:{free_port()}"
+    return free_loopback_endpoint()
 
 
 @contextmanager

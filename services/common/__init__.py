@@ -54,10 +54,18 @@ MulebotError's code and details, or ``internal``). ``query_json(session, key, pa
 *, reply_model=None)`` returns the reply model (default from the registry) or raises ServiceError whose
 ``details["reply"]`` is the error reply as a dict (``details["reply"]["error"] == "unreachable"``).
 
-Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, config_file=None)``.
+Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, config_file=None)``,
+``free_loopback_endpoint()`` (a ``tcp/127.0.0.1:<free port>`` endpoint, for tests, benches and ``mulebot walk``).
 """
 
-from services.common.config import DEFAULT_ROUTER, add_service_flags, open_session, router_config, zenoh_config
+from services.common.config import (
+    DEFAULT_ROUTER,
+    add_service_flags,
+    free_loopback_endpoint,
+    open_session,
+    router_config,
+    zenoh_config,
+)
 from services.common.context import JSON, ServiceContext
 from services.common.log import ServiceLogger
 from services.common.query import declare_json_queryable, query_json
@@ -70,6 +78,7 @@ __all__ = [
     "ServiceLogger",
     "add_service_flags",
     "declare_json_queryable",
+    "free_loopback_endpoint",
     "open_session",
     "query_json",
     "router_config",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import socket
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -113,3 +114,11 @@ def open_session(args: argparse.Namespace) -> zenoh.Session:
     except Exception as exc:  # zenoh raises a bare ZError when no endpoint answers
         endpoints = _get(conf, "connect/endpoints") or _get(conf, "listen/endpoints")
         raise ConfigError(f"cannot open a zenoh session ({endpoints}): {exc}", endpoints=endpoints) from exc
+
+
+def free_loopback_endpoint() -> str:
+    """A ``tcp/127.0.0.1:<port>`` endpoint whose port was free a moment ago (bound to port 0, then released)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+    return f"tcp/127.0.0.1:{port}"

@@ -25,6 +25,7 @@ CATALOG: dict[str, ServiceEntry] = {
         ServiceEntry("ik", "services.ik"),
         ServiceEntry("fk", "services.fk"),
         ServiceEntry("gait", "services.gait"),
+        ServiceEntry("arms", "services.arms"),
         ServiceEntry("viz", "services.viz"),
     )
 }

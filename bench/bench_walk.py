@@ -1,0 +1,178 @@
+"""Walk acceptance: every gait target of the brief, measured in the sim, as a table (and JSON with ``--out``).
+
+Each scenario runs the planner → IK stream → :class:`sim.world.SimWorld` chain in this process (the same
+cores the services run, at the same 200 Hz control rate; 60 s of sim time take ~12 s here), feeds the
+messages into :mod:`services.analysis.summary`, and checks the targets:
+
+* trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;
+* walk (the crawl), flat: never fewer than three feet down, margin ≥ 10 mm, ≥ 0.0508 m/s;
+* pace, bound, canter, gallop: 30 s forward without a fall, measured offsets within 0.1 cycle;
+* turning: trot at a yaw rate ≥ 0.5 rad/s;
+* trot up a 10° slope (to its top), up 2 cm steps (past the last riser), across ±1 cm rough ground (3 m),
+  without a fall.
+
+The feet are the spec's compliant pads (``LegSpec.foot_contact_stiffness_n_m``, ``..._damping_n_s_m``);
+docs/walking.md says why. ``--stack`` runs each scenario through ``mulebot walk`` (Zenoh, real time) instead.
+
+``python -m bench walk [--only NAME,...] [--stack] [--out FILE.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from schemas.commands import GaitName
+from services.analysis.summary import WalkAnalyzer
+from services.gait.com import stand_com_x_m
+from services.gait.planner import Command, PlannerConfig
+from services.gait.simloop import run_chain
+from sim.world import SimWorld
+
+Check = Callable[[dict[str, Any]], list[str]]
+TEN_DEG = math.radians(10.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One acceptance run: gait, speed (m/s), yaw rate (rad/s), sim seconds, terrain, and its checks."""
+
+    name: str
+    gait: GaitName
+    speed_m_s: float
+    yaw_rate_rad_s: float
+    duration_s: float
+    terrain: str
+    check: Check
+
+
+def _no_fall(s: dict[str, Any]) -> list[str]:
+    return [f"fell at {s['fall_time_s']:.1f} s"] if s["fell"] else []
+
+
+def _trot_flat(s: dict[str, Any]) -> list[str]:
+    fails = _no_fall(s)
+    if s["mean_speed_m_s"] < 0.254:
+        fails.append(f"speed {s['mean_speed_m_s']:.3f} < 0.254 m/s")
+    if s["lateral_drift_fraction"] is None or s["lateral_drift_fraction"] >= 0.05:
+        fails.append(f"drift fraction {s['lateral_drift_fraction']} >= 5%")
+    if max(s["max_roll_rad"], s["max_pitch_rad"]) >= TEN_DEG:
+        fails.append(f"roll/pitch {math.degrees(max(s['max_roll_rad'], s['max_pitch_rad'])):.1f} >= 10 deg")
+    return fails
+
+
+def _crawl(s: dict[str, Any]) -> list[str]:
+    fails = _no_fall(s)
+    if s["min_feet_down"] is None or s["min_feet_down"] < 3:
+        fails.append(f"min feet down {s['min_feet_down']} < 3")
+    if s["min_stability_margin_m"] is None or s["min_stability_margin_m"] < 0.010:
+        fails.append(f"margin {s['min_stability_margin_m']} < 0.010 m")
+    if s["mean_speed_m_s"] < 0.0508:
+        fails.append(f"speed {s['mean_speed_m_s']:.4f} < 0.0508 m/s")
+    return fails
+
+
+def _offsets(s: dict[str, Any]) -> list[str]:
+    fails = _no_fall(s) + ([] if s["distance_m"] > 0.0 else [f"distance {s['distance_m']:.3f} m is not forward"])
+    errors = s["offset_errors_cycles"]
+    worst = max(errors.values()) if errors else None
+    if worst is None or worst > 0.1:
+        fails.append(f"worst offset error {worst} > 0.1 cycle")
+    return fails
+
+
+def _turn(s: dict[str, Any]) -> list[str]:
+    rate = s["mean_yaw_rate_rad_s"]
+    return _no_fall(s) + ([] if rate >= 0.5 else [f"yaw rate {rate:.3f} < 0.5 rad/s"])
+
+
+def _past(distance_m: float) -> Check:
+    """No fall and at least ``distance_m`` forward: past the terrain feature (sim.terrain: it starts at 0.4 m)."""
+
+    def check(s: dict[str, Any]) -> list[str]:
+        short = [] if s["distance_m"] >= distance_m else [f"distance {s['distance_m']:.2f} < {distance_m} m"]
+        return _no_fall(s) + short
+
+    return check
+
+
+SCENARIOS = (
+    Scenario("trot_flat", "trot", 0.3, 0.0, 60.0, "flat", _trot_flat),
+    Scenario("crawl_flat", "walk", 0.06, 0.0, 60.0, "flat", _crawl),
+    Scenario("pace", "pace", 0.3, 0.0, 30.0, "flat", _offsets),
+    Scenario("bound", "bound", 0.3, 0.0, 30.0, "flat", _offsets),
+    Scenario("canter", "canter", 0.3, 0.0, 30.0, "flat", _offsets),
+    Scenario("gallop", "gallop", 0.3, 0.0, 30.0, "flat", _offsets),
+    Scenario("trot_turn", "trot", 0.2, 1.2, 20.0, "flat", _turn),
+    # the ramp's top is at x = 4.34 m and its landing ends at 5.34 m (a drop): stop before the edge
+    Scenario("trot_slope10", "trot", 0.3, 0.0, 16.0, "slope:10", _past(4.0)),
+    # five 2 cm risers from x = 0.4 m to 1.2 m, the last tread to 1.4 m, the landing to 2.4 m
+    Scenario("trot_steps2cm", "trot", 0.3, 0.0, 8.0, "steps:0.02", _past(1.5)),
+    Scenario("trot_rough1cm", "trot", 0.3, 0.0, 15.0, "rough:0.01", _past(3.0)),
+)
+
+
+def run_in_process(sc: Scenario, seed: int) -> dict[str, Any]:
+    """The scenario on the chain in this process; the summary as a dict."""
+    with SimWorld(sc.terrain, seed=seed) as world:
+        command = Command(gait=sc.gait, vx_m_s=sc.speed_m_s, yaw_rate_rad_s=sc.yaw_rate_rad_s)
+        config = PlannerConfig(com_x_m=stand_com_x_m())
+        chain = run_chain(world, lambda _t: command, sc.duration_s + 1.0, config)
+        return WalkAnalyzer(start_s=1.0).feed_all(chain).summary().to_dict()
+
+
+def run_on_stack(sc: Scenario, seed: int) -> dict[str, Any]:
+    """The scenario through ``mulebot walk --json`` (Zenoh, real time)."""
+    command = [
+        sys.executable, "-m", "mulebot.cli", "walk", "--json", "--gait", sc.gait, "--speed", str(sc.speed_m_s),
+        "--yaw-rate", str(sc.yaw_rate_rad_s), "--duration", str(sc.duration_s + 1.0), "--terrain", sc.terrain,
+        "--seed", str(seed),
+    ]  # fmt: skip
+    done = subprocess.run(command, capture_output=True, check=True, timeout=20 * sc.duration_s + 120)
+    result: dict[str, Any] = json.loads(done.stdout)
+    return result
+
+
+def _row(sc: Scenario, s: dict[str, Any], fails: list[str], wall_s: float) -> str:
+    worst = max(s["offset_errors_cycles"].values()) if s["offset_errors_cycles"] else float("nan")
+    margin = s["min_stability_margin_m"]
+    return (
+        f"{sc.name:14s} {'PASS' if not fails else 'FAIL'} v={s['mean_speed_m_s']:+.3f} m/s "
+        f"d={s['distance_m']:+.2f} m drift={s['lateral_drift_m']:+.3f} m wz={s['mean_yaw_rate_rad_s']:+.2f} "
+        f"roll={math.degrees(s['max_roll_rad']):4.1f} pitch={math.degrees(s['max_pitch_rad']):4.1f} deg "
+        f"fell={s['fell']!s:5} feet>={s['min_feet_down']} margin={'-' if margin is None else f'{1000 * margin:.1f}'}"
+        f" mm offerr={worst:.3f} [{wall_s:.0f} s] {'; '.join(fails)}"
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the scenarios; exit code 0 whether or not they pass (this is a measurement)."""
+    parser = argparse.ArgumentParser(prog="python -m bench walk", description=__doc__.split("\n")[0])
+    parser.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
+    parser.add_argument("--stack", action="store_true", help="run through mulebot walk over Zenoh, in real time")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="write every summary to this JSON file")
+    args = parser.parse_args(argv)
+    chosen = [s for s in SCENARIOS if not args.only or s.name in args.only.split(",")]
+    results = {}
+    for sc in chosen:
+        started = time.monotonic()
+        summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed)
+        fails = sc.check(summary)
+        print(_row(sc, summary, fails, time.monotonic() - started), flush=True)
+        results[sc.name] = {"pass": not fails, "failures": fails, "summary": summary}
+    if args.out:
+        with open(args.out, "w") as f:
+            json.dump({"stack": args.stack, "results": results}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

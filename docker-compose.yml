@@ -1,0 +1,112 @@
+# The robot host: a zenohd router and one process per mulebot service. See docs/deploy.md.
+#
+#   docker compose up -d                        # router, sim, fk, ik, gait, arms
+#   docker compose --profile record up -d       # ... and the MCAP recorder (volume `recordings`)
+#   docker compose --profile replay run --rm replay python -m services.replay recordings/<file>.mcap
+#   docker compose -f docker-compose.yml -f deploy/compose.secured.yml up -d   # TLS, passwords, ACL
+#
+# Every service is a Zenoh client of `router` (deploy/zenoh/service.json5, via ZENOH_CONFIG in the image):
+# multicast scouting does not cross Docker's bridge network. MULEBOT_ROBOT (default mule1) is the robot
+# id of every key; MULEBOT_BIND (default 127.0.0.1) is the host address the router's ports are published
+# on: set it to 0.0.0.0 for an operator host to reach this one (docs/deploy.md, two hosts).
+name: mulebot
+
+x-mulebot: &mulebot
+  image: mulebot:0.1.0
+  build: .
+  init: true
+  restart: unless-stopped
+  stop_grace_period: 10s
+  depends_on:
+    router:
+      condition: service_healthy
+
+services:
+  router:
+    image: eclipse/zenoh:1.10.2
+    restart: unless-stopped
+    command: ["--config", "/etc/mulebot/zenoh/router.json5", "--rest-http-port", "8000"]
+    volumes:
+      - ./deploy/zenoh:/etc/mulebot/zenoh:ro
+    ports:
+      - "${MULEBOT_BIND:-127.0.0.1}:7447:7447/tcp"
+      - "${MULEBOT_BIND:-127.0.0.1}:8000:8000/tcp"
+    healthcheck:
+      test: ["CMD", "wget", "-q", "-O", "/dev/null", "http://127.0.0.1:8000/@/local/router"]
+      interval: 5s
+      timeout: 3s
+      retries: 12
+
+  sim:
+    <<: *mulebot
+    command: ["python", "-m", "sim", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "sim"]
+      interval: 10s
+      timeout: 8s
+      start_period: 60s
+      retries: 3
+
+  fk:
+    <<: *mulebot
+    command: ["python", "-m", "services.fk", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "fk"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  ik:
+    <<: *mulebot
+    command: ["python", "-m", "services.ik", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "ik"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  gait:
+    <<: *mulebot
+    command: ["python", "-m", "services.gait", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "gait"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  arms:
+    <<: *mulebot
+    command: ["python", "-m", "services.arms", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "arms"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  recorder:
+    <<: *mulebot
+    profiles: ["record"]
+    command: ["python", "-m", "services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
+    volumes:
+      - recordings:/data/recordings
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "recorder"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  replay:
+    <<: *mulebot
+    profiles: ["replay"]
+    restart: "no"
+    command: ["python", "-m", "services.replay", "--robot", "${MULEBOT_ROBOT:-mule1}", "recordings/replay.mcap"]
+    volumes:
+      - recordings:/data/recordings:ro
+
+volumes:
+  recordings:

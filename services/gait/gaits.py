@@ -1,0 +1,88 @@
+"""Gait patterns: each leg's footfall phase offset, the duty factor, the cycle period and the swing clearance.
+
+Phase convention: a leg's phase is ``(global phase - its offset) mod 1``; the leg is in stance for
+phase in ``[0, duty)`` and swings for ``[duty, 1)``, so an offset is the leg's touchdown (footfall) time
+in cycles after the left front leg's. The patterns follow the report's section 9 (legs numbered
+1 left_front, 2 right_front, 3 right_rear, 4 left_rear, as ``robot.names.LEGS``):
+
+* walk: footfalls in the 1-3-2-4 order a quarter cycle apart, three or four feet always down
+  (duty ≥ 0.75; 0.9 leaves the four-foot phases in which the body shifts, see ``crawl.py``);
+* trot: diagonal pairs (1+3, 2+4) half a cycle apart, duty 0.65 (short four-foot phases);
+* pace: lateral pairs, bound: front pair then rear pair; both support the body on a line 0.10 m from the
+  CoM, so they only survive stepping fast (0.2 s cycle) with low clearance;
+* canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
+  left front lead, each a quarter cycle after the last (duty 0.6: the report's phases, RR alone, RR + the
+  diagonal, the diagonal + LF, then LF alone);
+* gallop (four-beat, transverse): right rear, left rear a split later, right front, then the left front
+  lead, followed by a suspension with all four feet off the ground (duty 0.35 gives 0.15 cycle of it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final
+
+from mulebot.errors import ConfigError
+from robot.names import LEGS, LegName
+from schemas.commands import GaitName
+
+
+@dataclass(frozen=True)
+class Gait:
+    """One gait: footfall offsets (cycles, left_front = 0), duty factor, period (s), swing clearance (m)."""
+
+    name: GaitName
+    offsets_cycles: tuple[float, float, float, float]  # in robot.names.LEGS order
+    duty: float
+    period_s: float
+    swing_height_m: float
+
+    def __post_init__(self) -> None:
+        values = (*self.offsets_cycles, self.duty, self.period_s, self.swing_height_m)
+        if not all(math.isfinite(v) for v in values):
+            raise ConfigError(f"gait {self.name!r}: every parameter must be finite", gait=self.name)
+        if not 0.0 < self.duty <= 1.0 or self.period_s <= 0.0 or self.swing_height_m < 0.0:
+            raise ConfigError(
+                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance >= 0",
+                gait=self.name,
+                duty=self.duty,
+                period_s=self.period_s,
+                swing_height_m=self.swing_height_m,
+            )
+
+    def offset(self, leg: LegName) -> float:
+        """The footfall phase offset of ``leg`` in cycles, in [0, 1)."""
+        return self.offsets_cycles[LEGS.index(leg)] % 1.0
+
+    def stance_count(self, phase_cycles: float) -> int:
+        """How many feet this pattern has down at global phase ``phase_cycles``."""
+        return sum(1 for leg in LEGS if (phase_cycles - self.offset(leg)) % 1.0 < self.duty)
+
+
+def _offsets(lf: float, rf: float, rr: float, lr: float) -> tuple[float, float, float, float]:
+    return (lf, rf, rr, lr)
+
+
+GAITS: Final[dict[GaitName, Gait]] = {
+    "stand": Gait("stand", _offsets(0.0, 0.0, 0.0, 0.0), 1.0, 1.0, 0.0),
+    "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.03),
+    "trot": Gait("trot", _offsets(0.0, 0.5, 0.0, 0.5), 0.65, 0.4, 0.03),
+    "pace": Gait("pace", _offsets(0.0, 0.5, 0.5, 0.0), 0.6, 0.2, 0.02),
+    "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.02),
+    "canter": Gait("canter", _offsets(0.0, 0.75, 0.5, 0.75), 0.6, 0.25, 0.02),
+    "gallop": Gait("gallop", _offsets(0.0, 0.9, 0.5, 0.6), 0.35, 0.4, 0.03),
+}
+"""The built-in gaits by name; ``stand`` keeps every foot down."""
+
+
+def gait_named(name: str) -> Gait:
+    """The built-in gait ``name``; a clear error listing the valid names otherwise."""
+    if name not in GAITS:
+        raise ConfigError(f"no gait named {name!r}; choose one of {list(GAITS)}", gait=name, valid=list(GAITS))
+    return GAITS[name]
+
+
+def wrap_cycles(delta: float) -> float:
+    """A phase difference mapped to [-0.5, 0.5)."""
+    return (delta + 0.5) % 1.0 - 0.5

@@ -1,0 +1,99 @@
+"""One leg's state machine in the planner: stance, lift-off, swing, touchdown (planned, early or reached for).
+
+A stance leg lifts off when its phase leaves ``[0, duty)`` (and only then: a leg whose stance range moved
+away under it during a blend waits a cycle). Its swing lasts ``(1 - duty) · period`` and ends early on a
+sensed contact in its second half. A foot still in the air at the planned end keeps reaching down (bounded)
+until it touches. A stance foot moves back at the hip's planned ground speed. Positions are in the leg's
+reference frame: x (m) from the neutral point, z (m) from the nominal stance height.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from services.gait.feedback import clamp
+from services.gait.swing import swing_point
+
+Point2 = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class LegParams:
+    """Limits and timing of the leg machine."""
+
+    step_limit_m: float = 0.085
+    reach_down_m: float = 0.03
+    reach_speed_m_s: float = 0.1
+    touchdown_min_progress: float = 0.5
+    min_swing_s: float = 0.04
+    late_lift_cycles: float = 0.1
+    contact_hold_s: float = 0.03
+    height_relax_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class LegState:
+    """One leg: swinging or not, swing progress and duration, positions in the leg's reference frame (m)."""
+
+    swinging: bool = False
+    in_zone: bool = True
+    progress: float = 0.0
+    swing_s: float = 0.0
+    start_xz_m: Point2 = (0.0, 0.0)
+    foot_xz_m: Point2 = (0.0, 0.0)
+    reaching: bool = False
+    off_ground_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class LegInputs:
+    """What the leg needs this step: its phase and the gait's timing, speeds (m/s), touchdown x, contact."""
+
+    leg_phase: float
+    duty: float
+    period_s: float
+    clearance_m: float
+    back_speed_m_s: float
+    touchdown_x_m: float
+    contact: bool | None
+    may_lift: bool
+
+
+def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegState:
+    """The leg ``dt_s`` later."""
+    in_zone = inp.leg_phase < inp.duty
+    off_ground = 0.0 if inp.contact is None or inp.contact else ls.off_ground_s + dt_s
+    # contact chatters while a stiff leg stands, so "not touching" needs no contact for a while
+    touching = None if inp.contact is None else off_ground < p.contact_hold_s
+    if ls.swinging:
+        progress = min(1.0, ls.progress + dt_s / ls.swing_s)
+        end = (inp.touchdown_x_m, 0.0)
+        foot = swing_point(ls.start_xz_m, end, inp.clearance_m, progress, -inp.back_speed_m_s * ls.swing_s)
+        early = inp.contact is True and progress >= p.touchdown_min_progress
+        if progress >= 1.0 or early:
+            return LegState(False, in_zone, 0.0, 0.0, foot, foot, touching is False, off_ground)
+        return replace(ls, in_zone=in_zone, progress=progress, foot_xz_m=foot, off_ground_s=off_ground)
+    x, z = ls.foot_xz_m
+    x = clamp(x - inp.back_speed_m_s * dt_s, p.step_limit_m)
+    reaching = ls.reaching and touching is False and z > -p.reach_down_m
+    if reaching:
+        z = max(-p.reach_down_m, z - p.reach_speed_m_s * dt_s)
+    else:  # leg length offsets relax back to the nominal height; leveling keeps the body level meanwhile
+        z -= z * min(1.0, dt_s / p.height_relax_s)
+    swing_s = (1.0 - inp.duty) * inp.period_s
+    on_time = inp.leg_phase - inp.duty < p.late_lift_cycles
+    if ls.in_zone and not in_zone and on_time and inp.may_lift and swing_s >= p.min_swing_s:
+        return LegState(True, in_zone, 0.0, swing_s, (x, z), (x, z), False, off_ground)
+    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground)
+
+
+def lifts_in_s(ls: LegState, leg_phase: float, duty: float, period_s: float) -> float:
+    """Time (s) until this leg next lifts off, if the gait keeps its timing."""
+    if ls.swinging:
+        return (1.0 - ls.progress) * ls.swing_s + duty * period_s
+    return ((duty - leg_phase) % 1.0) * period_s
+
+
+def lands_in_s(ls: LegState) -> float:
+    """Time (s) until a swinging leg lands; 0 for a stance leg."""
+    return (1.0 - ls.progress) * ls.swing_s if ls.swinging else 0.0

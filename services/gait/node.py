@@ -1,0 +1,132 @@
+"""The gait scheduler service: commands and robot state in, foot targets out at a fixed rate of sim time.
+
+Subscribes ``cmd/velocity``, ``cmd/body``, ``cmd/gait``, ``state/base`` and ``state/contacts``; publishes
+``cmd/feet`` (FootTargets) for the IK service. The control tick is driven by the base state's stamps (sim
+time): whenever a base sample reaches the next tick of a fixed schedule (every 5 ms at 200 Hz), the planner
+steps by the sim time elapsed since the last tick, so the rate follows the simulation whether it runs in
+real time, faster or in lock-step (with base samples every 4 ms, ticks come 4 or 8 ms apart, 200 a second).
+A velocity command older than ``--command-timeout`` seconds of sim time counts as zero (a dead man's
+switch); the gait, body height and pitch commands latch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+from collections.abc import Callable
+from dataclasses import replace
+
+from schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, VelocityCommand
+from schemas.registry import CMD_BODY, CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS
+from schemas.state import BaseState, FootContacts
+from services.common import ServiceContext, add_service_flags, run_service
+from services.gait.adapters import base_estimate, contact_flags, foot_targets
+from services.gait.com import stand_com_x_m
+from services.gait.planner import Command, PlannerConfig, PlannerState, Sensing, initial_state, step
+
+NAME = "gait"
+NS_PER_S = 1_000_000_000
+MAX_DT_S = 0.05
+"""The longest step the planner takes at once (after a pause the sim's time may jump)."""
+UNSTAMPED = -1
+Setup = Callable[[ServiceContext], None]
+
+
+class GaitNode:
+    """The node's state between callbacks (the callbacks hold ``lock``)."""
+
+    def __init__(self, control_hz: int, command_timeout_s: float, config: PlannerConfig) -> None:
+        self.tick_ns = NS_PER_S // control_hz
+        self.timeout_ns = round(command_timeout_s * NS_PER_S)
+        self.config = config
+        self.command = Command()
+        self.state: PlannerState = initial_state()
+        self.velocity_at_ns: int | None = None
+        self.contacts: FootContacts | None = None
+        self.base: BaseState | None = None
+        self.last_tick_ns: int | None = None
+        self.next_tick_ns = 0
+        self.lock = threading.Lock()
+
+    def on_velocity(self, msg: VelocityCommand) -> None:
+        """Latch a velocity command with the sim time it came at (the next base sample's, before any)."""
+        self.command = replace(self.command, vx_m_s=msg.vx_m_s, yaw_rate_rad_s=msg.yaw_rate_rad_s)
+        self.velocity_at_ns = UNSTAMPED if self.base is None else self.base.stamp_ns
+
+    def tick(self, base: BaseState) -> FootTargets | None:
+        """The foot targets for this base sample if a control tick is due, else None."""
+        self.base = base
+        stamp = base.stamp_ns
+        if self.velocity_at_ns == UNSTAMPED:
+            self.velocity_at_ns = stamp
+        if self.last_tick_ns is not None and stamp < self.last_tick_ns:  # the sim was reset: start over
+            self.state, self.last_tick_ns, self.next_tick_ns = initial_state(self.command), None, 0
+        if self.last_tick_ns is not None and stamp < self.next_tick_ns:
+            return None
+        dt_s = 0.0 if self.last_tick_ns is None else min(MAX_DT_S, (stamp - self.last_tick_ns) / NS_PER_S)
+        # ticks on a fixed schedule of sim time: a late sample does not push the later ones back
+        self.next_tick_ns = max(self.next_tick_ns + self.tick_ns, stamp - self.tick_ns // 2)
+        self.last_tick_ns = stamp
+        command = self.command
+        if self.velocity_at_ns is None or stamp - self.velocity_at_ns > self.timeout_ns:
+            command = replace(command, vx_m_s=0.0, yaw_rate_rad_s=0.0)
+        contacts = None if self.contacts is None else contact_flags(self.contacts)
+        self.state, plan = step(self.state, command, Sensing(base_estimate(base), contacts), dt_s, self.config)
+        return foot_targets(plan, stamp)
+
+
+def build_setup(args: argparse.Namespace) -> tuple[GaitNode, Setup]:
+    """The node and its ``setup(ctx)``, from the parsed flags."""
+    node = GaitNode(args.control_hz, args.command_timeout, PlannerConfig(com_x_m=stand_com_x_m()))
+
+    def setup(ctx: ServiceContext) -> None:
+        def on_velocity(msg: VelocityCommand) -> None:
+            with node.lock:
+                node.on_velocity(msg)
+
+        def on_body(msg: BodyPoseCommand) -> None:
+            with node.lock:
+                node.command = replace(node.command, height_m=msg.height_m, pitch_rad=msg.pitch_rad)
+
+        def on_gait(msg: GaitCommand) -> None:
+            with node.lock:
+                node.command = replace(node.command, gait=msg.gait)
+            ctx.log.info("gait", gait=msg.gait)
+
+        def on_contacts(msg: FootContacts) -> None:
+            with node.lock:
+                node.contacts = msg
+
+        def on_base(msg: BaseState) -> None:
+            with node.lock:
+                targets = node.tick(msg)
+            if targets is not None:
+                ctx.publish(CMD_FEET, targets)
+
+        ctx.subscribe(CMD_VELOCITY, VelocityCommand, on_velocity)
+        ctx.subscribe(CMD_BODY, BodyPoseCommand, on_body)
+        ctx.subscribe(CMD_GAIT, GaitCommand, on_gait)
+        ctx.subscribe(STATE_CONTACTS, FootContacts, on_contacts)
+        ctx.subscribe(STATE_BASE, BaseState, on_base)
+
+    return node, setup
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The gait service's flags: the shared service flags, the control rate and the dead man's timeout."""
+    add_service_flags(parser)
+    group = parser.add_argument_group("gait")
+    group.add_argument("--control-hz", type=int, default=200, help="foot-target rate in sim time (default: 200)")
+    group.add_argument(
+        "--command-timeout",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="sim seconds after the last cmd/velocity before the speed counts as zero (default: 1)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the gait service until stopped; its time is the sim's, taken from the base state stamps."""
+    _node, setup = build_setup(args)
+    return run_service(NAME, args, setup, follow_clock=False)

@@ -1,0 +1,86 @@
+"""The gait chain in one process, without Zenoh: planner → IK stream → :class:`sim.world.SimWorld` → step.
+
+For tuning gait parameters quickly and for the acceptance bench. It runs exactly the cores the services
+run (the planner, ``services.ik.stream.FootStream``, the sim world) at the same control rate, and yields
+the same messages the bus would carry, as ``(key, model, stamp_ns)``, for :mod:`services.analysis`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+
+from pydantic import BaseModel
+
+from mulebot.errors import ConfigError
+from schemas.commands import GaitCommand, VelocityCommand
+from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from schemas.state import BaseState, FootContacts, JointState
+from services.gait.adapters import base_estimate, contact_flags, foot_targets
+from services.gait.planner import Command, PlannerConfig, Sensing, initial_state, step
+from services.ik.stream import FootStream
+from sim.messages import base_state_message, contacts_message, joint_state_message
+from sim.world import SimWorld
+
+NS_PER_S = 1_000_000_000
+Message = tuple[str, BaseModel, int]
+CommandAt = Callable[[float], Command]
+"""The command at a sim time (s)."""
+
+
+def _messages(world: SimWorld) -> tuple[BaseState, FootContacts, JointState]:
+    return (
+        base_state_message(world.base_state()),
+        contacts_message(world.foot_contacts()),
+        joint_state_message(world.joint_state()),
+    )
+
+
+def run_chain(
+    world: SimWorld,
+    command_at: CommandAt,
+    duration_s: float,
+    config: PlannerConfig | None = None,
+    control_hz: int = 200,
+    joints_every: int = 4,
+    robot: str = "mule1",
+) -> Iterator[Message]:
+    """Walk ``world`` for ``duration_s`` of sim time; yield base, contacts and foot targets every control tick.
+
+    Joint states go out every ``joints_every``-th tick (they are the bulk of the data).
+    """
+    if world.physics_hz % control_hz:
+        raise ConfigError(
+            f"control rate {control_hz} Hz must divide the physics rate {world.physics_hz} Hz",
+            control_hz=control_hz,
+            physics_hz=world.physics_hz,
+        )
+    steps_per_tick = world.physics_hz // control_hz
+    dt_s = steps_per_tick / world.physics_hz
+    names = (STATE_BASE, STATE_CONTACTS, STATE_JOINTS, CMD_FEET, CMD_GAIT, CMD_VELOCITY)
+    keys = {name: key_for(name, robot=robot) for name in names}
+    state = initial_state(command_at(0.0))
+    ik = FootStream()
+    ticks = round(duration_s * control_hz)
+    last: Command | None = None
+    for tick in range(ticks):
+        base, contacts, joints = _messages(world)
+        stamp = world.time_ns
+        command = command_at(stamp / NS_PER_S)
+        if last is None or command.gait != last.gait:
+            yield keys[CMD_GAIT], GaitCommand(stamp_ns=stamp, gait=command.gait), stamp
+        if last is None or (command.vx_m_s, command.yaw_rate_rad_s) != (last.vx_m_s, last.yaw_rate_rad_s):
+            velocity = VelocityCommand(stamp_ns=stamp, vx_m_s=command.vx_m_s, yaw_rate_rad_s=command.yaw_rate_rad_s)
+            yield keys[CMD_VELOCITY], velocity, stamp
+        last = command
+        yield keys[STATE_BASE], base, stamp
+        yield keys[STATE_CONTACTS], contacts, stamp
+        if tick % joints_every == 0:
+            yield keys[STATE_JOINTS], joints, stamp
+        sensing = Sensing(base_estimate(base), contact_flags(contacts))
+        state, plan = step(state, command, sensing, dt_s, config or PlannerConfig())
+        targets = foot_targets(plan, stamp)
+        yield keys[CMD_FEET], targets, stamp
+        joint_command, _failures = ik.step(targets)
+        if joint_command is not None:
+            world.set_joint_targets(joint_command.position_rad)
+        world.step(steps_per_tick)

@@ -1,0 +1,235 @@
+"""``mulebot walk``: walk the robot in the sim through the whole stack and summarise the walk.
+
+A Zenoh router runs in this process (a free port on 127.0.0.1 unless ``--listen``), and the supervisor of
+``mulebot up`` starts the sim (with ``--terrain``, ``--seed``, ``--sim-mode``), the IK and the gait services
+as child processes. Once every liveliness token is up, this command sends the gait and (every 0.2 s, for
+the gait's dead man's switch) the velocity, feeds the state stream into the analysis core, shows a status
+line on stderr each second, and after ``--duration`` seconds of sim time stops everything. With
+``--json`` stdout carries exactly one JSON object: the command and the summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import queue
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import zenoh
+from pydantic import BaseModel
+
+from mulebot.errors import ConfigError, ServiceError
+from schemas.commands import GaitCommand, GaitName, VelocityCommand
+from schemas.registry import CMD_GAIT, CMD_VELOCITY, key_for
+from schemas.state import BaseState
+from services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
+from services.common import ServiceLogger, free_loopback_endpoint, router_config
+from services.gait.gaits import GAITS
+from services.supervisor.catalog import CATALOG, ServiceEntry
+from services.supervisor.children import Child
+from services.supervisor.policy import ChildState
+from services.supervisor.up import Supervisor
+from sim.terrain import parse_terrain
+
+NS_PER_S = 1_000_000_000
+POLL_S = 0.05
+VELOCITY_EVERY_S = 0.2
+STATUS_EVERY_S = 1.0
+SETTLE_S = 1.0
+"""Sim seconds after the first command that the summary leaves out (the gait starts and accelerates)."""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Flags of ``mulebot walk``."""
+    parser.add_argument("--gait", choices=[g for g in GAITS if g != "stand"], default="trot", help="default: trot")
+    parser.add_argument("--speed", type=float, default=0.25, metavar="V", help="forward speed, m/s (default: 0.25)")
+    parser.add_argument("--yaw-rate", type=float, default=0.0, metavar="W", help="turn rate, rad/s (default: 0)")
+    parser.add_argument("--duration", type=float, default=10.0, metavar="S", help="sim seconds (default: 10)")
+    parser.add_argument("--terrain", default="flat", help="flat | slope:DEG | steps:H | rough:A[:SEED] (default: flat)")
+    parser.add_argument("--seed", type=int, default=0, help="world seed (default: 0)")
+    parser.add_argument(
+        "--sim-mode", choices=("realtime", "free"), default="realtime", help="the sim's pace (default: realtime)"
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object (command and summary) on stdout")
+    parser.add_argument("--plots", type=Path, default=None, metavar="DIR", help="also write the walk's PNG plots")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also run the fk and viz services and record mulebot/** into this MCAP file",
+    )
+    parser.add_argument("--robot", default="mule1", help="robot id (default: mule1)")
+    parser.add_argument("--listen", default=None, metavar="ENDPOINT", help="router endpoint (default: a free port)")
+    parser.add_argument("--ready-timeout", type=float, default=60.0, metavar="S", help="seconds (default: 60)")
+
+
+def _check(args: argparse.Namespace) -> None:
+    values = (args.speed, args.yaw_rate, args.duration)
+    if not all(math.isfinite(v) for v in values) or args.duration <= 0.0:
+        raise ConfigError("--speed, --yaw-rate must be finite and --duration > 0", speed=args.speed)
+    parse_terrain(args.terrain)
+
+
+class Walk:
+    """One walk: the router session, the supervised children, the stream into the analysis core."""
+
+    def __init__(self, session: zenoh.Session, args: argparse.Namespace, log: ServiceLogger) -> None:
+        self.session = session
+        self.args = args
+        self.robot = args.robot
+        self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
+        self.subscriber = session.declare_subscriber(f"mulebot/{args.robot}/**", self._on_sample)
+        sim = ServiceEntry(
+            "sim", "sim", ("--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode)
+        )
+        connect = args.listen.replace("0.0.0.0", "127.0.0.1")
+        flags = ["--connect", connect, "--robot", args.robot, "--log-level", "warning"]
+        entries = [sim, CATALOG["ik"], CATALOG["gait"]]
+        if args.record is not None:
+            entries += [
+                CATALOG["fk"],
+                ServiceEntry("viz", CATALOG["viz"].module, ("--terrain", args.terrain)),
+                ServiceEntry("recorder", "services.recorder", ("--out", str(args.record))),
+            ]
+        children = [Child(entry, flags) for entry in entries]
+        self.supervisor = Supervisor(session, children, args.robot, log)
+        self.base: BaseState | None = None
+        self.analyzer: WalkAnalyzer | None = None
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        if key.endswith(USED_SUFFIXES):
+            self.inbox.put((key, sample.payload.to_bytes()))
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                key, payload = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            message = decode(key, payload)
+            if isinstance(message, BaseState):
+                self.base = message
+            stamp = getattr(message, "stamp_ns", None)
+            if self.analyzer is not None and isinstance(stamp, int):
+                self.analyzer.feed(key, message, stamp)
+
+    def _publish(self, pattern: str, message: BaseModel) -> None:
+        self.session.put(key_for(pattern, robot=self.robot), message.model_dump_json(), encoding="application/json")
+
+    def start(self) -> None:
+        """Start the children and wait for all their liveliness tokens."""
+        now = time.monotonic()
+        for child in self.supervisor.children.values():
+            child.start(now)
+        deadline = now + self.args.ready_timeout
+        while not all(c.status.state is ChildState.READY for c in self.supervisor.children.values()):
+            if time.monotonic() > deadline:
+                missing = [n for n, c in self.supervisor.children.items() if c.status.state is not ChildState.READY]
+                raise ServiceError(f"no liveliness token from {missing} within {self.args.ready_timeout:g} s")
+            self.supervisor.step(time.monotonic())
+            time.sleep(POLL_S)
+
+    def walk(self) -> WalkAnalyzer:
+        """Command the gait and collect until ``--duration`` of sim time has passed; the analyzer."""
+        args = self.args
+        wall_deadline = time.monotonic() + args.ready_timeout + 20.0 * args.duration
+        while self.base is None:
+            self._drain()
+            if time.monotonic() > wall_deadline:
+                raise ServiceError("no state/base from the sim")
+            time.sleep(POLL_S)
+        t0 = self.base.stamp_ns
+        self.analyzer = WalkAnalyzer(start_s=t0 / NS_PER_S + SETTLE_S)
+        gait: GaitName = args.gait
+        self._publish(CMD_GAIT, GaitCommand(stamp_ns=t0, gait=gait))
+        self.analyzer.feed(key_for(CMD_GAIT, robot=self.robot), GaitCommand(stamp_ns=t0, gait=gait), t0)
+        next_velocity = next_status = 0.0
+        while self.base.stamp_ns - t0 < args.duration * NS_PER_S:
+            now = time.monotonic()
+            if now > wall_deadline:
+                raise ServiceError("the walk took too long in wall time; is the sim running?")
+            if now >= next_velocity:
+                velocity = VelocityCommand(stamp_ns=self.base.stamp_ns, vx_m_s=args.speed, yaw_rate_rad_s=args.yaw_rate)
+                self._publish(CMD_VELOCITY, velocity)
+                self.analyzer.feed(key_for(CMD_VELOCITY, robot=self.robot), velocity, velocity.stamp_ns)
+                next_velocity = now + VELOCITY_EVERY_S
+            if now >= next_status:
+                self._status(t0)
+                next_status = now + STATUS_EVERY_S
+            self.supervisor.step(now)
+            time.sleep(POLL_S)
+            self._drain()
+        return self.analyzer
+
+    def _status(self, t0_ns: int) -> None:
+        base = self.base
+        if base is None:
+            return
+        x, y, z = base.position_m
+        print(
+            f"walk {self.args.gait}: t={(base.stamp_ns - t0_ns) / NS_PER_S:6.1f} s  x={x:+.3f} y={y:+.3f} z={z:.3f} m"
+            f"  roll={math.degrees(base.roll_rad):+5.1f} pitch={math.degrees(base.pitch_rad):+5.1f}"
+            f" yaw={math.degrees(base.yaw_rad):+6.1f} deg",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def close(self) -> None:
+        """Stop the children (by pid) and the subscriber."""
+        self.supervisor.close()
+        self.subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+def walk_once(args: argparse.Namespace) -> tuple[dict[str, Any], WalkAnalyzer]:
+    """Run one walk as ``mulebot walk`` does; the result (command and summary) and the analyzer."""
+    _check(args)
+    args.listen = args.listen or free_loopback_endpoint()
+    log = ServiceLogger("walk", args.robot, "warning")
+    started = time.monotonic()
+    try:
+        with zenoh.open(router_config([args.listen])) as session:
+            walk = Walk(session, args, log)
+            try:
+                walk.start()
+                analyzer = walk.walk()
+            finally:
+                walk.close()
+    finally:
+        log.close()
+    result: dict[str, Any] = {
+        "command": {
+            "gait": args.gait,
+            "speed_m_s": args.speed,
+            "yaw_rate_rad_s": args.yaw_rate,
+            "duration_s": args.duration,
+            "terrain": args.terrain,
+            "seed": args.seed,
+            "sim_mode": args.sim_mode,
+        },
+        "wall_time_s": round(time.monotonic() - started, 3),
+        **analyzer.summary().to_dict(),
+    }
+    if args.record is not None:
+        result["recording"] = str(args.record)
+    if args.plots is not None:
+        from services.analysis.plot import write_plots
+
+        result["plots"] = [str(p) for p in write_plots(analyzer, args.plots)]
+    return result, analyzer
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the walk; prints the summary (one JSON object with ``--json``)."""
+    result, _ = walk_once(args)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key}: {value}")
+    return 0

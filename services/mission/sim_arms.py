@@ -1,0 +1,107 @@
+"""The arms and grippers driven directly on a :class:`sim.world.SimWorld` (the in-process backend of the mission).
+
+Trajectories are played one physics step at a time: each step sets the arm targets (which also feeds the
+world's command watchdog) and advances the world. While a parcel is clamped, the pads' separation is watched:
+the gripper openings add up to ``2 × contact`` while the parcel sits between the pads (it may shift sideways),
+and more means a pad closed past the parcel's side: :class:`GraspSlipError`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from robot.names import ARM_JOINTS, GRIPPER_JOINTS, gripper_joint
+from services.arms.errors import GraspError, GraspSlipError
+from services.arms.grasp import CONTACT_TOLERANCE_M
+from services.arms.trajectory import Segment
+from sim.scene import GripMode, ParcelBody, release_weld, weld_to_pad
+from sim.world import SimWorld
+
+SETTLE_STEPS = 400
+"""Physics steps (0.4 s at 1 kHz) given to the grippers to close or open."""
+HOLD_COMMAND_EVERY = 20
+"""While holding still, targets are re-sent this often (steps) to keep the watchdog quiet."""
+CHECK_EVERY = 10
+
+
+class SimArms:
+    """Plays arm segments and works the grippers on one world; tracks the clamp."""
+
+    def __init__(self, world: SimWorld, grip: GripMode = "friction") -> None:
+        self.world = world
+        self.grip = grip
+        self.contact_m: float | None = None
+        self._weld: int | None = None
+        self._parcel: ParcelBody | None = None
+
+    def arm_targets(self) -> dict[str, float]:
+        """The arms' current joint targets, rad: where the next segment must start."""
+        targets = self.world.targets
+        return {name: targets[name] for name in ARM_JOINTS}
+
+    def play(self, segment: Segment) -> None:
+        """Follow ``segment`` at the physics rate; raises GraspSlipError if a clamped parcel is lost."""
+        steps = max(1, math.ceil(segment.duration_s / self.world.dt_s))
+        times = np.arange(steps + 1, dtype=np.float64) * self.world.dt_s
+        rows = segment.positions(times)
+        for k, row in enumerate(rows):
+            self.world.set_joint_targets(dict(zip(segment.joint_names, row.tolist(), strict=True)))
+            self.world.step()
+            if k % CHECK_EVERY == 0:
+                self.check_grip()
+        self.check_grip()
+
+    def hold(self, steps: int, extra: Mapping[str, float] | None = None) -> None:
+        """Hold the current targets (plus ``extra``) for ``steps`` physics steps."""
+        for k in range(steps):
+            if k % HOLD_COMMAND_EVERY == 0:
+                self.world.set_joint_targets({**self.arm_targets(), **(extra or {})})
+            self.world.step()
+
+    def openings_m(self) -> dict[str, float]:
+        """Each gripper's measured opening, m."""
+        position = self.world.joint_state().position_rad
+        return {name: position[name] for name in GRIPPER_JOINTS}
+
+    def close(self, contact_m: float, parcel: ParcelBody) -> dict[str, float]:
+        """Close both pads with force (target: the full stroke) and check that each stopped on the parcel."""
+        stroke = self.world.robot.limits[gripper_joint("left")][1]
+        self.hold(SETTLE_STEPS, dict.fromkeys(GRIPPER_JOINTS, stroke))
+        openings = self.openings_m()
+        past = sum(openings.values()) - 2.0 * contact_m
+        if past > 2.0 * CONTACT_TOLERANCE_M:
+            raise GraspError(
+                f"the pads closed {past:.4f} m past the parcel's sides: nothing clamped",
+                openings_m=openings,
+                contact_m=contact_m,
+            )
+        self.contact_m = contact_m
+        self._parcel = parcel
+        if self.grip == "constraint":
+            self._weld = weld_to_pad(self.world, parcel)
+        return openings
+
+    def release(self) -> None:
+        """Open both pads fully and forget the clamp."""
+        if self._weld is not None:
+            release_weld(self.world, self._weld)
+            self._weld = None
+        self.contact_m = None
+        self._parcel = None
+        self.hold(SETTLE_STEPS, dict.fromkeys(GRIPPER_JOINTS, 0.0))
+
+    def check_grip(self) -> None:
+        """Raise GraspSlipError when the pads have closed past the clamped parcel (no-op when nothing is held)."""
+        if self.contact_m is None:
+            return
+        openings = self.openings_m()
+        past = sum(openings.values()) - 2.0 * self.contact_m
+        if past > 2.0 * CONTACT_TOLERANCE_M:
+            raise GraspSlipError(
+                f"the parcel slipped out: the pads closed {past:.4f} m past its sides",
+                closed_past_m=past,
+                openings_m=openings,
+            )

@@ -1,0 +1,126 @@
+"""The walk-analysis core on synthetic streams: footfall offsets and duty, motion summary, falls, margins, JSON."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from robot.names import LEGS, LegName
+from robot.spec import DEFAULT_SPEC
+from schemas.commands import GaitCommand, GaitName, VelocityCommand
+from schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from schemas.state import BaseState, FootContact, FootContacts, JointState, xyzw_from_rpy
+from services.analysis.footfalls import DEFAULT_HOLD_S, FootfallTracker, offset_error_cycles
+from services.analysis.summary import WalkAnalyzer
+from services.gait.com import com_in_base_m
+from services.gait.gaits import GAITS, gait_named
+from sim.pose import safe_stand_targets
+
+ROBOT = "antest"
+RATE_HZ = 250
+NS = 1_000_000_000
+MOVING: list[GaitName] = [g for g in GAITS if g != "stand"]
+
+
+def _contacts(gait: GaitName, t: float, period_s: float, rng: random.Random, chatter: float) -> dict[LegName, bool]:
+    pattern = gait_named(gait)
+    down: dict[LegName, bool] = {}
+    for leg in LEGS:
+        phase = (t / period_s - pattern.offset(leg)) % 1.0
+        down[leg] = phase < pattern.duty and rng.random() >= chatter  # a stiff leg's contact flag drops at times
+    return down
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(MOVING), st.floats(0.3, 3.0), st.floats(0.0, 0.3), st.integers(0, 2**32 - 1))
+def test_measured_offsets_and_duty_match_a_synthetic_gait(
+    gait: GaitName, period_s: float, chatter: float, seed: int
+) -> None:
+    """Contacts generated from a gait's definition (with chatter) measure back its offsets and duty."""
+    rng = random.Random(seed)
+    tracker = FootfallTracker()
+    pattern = gait_named(gait)
+    assume((1.0 - pattern.duty) * period_s >= 2 * DEFAULT_HOLD_S)  # a swing must outlast the chatter filter
+    for k in range(round(6 * period_s * RATE_HZ)):
+        t = k / RATE_HZ
+        tracker.feed(t, _contacts(gait, t, period_s, rng, chatter))
+    measured = tracker.measure(since_s=period_s)
+    assert measured.period_s == pytest.approx(period_s, abs=2.0 / RATE_HZ)
+    tolerance = max(0.02, 3.0 / (RATE_HZ * period_s))  # chatter can delay a sensed touchdown by a few samples
+    for leg in LEGS:
+        assert offset_error_cycles(measured.offsets_cycles[leg], pattern.offset(leg)) < tolerance
+        assert measured.duty[leg] == pytest.approx(pattern.duty, abs=0.05)
+
+
+def _base(t: float, x: float, y: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> BaseState:
+    return BaseState.build(
+        stamp_ns=round(t * NS),
+        position_m=(x, y, DEFAULT_SPEC.stand_height_m),
+        orientation_xyzw=xyzw_from_rpy(roll, pitch, yaw),
+        linear_velocity_m_s=(0.2, 0.0, 0.0),
+        angular_velocity_rad_s=(0.0, 0.0, 0.0),
+        linear_acceleration_m_s2=(0.0, 0.0, 9.81),
+    )
+
+
+def _stand_contacts(t: float) -> FootContacts:
+    feet = {leg: FootContact(in_contact=True, normal_force_n=5.0) for leg in LEGS}
+    return FootContacts(stamp_ns=round(t * NS), feet=feet)
+
+
+def test_straight_walk_summary_has_distance_drift_speed_and_margin() -> None:
+    """A base moving at 0.2 m/s with 1 cm of drift per metre gives those numbers, and the stand's margin."""
+    analyzer = WalkAnalyzer(start_s=1.0)
+    joints = safe_stand_targets()
+    analyzer.feed(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot"), 0)
+    for k in range(11 * 100):
+        t = k / 100
+        base = _base(t, 0.2 * t, 0.002 * t, roll=0.05 * math.sin(t))
+        analyzer.feed(key_for(STATE_BASE, robot=ROBOT), base, base.stamp_ns)
+        analyzer.feed(key_for(STATE_CONTACTS, robot=ROBOT), _stand_contacts(t), base.stamp_ns)
+        state = JointState(stamp_ns=base.stamp_ns, position_rad=joints)
+        analyzer.feed(key_for(STATE_JOINTS, robot=ROBOT), state, base.stamp_ns)
+    summary = analyzer.summary()
+    assert summary.duration_s == pytest.approx(9.99)
+    assert summary.distance_m == pytest.approx(0.2 * 9.99, rel=1e-6)
+    assert summary.mean_speed_m_s == pytest.approx(0.2, rel=1e-6)
+    assert summary.mean_speed_body_lengths_s == pytest.approx(0.2 / DEFAULT_SPEC.body.length_m, rel=1e-6)
+    assert summary.lateral_drift_m == pytest.approx(0.002 * 9.99, rel=1e-6)
+    assert summary.max_roll_rad == pytest.approx(0.05, abs=1e-3)
+    assert not summary.fell
+    assert summary.min_feet_down == 4
+    com_x = com_in_base_m(joints)[0]
+    hip_x, hip_y, _ = DEFAULT_SPEC.hip_in_base_m("left_front")
+    assert summary.min_stability_margin_m == pytest.approx(min(hip_x - com_x, hip_y), abs=1e-3)
+
+
+def test_heading_error_follows_the_commanded_yaw_rate_and_a_roll_over_is_a_fall() -> None:
+    """Turning at the commanded rate has no heading error; a 50° roll sets ``fell``."""
+    analyzer = WalkAnalyzer(start_s=0.0)
+    command = VelocityCommand(stamp_ns=0, vx_m_s=0.1, yaw_rate_rad_s=0.5)
+    analyzer.feed(key_for(CMD_VELOCITY, robot=ROBOT), command, 0)
+    for k in range(401):
+        t = k / 100
+        yaw = math.remainder(0.5 * t, math.tau)
+        base = _base(t, 0.0, 0.0, yaw=yaw, roll=math.radians(50.0) if k == 400 else 0.0)
+        analyzer.feed(key_for(STATE_BASE, robot=ROBOT), base, base.stamp_ns)
+    summary = analyzer.summary()
+    assert summary.heading_error_rad == pytest.approx(0.0, abs=1e-6)
+    assert summary.mean_yaw_rate_rad_s == pytest.approx(0.5, rel=1e-6)
+    assert summary.fell
+
+
+def test_json_payloads_are_decoded_by_key_and_bad_ones_raise() -> None:
+    """A JSON payload is validated against its key's model; a wrong one raises pydantic's error."""
+    analyzer = WalkAnalyzer(start_s=0.0)
+    base = _base(0.5, 1.0, 2.0)
+    analyzer.feed(key_for(STATE_BASE, robot=ROBOT), base.model_dump_json().encode(), base.stamp_ns)
+    assert analyzer.samples[0].position_m == (1.0, 2.0, DEFAULT_SPEC.stand_height_m)
+    with pytest.raises(ValueError, match="validation error"):
+        analyzer.feed(key_for(STATE_BASE, robot=ROBOT), '{"stamp_ns": 1}', 1)
+    analyzer.feed("mulebot/antest/clock", b"not even json", 2)  # keys the analysis does not use are skipped
+    assert len(analyzer.samples) == 1

@@ -1,0 +1,45 @@
+"""A walk recorded to MCAP and read back gives the same summary as live, and ``mulebot plot`` draws it."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+
+from services.analysis.plot import configure, run
+from services.analysis.summary import WalkAnalyzer
+from services.gait.com import stand_com_x_m
+from services.gait.planner import Command, PlannerConfig
+from services.gait.simloop import run_chain
+from services.recorder.provenance import provenance
+from services.recorder.reader import iter_messages
+from services.recorder.writer import RecordingWriter
+from sim.world import SimWorld
+
+pytestmark = pytest.mark.sim
+
+
+def test_recorded_walk_reads_back_to_the_live_summary_and_plots(tmp_path: Path) -> None:
+    """Summary from the MCAP equals the live one; ``mulebot plot`` writes the four PNGs and prints their paths."""
+    path = tmp_path / "walk.mcap"
+    live = WalkAnalyzer(start_s=0.5)
+    writer = RecordingWriter(path, provenance(["test"], "mule1"), 0)
+    try:
+        with SimWorld("flat") as world:
+            config = PlannerConfig(com_x_m=stand_com_x_m())
+            for key, message, stamp in run_chain(world, lambda _t: Command(gait="trot", vx_m_s=0.2), 2.0, config):
+                live.feed(key, message, stamp)
+                writer.write(key, message.model_dump_json().encode(), stamp, stamp)
+    finally:
+        writer.close()
+    replayed = WalkAnalyzer(start_s=0.5)
+    for recorded in iter_messages(path):
+        replayed.feed(recorded.key, recorded.payload, recorded.publish_time_ns)
+    assert replayed.summary() == live.summary()
+    assert live.summary().distance_m > 0.05
+    parser = argparse.ArgumentParser()
+    configure(parser)
+    out = tmp_path / "plots"
+    assert run(parser.parse_args([str(path), "--out", str(out), "--start", "0.5"])) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["com.png", "feet.png", "gait.png", "motion.png"]

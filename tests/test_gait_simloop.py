@@ -1,0 +1,43 @@
+"""The gait chain in one process on the real pybullet world: it walks, and the analysis and plots read it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from schemas.commands import FootTargets
+from services.analysis.plot import write_plots
+from services.analysis.summary import WalkAnalyzer
+from services.gait.com import stand_com_x_m
+from services.gait.planner import Command, PlannerConfig
+from services.gait.simloop import run_chain
+from sim.world import SimWorld
+
+pytestmark = pytest.mark.sim
+CONFIG = PlannerConfig(com_x_m=stand_com_x_m())
+
+
+def test_trot_moves_forward_and_the_analysis_sees_its_footfalls(tmp_path: Path) -> None:
+    """Three sim seconds of trot go forward without a fall; the contacts give diagonal pairs; four PNGs are drawn."""
+    with SimWorld("flat") as world:
+        chain = run_chain(world, lambda _t: Command(gait="trot", vx_m_s=0.25), 3.0, CONFIG)
+        analyzer = WalkAnalyzer(start_s=1.0).feed_all(chain)
+    summary = analyzer.summary()
+    assert summary.distance_m > 0.1
+    assert not summary.fell
+    assert summary.gait == "trot"
+    assert min(summary.touchdowns.values()) >= 3
+    paths = write_plots(analyzer, tmp_path)
+    assert [p.name for p in paths] == ["gait.png", "feet.png", "com.png", "motion.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
+
+
+def test_crawl_plan_never_lifts_two_feet() -> None:
+    """In the crawl on the real world, every foot-target message has at most one swinging leg."""
+    with SimWorld("flat") as world:
+        chain = run_chain(world, lambda _t: Command(gait="walk", vx_m_s=0.06), 4.0, CONFIG)
+        targets = [m for _k, m, _t in chain if isinstance(m, FootTargets)]
+    assert targets
+    assert all(sum((t.swing or {}).values()) <= 1 for t in targets)
+    assert any(any((t.swing or {}).values()) for t in targets)

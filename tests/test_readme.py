@@ -1,0 +1,182 @@
+"""Every command the README shows is run: here (in README order, as a user would), by CI, or, where this machine
+cannot (no Docker engine, no zenohd), checked statically by the deploy tests, which this file names.
+
+Runs use a free loopback port: ``mulebot up`` gets ``--listen``, clients ``--connect``, and the stock
+``zenoh`` command's ``tcp/127.0.0.1:7447`` is rewritten to the same endpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+from mulebot.errors import ServiceError
+from schemas.recorder import RecorderControlRequest, RecorderStatus
+from schemas.registry import RECORDER_CONTROL, key_for
+from services.common import query_json
+from services.supervisor.catalog import default_services
+from tests.zenoh_fixtures import REPO, client_session, free_endpoint, python_env, router_session, stop_process
+
+README = REPO / "README.md"
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+WAIT_S = 90.0
+PAUSE = threading.Event()  # never set: its wait() is a bounded pause between polls
+
+RUN_BY_CI = {"make demo", "make test"}
+STATIC_ONLY = {
+    "docker compose up": "tests/test_deploy_static.py",
+    "curl -s -H 'Content-Type: application/json' -d": "tests/test_deploy_secured.py",
+}
+"""Commands this machine cannot run (no Docker engine, no zenohd), and the test that checks them instead."""
+
+
+def readme_commands() -> list[str]:
+    """The commands in the README's ``sh`` blocks, comments stripped, in order."""
+    commands = []
+    for block in re.findall(r"```sh\n(.*?)```", README.read_text(), flags=re.S):
+        for line in block.splitlines():
+            command = line.split(" #")[0].strip()
+            if command:
+                commands.append(command)
+    return commands
+
+
+def _static(command: str) -> str | None:
+    return next((test for prefix, test in STATIC_ONLY.items() if command.startswith(prefix)), None)
+
+
+def _mulebot(command: str, endpoint: str) -> list[str]:
+    """A README ``mulebot ...`` command as argv, pointed at ``endpoint``."""
+    words = shlex.split(command)
+    assert words[0] == "mulebot"
+    flag = "--listen" if words[1] == "up" else "--connect"
+    needs_endpoint = words[1] in ("up", "record", "replay", "health")
+    return [sys.executable, "-m", "mulebot.cli", *words[1:], *([flag, endpoint] if needs_endpoint else [])]
+
+
+def _run(argv: list[str], cwd: Path, **kwargs: object) -> subprocess.CompletedProcess[str]:
+    result = subprocess.run(
+        argv, cwd=cwd, env=python_env(), capture_output=True, text=True, timeout=WAIT_S, check=False, **kwargs
+    )  # type: ignore[call-overload]
+    assert result.returncode == 0, f"{argv}: {result.stderr[-2000:]}"
+    return result  # type: ignore[no-any-return]
+
+
+def test_every_command_is_accounted_for() -> None:
+    """Each README command is run below, run by .ci/run, or checked by a named deploy test."""
+    ci_lines = [line.strip() for line in (REPO / ".ci" / "run").read_text().splitlines()]
+    for command in readme_commands():
+        if command in RUN_BY_CI:
+            assert command in ci_lines, f".ci/run must run {command!r}"
+        elif (test := _static(command)) is not None:
+            assert (REPO / test).is_file()
+        else:
+            assert command.startswith(("mulebot ", "zenoh ")), command
+
+
+def test_readme_session(tmp_path: Path) -> None:
+    """The README's plain-process commands, in order: up, stock-client IK query, record, info, replay, plot,
+    recover, urdf, walk, validate."""
+    session_dir = tmp_path  # the user's working directory
+    commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
+    endpoint = free_endpoint()
+    up: subprocess.Popen[bytes] | None = None
+    recorder: subprocess.Popen[bytes] | None = None
+    try:
+        for command in commands:
+            words = shlex.split(command)
+            if command == "mulebot up":
+                up = subprocess.Popen(
+                    _mulebot(command, endpoint),
+                    cwd=session_dir,
+                    env=python_env(),
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+                _wait_health(endpoint, session_dir)
+            elif words[0] == "zenoh":
+                argv = shlex.split(command.replace(DEFAULT_ENDPOINT, endpoint))
+                argv[0] = str(Path(sys.executable).parent / "zenoh")
+                reply = json.loads(_run(argv, session_dir).stdout.strip().splitlines()[-1])
+                assert set(reply["joints"]) == {"left_front_hip", "left_front_knee"}
+            elif words[1] == "record":
+                recorder = subprocess.Popen(
+                    _mulebot(command, endpoint),
+                    cwd=session_dir,
+                    env=python_env(),
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
+                _wait_recorded(endpoint, messages=3000)
+                recorder.send_signal(signal.SIGTERM)
+                assert recorder.wait(WAIT_S) == 0
+            elif words[1] == "info":
+                assert "state/joints" in _run(_mulebot(command, endpoint), session_dir).stdout
+            elif words[1] == "replay":
+                assert up is not None
+                stop_process(up)  # replay onto a bus without the sim, which would publish the same keys
+                replay_endpoint = free_endpoint()
+                with router_session(replay_endpoint):
+                    _run(_mulebot(command, replay_endpoint), session_dir)
+            elif words[1] == "plot":
+                _run(_mulebot(command, endpoint), session_dir)
+                assert len(list((session_dir / "plots").glob("*.png"))) >= 3
+            elif words[1] == "recover":
+                data = (session_dir / "session.mcap").read_bytes()
+                (session_dir / "broken.mcap").write_bytes(data[: len(data) * 2 // 3])
+                _run(_mulebot(command, endpoint), session_dir)
+                assert "state/joints" in _run(_mulebot("mulebot info fixed.mcap", endpoint), session_dir).stdout
+            elif words[1] == "urdf":
+                _run(["sh", "-c", f"{shlex.quote(sys.executable)} -m mulebot.cli urdf > mulebot.urdf"], session_dir)
+                assert (session_dir / "mulebot.urdf").read_text().startswith("<?xml")
+            elif words[1] == "walk":
+                summary = json.loads(_run(_mulebot(command, endpoint), session_dir).stdout)
+                assert summary["command"]["gait"] == "trot" and "mean_speed_m_s" in summary and not summary["fell"]
+            elif words[1] == "validate":
+                assert "Largest errors" in _run(_mulebot(command, endpoint), session_dir).stdout
+            else:
+                pytest.fail(f"README command not run by this test: {command}")
+    finally:
+        for process in (recorder, up):
+            if process is not None:
+                stop_process(process)
+
+
+def _wait_health(endpoint: str, cwd: Path) -> None:
+    """Bounded: until `mulebot health --service ...` passes for every default service of `mulebot up`."""
+    argv = [*_mulebot("mulebot health", endpoint), "--timeout", "5"]
+    for service in default_services():
+        argv += ["--service", service]
+    for _ in range(60):
+        if subprocess.run(argv, cwd=cwd, env=python_env(), capture_output=True, timeout=WAIT_S).returncode == 0:
+            return
+        PAUSE.wait(1.0)
+    pytest.fail("the services of `mulebot up` never all became live")
+
+
+def _wait_recorded(endpoint: str, messages: int) -> None:
+    """Bounded: until the recorder's status counts ``messages``."""
+    with client_session(endpoint, wait_s=WAIT_S) as session:
+        for _ in range(300):
+            try:
+                status = query_json(
+                    session,
+                    key_for(RECORDER_CONTROL, robot="mule1"),
+                    RecorderControlRequest(op="status"),
+                    reply_model=RecorderStatus,
+                    timeout_s=2.0,
+                )
+            except ServiceError:  # the recorder's queryable is not routed yet
+                status = None
+            if isinstance(status, RecorderStatus) and status.messages >= messages:
+                return
+            PAUSE.wait(0.2)
+    pytest.fail(f"the recorder did not reach {messages} messages")
