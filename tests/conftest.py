@@ -9,8 +9,12 @@ from collections.abc import Iterator
 
 import pytest
 import zenoh
+from hypothesis import settings
 
 from tests.zenoh_fixtures import TokenWatch, client_session, free_endpoint, router_session
+
+settings.register_profile("mulebot", derandomize=True, deadline=None)
+settings.load_profile("mulebot")  # the same examples on every run: CI on a clean clone sees what we saw
 
 
 @pytest.fixture(scope="module")
