@@ -1,0 +1,117 @@
+"""A short recorded walk (``mulebot walk --record``, as ``make demo`` makes them), checked two ways.
+
+* Validity: an independent reader (the ``mcap`` library's indexed ``make_reader``) opens it, and every
+  message validates against its channel's JSON Schema (``foxglove.*`` channels: Foxglove's official ones).
+* Replay: its joint states, replayed and remapped onto another robot id into a fresh FK service, give
+  exactly the frame states the live FK service published for the same stamps.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+
+import jsonschema
+import pytest
+import zenoh
+from mcap.reader import make_reader
+
+from schemas.export import schema_for
+from schemas.foxglove import FrameTransforms, SceneUpdate
+from schemas.registry import STATE_FRAMES, STATE_JOINTS, key_for
+from schemas.state import FrameStates
+from services.recorder.reader import iter_messages
+from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_process
+
+LIVE, REPLAYED = "mule1", "replayed"
+WAIT_S = 120.0
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A 3 s trot through the whole stack, recorded."""
+    path = tmp_path_factory.mktemp("walk") / "walk.mcap"
+    command = [sys.executable, "-m", "mulebot.cli", "walk", "--gait", "trot", "--duration", "3", "--json",
+               "--record", str(path)]  # fmt: skip
+    subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, check=True, timeout=WAIT_S)
+    yield path
+
+
+def test_every_message_validates_against_its_channel_schema(recording: Path) -> None:
+    """make_reader opens the file; every message validates; foxglove.* carry Foxglove's official schemas."""
+    validators: dict[int, jsonschema.Draft202012Validator] = {}
+    counts: dict[str, int] = {}
+    with recording.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None  # finished and indexed
+        registered = {s.name: s.data.decode() for s in summary.schemas.values()}
+        for schema, channel, message in reader.iter_messages():
+            assert schema is not None and schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            if channel.id not in validators:
+                validators[channel.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+            validators[channel.id].validate(json.loads(message.data))
+            counts[schema.name] = counts.get(schema.name, 0) + 1
+    for model in (FrameTransforms, SceneUpdate):
+        name, official = schema_for(model)
+        assert counts.get(name, 0) > 0 and registered[name] == official
+    assert {"mulebot.JointState", "mulebot.BaseState", "mulebot.FootContacts", "mulebot.FrameStates"} <= set(counts)
+
+
+def test_replayed_joint_states_reproduce_the_live_fk_frames(
+    router: str, tokens: TokenWatch, zenoh_client: zenoh.Session, recording: Path
+) -> None:
+    """Every FrameStates from replayed joint states equals the live one of the same stamp."""
+    live_key, joints_key = key_for(STATE_FRAMES, robot=LIVE), key_for(STATE_JOINTS, robot=LIVE)
+    live = {}
+    n_joints = 0
+    for message in iter_messages(recording):
+        if message.key == live_key:
+            frames = FrameStates.model_validate_json(message.payload)
+            live[frames.stamp_ns] = frames.frames
+        n_joints += message.key == joints_key
+    assert n_joints > 500 and len(live) > 0.9 * n_joints  # the live FK answered (nearly) every joint state
+
+    replayed: dict[int, object] = {}
+    done = threading.Event()
+
+    def on_frames(sample: zenoh.Sample) -> None:
+        frames = FrameStates.model_validate_json(sample.payload.to_bytes())
+        replayed[frames.stamp_ns] = frames.frames
+        if len(replayed) >= n_joints:
+            done.set()
+
+    subscriber = zenoh_client.declare_subscriber(key_for(STATE_FRAMES, robot=REPLAYED), on_frames)
+    try:
+        with service_process("services.fk", router, tokens, "fk", robot=REPLAYED):
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "mulebot.cli",
+                    "replay",
+                    str(recording),
+                    "--connect",
+                    router,
+                    "--include",
+                    joints_key,
+                    "--remap",
+                    f"mulebot/{LIVE}/=mulebot/{REPLAYED}/",
+                ],
+                cwd=REPO,
+                env=python_env(),
+                capture_output=True,
+                check=True,
+                timeout=WAIT_S,
+            )
+            done.wait(10.0)
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+    assert len(replayed) == n_joints  # one frame state per replayed joint state, none lost
+    common = set(live) & set(replayed)
+    assert len(common) == len(live)
+    assert all(replayed[stamp] == live[stamp] for stamp in common)
