@@ -84,7 +84,7 @@ def test_every_command_is_accounted_for() -> None:
 
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, stock-client IK query, record, info, replay, plot,
-    recover, urdf, walk, validate."""
+    recover, urdf, walk, deliver, validate."""
     session_dir = tmp_path  # the user's working directory
     commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
     endpoint = free_endpoint()
@@ -140,6 +140,9 @@ def test_readme_session(tmp_path: Path) -> None:
             elif words[1] == "walk":
                 summary = json.loads(_run(_mulebot(command, endpoint), session_dir).stdout)
                 assert summary["command"]["gait"] == "trot" and "mean_speed_m_s" in summary and not summary["fell"]
+            elif words[1] == "deliver":
+                summary = json.loads(_run(_mulebot(command, endpoint), session_dir).stdout)
+                assert "success" in summary and summary["stages"]
             elif words[1] == "validate":
                 assert "Largest errors" in _run(_mulebot(command, endpoint), session_dir).stdout
             else:
