@@ -1,0 +1,97 @@
+"""Payload ride: a parcel on the platform through 5 m of trot, measured in the sim.
+
+The parcel (default: the mission's 0.10 x 0.20 x 0.12 m, 0.5 kg box) is placed on the platform tray of the
+standing robot; after 1 s of stand the robot trots at ``--speed`` on the in-process chain (planner → IK
+stream → :class:`sim.world.SimWorld`, as ``python -m bench walk``) with the gait's CoM set for the
+payload (:func:`services.arms.payload.payload_com_shift`), until its base has covered ``--distance``
+along x. Printed: the distance, the parcel's largest slide on the tray (in the base frame), whether it
+stayed on the tray, and whether the robot fell.
+
+``python -m bench payload [--mass KG] [--speed M_S] [--distance M] [--seed N]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+
+from robot.rotations import quat_conjugate, rotate
+from robot.spec import DEFAULT_SPEC
+from schemas.state import BaseState
+from services.analysis.summary import WalkAnalyzer
+from services.arms.payload import payload_com_shift
+from services.gait.com import com_in_base_m, stand_com_x_m
+from services.gait.planner import Command, PlannerConfig
+from services.gait.simloop import run_chain
+from services.mission.scenario import DEFAULT_PARCEL
+from sim.pose import safe_stand_targets
+from sim.scene import add_parcel, parcel_pose
+from sim.world import SimWorld
+
+STAND_S = 1.0
+SAFETY_S = 40.0
+"""Sim seconds after which the run stops even if the distance was not covered."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ride and print its measurements; exit 0 (this is a measurement)."""
+    parser = argparse.ArgumentParser(prog="python -m bench payload", description=__doc__.splitlines()[0])
+    parser.add_argument("--mass", type=float, default=DEFAULT_PARCEL.mass_kg, help="parcel mass, kg (default 0.5)")
+    parser.add_argument("--speed", type=float, default=0.3, help="trot speed, m/s (default 0.3)")
+    parser.add_argument("--distance", type=float, default=5.0, help="distance to cover, m (default 5)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    parcel_size = (DEFAULT_PARCEL.length_m, DEFAULT_PARCEL.width_m, DEFAULT_PARCEL.height_m)
+    on_tray_z_m = DEFAULT_SPEC.platform_top_z_m + 0.5 * DEFAULT_PARCEL.height_m  # parcel centre, base frame
+    robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
+    shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, args.mass, (0.0, 0.0, on_tray_z_m))
+    config = PlannerConfig(com_x_m=stand_com_x_m() + shift[0])
+    trot = Command(gait="trot", vx_m_s=args.speed)
+
+    with SimWorld("flat", seed=args.seed) as world:
+        base0 = world.base_state()
+        start = base0.position_m
+        parcel = add_parcel(world, parcel_size, args.mass, (start[0], start[1], start[2] + on_tray_z_m + 0.002))
+        analyzer = WalkAnalyzer(start_s=STAND_S)
+        max_slide_m, min_z_m = 0.0, math.inf
+        rest: tuple[float, float] | None = None
+        covered = 0.0
+        for key, message, stamp in run_chain(world, lambda t: trot if t >= STAND_S else Command(), SAFETY_S, config):
+            analyzer.feed(key, message, stamp)
+            if not isinstance(message, BaseState):
+                continue
+            (px, py, pz), _ = parcel_pose(world, parcel)
+            bx, by, bz = message.position_m
+            rel = rotate(quat_conjugate(message.orientation_xyzw), (px - bx, py - by, pz - bz))
+            if rest is None and stamp >= STAND_S * 1e9:
+                rest = (rel[0], rel[1])
+            if rest is not None:
+                max_slide_m = max(max_slide_m, math.hypot(rel[0] - rest[0], rel[1] - rest[1]))
+                min_z_m = min(min_z_m, rel[2])
+            covered = bx - start[0]
+            if covered >= args.distance:
+                break
+    summary = analyzer.summary()
+    half_tray_x = 0.5 * DEFAULT_SPEC.body.platform_length_m - 0.5 * DEFAULT_PARCEL.length_m
+    on_tray = min_z_m > on_tray_z_m - 0.02
+    print(
+        f"payload {args.mass:g} kg, trot {args.speed:g} m/s: covered {covered:.2f} m "
+        f"(target {args.distance:g} m) in {summary.duration_s:.1f} s, mean {summary.mean_speed_m_s:.3f} m/s"
+    )
+    print(
+        f"  parcel: largest slide on the tray {1000 * max_slide_m:.1f} mm (room fore/aft ±{1000 * half_tray_x:.0f} mm);"
+        f" lowest centre {1000 * min_z_m:.1f} mm above base_link (resting: {1000 * on_tray_z_m:.1f} mm);"
+        f" {'stayed on the tray' if on_tray else 'FELL OFF the tray'}"
+    )
+    print(
+        f"  robot: fell={summary.fell}, max roll {math.degrees(summary.max_roll_rad):.1f}°, "
+        f"max pitch {math.degrees(summary.max_pitch_rad):.1f}°, lateral drift {summary.lateral_drift_m:+.3f} m"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
