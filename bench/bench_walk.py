@@ -1,7 +1,7 @@
 """Walk acceptance: every gait target of the brief, measured in the sim, as a table (and JSON with ``--out``).
 
 Each scenario runs the planner → IK stream → :class:`sim.world.SimWorld` chain in this process (the same
-cores the services run, at the same 200 Hz control rate; 60 s of sim time take ~12 s here), feeds the
+cores the services run, at the same 250 Hz control rate; 60 s of sim time take ~12 s here), feeds the
 messages into :mod:`services.analysis.summary`, and checks the targets:
 
 * trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;

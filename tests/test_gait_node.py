@@ -25,7 +25,7 @@ from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args
 ROBOT = "gaittest"
 WAIT_S = 10.0
 BASE_EVERY_NS = 4_000_000
-TICK_NS = 5_000_000
+TICK_NS = 4_000_000
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +58,7 @@ def _put(session: zenoh.Session, pattern: str, message: object) -> None:
 def test_targets_follow_sim_time_and_commands(
     gait: tuple[ServiceContext, GaitNode], zenoh_client: zenoh.Session
 ) -> None:
-    """Base samples every 4 ms of sim time give foot targets at 200 Hz of sim time, stamped with them; legs swing."""
+    """Base samples every 4 ms of sim time give foot targets at 250 Hz of sim time, stamped with them; legs swing."""
     _ctx, node = gait
     received: queue.Queue[FootTargets] = queue.Queue()
     sub = zenoh_client.declare_subscriber(

@@ -2,9 +2,10 @@
 
 Subscribes ``cmd/velocity``, ``cmd/body``, ``cmd/gait``, ``state/base`` and ``state/contacts``; publishes
 ``cmd/feet`` (FootTargets) for the IK service. The control tick is driven by the base state's stamps (sim
-time): whenever a base sample reaches the next tick of a fixed schedule (every 5 ms at 200 Hz), the planner
+time): whenever a base sample reaches the next tick of a fixed schedule (every 4 ms at 250 Hz), the planner
 steps by the sim time elapsed since the last tick, so the rate follows the simulation whether it runs in
-real time, faster or in lock-step (with base samples every 4 ms, ticks come 4 or 8 ms apart, 200 a second).
+real time, faster or in lock-step. The default 250 Hz matches the sim's 4 ms base samples, so every sample is
+a tick: at 200 Hz the ticks came 4 or 8 ms apart, and that jitter cost the trot over Zenoh half its speed.
 A velocity command older than ``--command-timeout`` seconds of sim time counts as zero (a dead man's
 switch); the gait, body height and pitch commands latch.
 """
@@ -116,7 +117,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """The gait service's flags: the shared service flags, the control rate and the dead man's timeout."""
     add_service_flags(parser)
     group = parser.add_argument_group("gait")
-    group.add_argument("--control-hz", type=int, default=200, help="foot-target rate in sim time (default: 200)")
+    group.add_argument("--control-hz", type=int, default=250, help="foot-target rate in sim time (default: 250)")
     group.add_argument(
         "--command-timeout",
         type=float,

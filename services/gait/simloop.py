@@ -40,7 +40,7 @@ def run_chain(
     command_at: CommandAt,
     duration_s: float,
     config: PlannerConfig | None = None,
-    control_hz: int = 200,
+    control_hz: int = 250,
     joints_every: int = 4,
     robot: str = "mule1",
 ) -> Iterator[Message]:
