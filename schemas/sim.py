@@ -9,7 +9,7 @@ from pydantic_core import PydanticCustomError
 
 from schemas.base import StampNs, StrictModel, Vec3
 
-SimOp = Literal["status", "reset", "pause", "resume", "step", "set_mode"]
+SimOp = Literal["status", "reset", "pause", "resume", "step", "set_mode", "spawn_parcel"]
 SimMode = Literal["realtime", "free", "lockstep"]
 """realtime: paced to the wall clock; free: as fast as possible; lockstep: one step per ``step`` op."""
 
@@ -17,8 +17,18 @@ _FIELDS_OF_OP: dict[str, frozenset[str]] = {
     "step": frozenset({"steps"}),
     "set_mode": frozenset({"mode"}),
     "reset": frozenset({"seed", "base_position_m", "base_yaw_rad"}),
+    "spawn_parcel": frozenset({"parcel_size_m", "parcel_mass_kg", "parcel_position_m"}),
 }
-_OPTIONAL = ("steps", "mode", "seed", "base_position_m", "base_yaw_rad")
+_OPTIONAL = (
+    "steps",
+    "mode",
+    "seed",
+    "base_position_m",
+    "base_yaw_rad",
+    "parcel_size_m",
+    "parcel_mass_kg",
+    "parcel_position_m",
+)
 
 
 class SimControlRequest(StrictModel):
@@ -32,6 +42,11 @@ class SimControlRequest(StrictModel):
         default=None, description="op=reset: base origin in the world frame, m (default: the spawn point)."
     )
     base_yaw_rad: float | None = Field(default=None, description="op=reset: base yaw about world z, rad.")
+    parcel_size_m: Vec3 | None = Field(default=None, description="op=spawn_parcel: box edge lengths, m (required).")
+    parcel_mass_kg: float | None = Field(default=None, gt=0.0, description="op=spawn_parcel: mass, kg (required).")
+    parcel_position_m: Vec3 | None = Field(
+        default=None, description="op=spawn_parcel: centre of the box in the world frame, m (required)."
+    )
 
     @model_validator(mode="after")
     def _fields_match_op(self) -> SimControlRequest:
@@ -43,6 +58,12 @@ class SimControlRequest(StrictModel):
             )
         if self.op == "set_mode" and self.mode is None:
             raise PydanticCustomError("missing_mode", "op='set_mode' needs mode")
+        if self.op == "spawn_parcel" and None in (self.parcel_size_m, self.parcel_mass_kg, self.parcel_position_m):
+            raise PydanticCustomError(
+                "missing_parcel", "op='spawn_parcel' needs parcel_size_m, parcel_mass_kg and parcel_position_m"
+            )
+        if self.parcel_size_m is not None and min(self.parcel_size_m) <= 0.0:
+            raise PydanticCustomError("bad_parcel_size", "parcel_size_m must be positive on every axis")
         return self
 
 

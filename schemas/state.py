@@ -162,3 +162,18 @@ class FrameStates(StrictModel):
 
     stamp_ns: StampNs = Field(description="Stamp of the JointState these frames were computed from, ns.")
     frames: FramePoses = Field(min_length=1, description="Frame name -> pose in the base frame.")
+
+
+class ObjectPose(StrictModel):
+    """A free box in the world (a parcel): its size and pose."""
+
+    size_m: Vec3 = Field(description="Edge lengths along the box's own x, y, z, m.")
+    position_m: Vec3 = Field(description="Centre of the box in the world frame, m.")
+    orientation_xyzw: Quat = Field(description="Orientation of the box in the world frame, (x, y, z, w).")
+
+
+class ObjectStates(StrictModel):
+    """The free objects the sim tracks (parcels), at one instant."""
+
+    stamp_ns: StampNs = Field(description="Sim time of the measurement, ns.")
+    objects: dict[str, ObjectPose] = Field(description="Object name (e.g. parcel_0) -> size and pose.")

@@ -31,7 +31,7 @@ from schemas.kinematics import (
 )
 from schemas.recorder import RecorderControlRequest, RecorderStatus
 from schemas.sim import SimControlReply, SimControlRequest
-from schemas.state import BaseState, FootContacts, FrameStates, JointState, SimClock
+from schemas.state import BaseState, FootContacts, FrameStates, JointState, ObjectStates, SimClock
 
 Kind = Literal["pub", "query", "liveliness"]
 PLACEHOLDERS: Final[tuple[str, ...]] = ("<robot>", "<service>")
@@ -70,6 +70,7 @@ STATE_JOINTS: Final = "mulebot/<robot>/state/joints"
 STATE_BASE: Final = "mulebot/<robot>/state/base"
 STATE_CONTACTS: Final = "mulebot/<robot>/state/contacts"
 STATE_FRAMES: Final = "mulebot/<robot>/state/frames"
+STATE_OBJECTS: Final = "mulebot/<robot>/state/objects"
 CLOCK: Final = "mulebot/<robot>/clock"
 CMD_JOINTS: Final[dict[JointGroup, str]] = {
     "legs": "mulebot/<robot>/cmd/joints/legs",
@@ -105,6 +106,8 @@ SPECS: Final[tuple[KeySpec, ...]] = (
             "Base pose and velocity in the world frame, IMU-like rates and specific force."),
     KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "recorder"),
             "Contact flag and normal force of each foot."),
+    KeySpec(STATE_OBJECTS, ObjectStates, "pub", ("sim",), ("viz", "recorder"),
+            "Free objects the sim tracks (parcels): size and pose in the world."),
     KeySpec(STATE_FRAMES, FrameStates, "pub", ("fk",), ("gait", "arms", "viz", "recorder"),
             "Foot and tool frames in the base frame, from FK of the measured joints."),
     KeySpec(CLOCK, SimClock, "pub", ("sim",), _ALL_BUT_SIM,

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from schemas.state import BaseState, FootContact, FootContacts, JointState, SimClock
+from schemas.state import BaseState, FootContact, FootContacts, JointState, ObjectPose, ObjectStates, SimClock
 from sim.contacts import ContactReadout
-from sim.readouts import BaseReadout, ClockReadout, JointReadout
+from sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout
 
 
 def joint_state_message(readout: JointReadout) -> JointState:
@@ -43,3 +43,12 @@ def contacts_message(readout: ContactReadout) -> FootContacts:
 def clock_message(readout: ClockReadout, real_time_factor: float) -> SimClock:
     """``mulebot/<robot>/clock``."""
     return SimClock(stamp_ns=readout.stamp_ns, step=readout.step, real_time_factor=real_time_factor)
+
+
+def objects_message(stamp_ns: int, objects: tuple[ObjectReadout, ...]) -> ObjectStates:
+    """``mulebot/<robot>/state/objects``."""
+    poses = {
+        o.name: ObjectPose(size_m=o.size_m, position_m=o.position_m, orientation_xyzw=o.orientation_xyzw)
+        for o in objects
+    }
+    return ObjectStates(stamp_ns=stamp_ns, objects=poses)

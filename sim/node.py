@@ -22,11 +22,11 @@ from pydantic import ValidationError
 from mulebot.errors import ConfigError
 from robot.names import JOINT_GROUPS, JointGroup
 from schemas.commands import JointCommand
-from schemas.registry import CLOCK, CMD_JOINTS, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS
+from schemas.registry import CLOCK, CMD_JOINTS, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS
 from schemas.sim import SimControlRequest, SimMode
 from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
 from services.common.context import should_log
-from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message
+from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message, objects_message
 from sim.readouts import SimState
 from sim.runner import SimRunner
 from sim.terrain import Terrain, parse_terrain
@@ -80,7 +80,7 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
     every = publish_every(args.publish_hz)
 
     def setup(ctx: ServiceContext) -> None:
-        keys = {p: ctx.key(p) for p in (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, CLOCK)}
+        keys = {p: ctx.key(p) for p in (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_OBJECTS, CLOCK)}
 
         def on_watchdog(holding: bool, stamp_ns: int) -> None:
             if holding:
@@ -93,6 +93,8 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
             ctx.publish(keys[STATE_BASE], base_state_message(state.base))
             ctx.publish(keys[STATE_CONTACTS], contacts_message(state.contacts))
             ctx.publish(keys[CLOCK], clock_message(state.clock, real_time_factor))
+            if state.objects:
+                ctx.publish(keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects))
 
         world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=on_watchdog)
         inbox = _CommandInbox(ctx)

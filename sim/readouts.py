@@ -58,6 +58,16 @@ class ClockReadout:
 
 
 @dataclass(frozen=True, slots=True)
+class ObjectReadout:
+    """A tracked free body (a parcel): its name, box size (m), and pose in the world."""
+
+    name: str
+    size_m: Vec3
+    position_m: Vec3
+    orientation_xyzw: Quat
+
+
+@dataclass(frozen=True, slots=True)
 class SimState:
     """Every readout at one instant: the same ``stamp_ns`` in each."""
 
@@ -65,6 +75,7 @@ class SimState:
     joints: JointReadout
     base: BaseReadout
     contacts: ContactReadout
+    objects: tuple[ObjectReadout, ...] = ()
 
 
 def base_readout(

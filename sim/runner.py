@@ -9,6 +9,8 @@ State is published whenever the step count reaches a multiple of ``publish_every
 every ``step`` request, before its reply. Joint commands come from ``pull_targets`` (every pending
 command, oldest first), called at each publish boundary while running and before each control request,
 so a lock-step client that sends commands and then a ``step`` gets them applied before that step.
+``spawn_parcel`` drops a box parcel into the world (:func:`sim.scene.add_parcel`); tracked parcels go out on
+``state/objects`` with the state, until the next reset removes them.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from mulebot.errors import MulebotError, ServiceError
 from schemas.sim import SimControlReply, SimControlRequest, SimMode
 from sim.rate import RateLimiter, RealTimeFactor
 from sim.readouts import SimState
+from sim.scene import add_parcel
 from sim.world import SimWorld
 
 MAX_STEPS_PER_REQUEST: Final = 10_000
@@ -178,7 +181,17 @@ class SimRunner:
             message = f"mode {self.mode}"
         elif request.op == "step":
             ok, message = self._step_request(request.steps or 1)
+        elif request.op == "spawn_parcel":
+            message = self._spawn_parcel(request)
         return self._reply(ok, message or self.mode)
+
+    def _spawn_parcel(self, request: SimControlRequest) -> str:
+        assert request.parcel_size_m and request.parcel_mass_kg and request.parcel_position_m  # schema-required
+        name = f"parcel_{len(self.world.object_states())}"
+        parcel = add_parcel(self.world, request.parcel_size_m, request.parcel_mass_kg, request.parcel_position_m)
+        self.world.track_object(name, parcel.body_id, parcel.size_m)
+        self._publish()
+        return f"spawned {name}"
 
     def _step_request(self, steps: int) -> tuple[bool, str]:
         if self.mode != "lockstep" and not self.paused:

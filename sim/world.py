@@ -39,7 +39,7 @@ from robot.spec import DEFAULT_SPEC, RobotSpec
 from sim.contacts import ContactReadout, foot_contacts
 from sim.pose import initial_targets, safe_stand_targets
 from sim.pybullet_quiet import import_pybullet
-from sim.readouts import BaseReadout, ClockReadout, JointReadout, SimState, base_readout
+from sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout, SimState, base_readout
 from sim.robot_body import RobotBody, load_robot
 from sim.terrain import Terrain, parse_terrain
 from sim.terrain_bodies import build_terrain
@@ -136,6 +136,7 @@ class SimWorld:
         self._previous_velocity = (0.0, 0.0, 0.0)
         self._watchdog.reset()
         self._ramp: tuple[int, dict[str, float], dict[str, float]] | None = None  # (start ns, from, to)
+        self._objects: dict[str, tuple[int, Vec3]] = {}  # name -> (body id, box size m); a reset removes them
 
     def close(self) -> None:
         """Disconnect from pybullet; the world cannot be used afterwards."""
@@ -326,6 +327,20 @@ class SimWorld:
             raise ConfigError(f"no terrain under ({x_m}, {y_m}): the ray hit {why}", x_m=x_m, y_m=y_m, body=body)
         return float(hit[2])
 
+    def track_object(self, name: str, body_id: int, size_m: Vec3) -> None:
+        """Report a free body (e.g. a parcel from :mod:`sim.scene`) in :meth:`state` under ``name``."""
+        if name in self._objects:
+            raise ConfigError(f"an object named {name!r} is already tracked", name=name)
+        self._objects[name] = (body_id, size_m)
+
+    def object_states(self) -> tuple[ObjectReadout, ...]:
+        """Pose of every tracked object, in the world frame."""
+        out = []
+        for name, (body, size) in self._objects.items():
+            position, orientation = self._p.getBasePositionAndOrientation(body, physicsClientId=self._client)
+            out.append(ObjectReadout(name, size, tuple(position), tuple(orientation)))
+        return tuple(out)
+
     def state(self) -> SimState:
         """Every readout at the current instant."""
-        return SimState(self.clock(), self.joint_state(), self.base_state(), self.foot_contacts())
+        return SimState(self.clock(), self.joint_state(), self.base_state(), self.foot_contacts(), self.object_states())

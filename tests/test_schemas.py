@@ -55,7 +55,7 @@ from schemas import foxglove as fg
 from schemas.arms import ArmGoal, ArmStatus, ToolTarget
 from schemas.export import schema_for
 from schemas.registry import all_models
-from schemas.state import rpy_from_xyzw, xyzw_from_rpy
+from schemas.state import ObjectPose, ObjectStates, rpy_from_xyzw, xyzw_from_rpy
 
 GOLDEN = Path(__file__).parent / "golden_foxglove"
 PACKAGE_COPY = Path(__file__).parents[1] / "schemas" / "foxglove_jsonschema"
@@ -137,6 +137,17 @@ SAMPLES: list[StrictModel] = [
     ArmGoal(stamp_ns=0, goal_id="g1", tools={"left": ToolTarget(tool_in_base_m=(0.3, 0.125, -0.1))}, payload_kg=0.5),
     ArmStatus(stamp_ns=1, goal_id="g1", state="moving", progress=0.5, duration_s=2.0),
     SimControlRequest(op="reset", seed=3, base_position_m=(0.0, 0.0, 0.3), base_yaw_rad=0.5),
+    SimControlRequest(
+        op="spawn_parcel", parcel_size_m=(0.1, 0.2, 0.12), parcel_mass_kg=0.5, parcel_position_m=(0.4, 0.0, 0.1)
+    ),
+    ObjectStates(
+        stamp_ns=3,
+        objects={
+            "parcel_0": ObjectPose(
+                size_m=(0.1, 0.2, 0.12), position_m=(0.4, 0.0, 0.06), orientation_xyzw=(0.0, 0.0, 0.0, 1.0)
+            )
+        },
+    ),
     SimControlReply(ok=True, mode="lockstep", paused=False, step=10, stamp_ns=10_000_000, message="reset"),
     RecorderControlRequest(op="start", path="recordings/a.mcap"),
     RecorderStatus(recording=True, path="a.mcap", messages=3, bytes=900, rate_hz=50.0, dropped=0, gaps=0, channels=4),

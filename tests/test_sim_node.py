@@ -15,9 +15,18 @@ import zenoh
 from mulebot.errors import ServiceError
 from robot.names import LEGS
 from schemas.commands import JointCommand
-from schemas.registry import CLOCK, CMD_JOINTS, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from schemas.registry import (
+    CLOCK,
+    CMD_JOINTS,
+    SIM_CONTROL,
+    STATE_BASE,
+    STATE_CONTACTS,
+    STATE_JOINTS,
+    STATE_OBJECTS,
+    key_for,
+)
 from schemas.sim import SimControlReply
-from schemas.state import BaseState, FootContacts, JointState, SimClock
+from schemas.state import BaseState, FootContacts, JointState, ObjectStates, SimClock
 from services.common import query_json
 from sim.pose import stand_leg_targets
 from sim.world import SimWorld
@@ -210,3 +219,41 @@ def test_sigterm_stops_the_sim_cleanly(router: str, tokens: TokenWatch) -> None:
     with service_process("sim", router, tokens, "sim", ["--log-level", "warning"], robot="simterm") as process:
         assert stop_process(process) == 0
     tokens.wait_gone("mulebot/simterm/alive/sim")
+
+
+def test_spawned_parcel_is_published_on_state_objects_until_reset(
+    streams: Streams, zenoh_client: zenoh.Session
+) -> None:
+    """spawn_parcel drops a box that falls onto the ground and is reported on state/objects; reset removes it."""
+    received: list[ObjectStates] = []
+    subscriber = zenoh_client.declare_subscriber(
+        key_for(STATE_OBJECTS, robot=ROBOT),
+        lambda s: received.append(ObjectStates.model_validate_json(s.payload.to_bytes())),
+    )
+    try:
+        reply = control(
+            zenoh_client,
+            op="spawn_parcel",
+            parcel_size_m=[0.1, 0.2, 0.12],
+            parcel_mass_kg=0.5,
+            parcel_position_m=[0.5, 0.0, 0.1],
+        )
+        assert reply.ok and reply.message == "spawned parcel_0"
+        control(zenoh_client, op="step", steps=1000)
+        streams.wait(CLOCK, lambda s: bool(s) and s[-1].step >= 1000)
+        for _ in range(100):  # bounded: the last sample arrives just after the step reply
+            if received and received[-1].stamp_ns >= 1_000_000_000:
+                break
+            threading.Event().wait(0.05)
+        parcel = received[-1].objects["parcel_0"]
+        assert parcel.size_m == (0.1, 0.2, 0.12)
+        assert parcel.position_m[2] == pytest.approx(0.06, abs=0.005)  # resting on the ground
+        control(zenoh_client, op="reset")
+        count = len(received)
+        control(zenoh_client, op="step", steps=8)
+        streams.wait(CLOCK, lambda s: bool(s) and s[-1].step >= 8)
+        assert len(received) == count  # nothing tracked after the reset
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+    with pytest.raises(ServiceError):
+        control(zenoh_client, op="spawn_parcel", parcel_size_m=[0.1, 0.2, 0.12])  # mass and position missing

@@ -91,3 +91,17 @@ def test_terrain_scene_validates() -> None:
         scene = terrain_scene(parse_terrain(text), 0)
         _validate(scene)
     assert len(terrain_scene(parse_terrain("steps:0.02"), 0).entities[0].cubes) > 2
+
+
+def test_parcels_draw_as_cubes() -> None:
+    """Tracked objects (parcels) become one cube each in a valid foxglove.SceneUpdate, at the scene rate."""
+    from schemas.state import ObjectPose, ObjectStates
+
+    core = VizCore(scene_rate_hz=10.0)
+    parcel = ObjectPose(size_m=(0.1, 0.2, 0.12), position_m=(0.5, 0.0, 0.06), orientation_xyzw=(0.0, 0.0, 0.0, 1.0))
+    objects = ObjectStates(stamp_ns=0, objects={"parcel_0": parcel, "parcel_1": parcel})
+    scene = core.on_objects(objects)
+    assert scene is not None
+    _validate(scene)
+    assert scene.entities[0].id == "parcels" and len(scene.entities[0].cubes) == 2
+    assert core.on_objects(ObjectStates(stamp_ns=50_000_000, objects=objects.objects)) is None  # not yet due

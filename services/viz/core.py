@@ -8,8 +8,8 @@ from robot.kinematics import frames_in_base
 from robot.mass import com_in_base_m
 from robot.names import LEGS, foot_frame
 from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.state import BaseState, FootContacts, JointState
-from services.viz.scene import support_scene
+from schemas.state import BaseState, FootContacts, JointState, ObjectStates
+from services.viz.scene import objects_scene, support_scene
 from services.viz.transforms import frame_transforms
 
 NS_PER_S = 1_000_000_000
@@ -25,6 +25,14 @@ class VizCore:
     contacts: FootContacts | None = None
     _last_tf_ns: int | None = field(default=None, repr=False)
     _last_scene_ns: int | None = field(default=None, repr=False)
+    _last_objects_ns: int | None = field(default=None, repr=False)
+
+    def on_objects(self, objects: ObjectStates) -> SceneUpdate | None:
+        """The parcels' scene entity at the scene rate (``None`` when not yet due)."""
+        if not _due(self._last_objects_ns, objects.stamp_ns, self.scene_rate_hz):
+            return None
+        self._last_objects_ns = objects.stamp_ns
+        return objects_scene(objects)
 
     def on_joints(self, joints: JointState) -> tuple[FrameTransforms | None, SceneUpdate | None]:
         """The transforms and support scene due at this joint state's stamp (``None`` when not yet due)."""

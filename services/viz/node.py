@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import threading
 
-from schemas.registry import STATE_BASE, STATE_CONTACTS, STATE_JOINTS, VIZ_SCENE, VIZ_TF
-from schemas.state import BaseState, FootContacts, JointState
+from schemas.registry import STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, VIZ_SCENE, VIZ_TF
+from schemas.state import BaseState, FootContacts, JointState, ObjectStates
 from services.common import ServiceContext, add_service_flags, run_service
 from services.viz.core import VizCore
 from services.viz.scene import terrain_scene
@@ -47,6 +47,12 @@ def run(args: argparse.Namespace) -> int:
             if scene is not None:
                 ctx.publish(VIZ_SCENE, scene)
 
+        def on_objects(objects: ObjectStates) -> None:
+            with lock:
+                scene = core.on_objects(objects)
+            if scene is not None:
+                ctx.publish(VIZ_SCENE, scene)
+
         def repeat_terrain() -> None:
             while not ctx.stop.wait(TERRAIN_REPEAT_S):
                 ctx.publish(VIZ_SCENE, terrain_scene(terrain, ctx.now_ns()))
@@ -54,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         ctx.subscribe(STATE_BASE, BaseState, on_base)
         ctx.subscribe(STATE_CONTACTS, FootContacts, on_contacts)
         ctx.subscribe(STATE_JOINTS, JointState, on_joints)
+        ctx.subscribe(STATE_OBJECTS, ObjectStates, on_objects)
         ctx.publish(VIZ_SCENE, terrain_scene(terrain, ctx.now_ns()))
         threading.Thread(target=repeat_terrain, name="viz-terrain", daemon=True).start()
 

@@ -21,6 +21,7 @@ from schemas.foxglove import (
     Time,
     Vector3,
 )
+from schemas.state import ObjectStates
 from services.viz.transforms import WORLD_FRAME
 from sim.terrain import Terrain, feature_boxes
 
@@ -28,6 +29,7 @@ GROUND_SIZE_M = 8.0
 TERRAIN_COLOR = Color(r=0.55, g=0.55, b=0.5, a=1.0)
 SUPPORT_COLOR = Color(r=0.1, g=0.8, b=0.2, a=1.0)
 COM_COLOR = Color(r=0.9, g=0.1, b=0.1, a=1.0)
+PARCEL_COLOR = Color(r=0.72, g=0.52, b=0.3, a=1.0)
 
 
 def _pose(position: Vec3, rotation: Quat = (0.0, 0.0, 0.0, 1.0)) -> Pose:
@@ -92,4 +94,18 @@ def support_scene(
         pose=_pose((bx + cx, by + cy, ground_z)), size=Vector3(x=0.015, y=0.015, z=0.015), color=COM_COLOR
     )
     entity = SceneEntity(timestamp=stamp, frame_id=WORLD_FRAME, id="support", lines=lines, spheres=[com])
+    return SceneUpdate(entities=[entity])
+
+
+def objects_scene(objects: ObjectStates) -> SceneUpdate:
+    """One cube per tracked object (the parcels), in the world frame, as the sim reports them."""
+    cubes = [
+        CubePrimitive(
+            pose=_pose(o.position_m, o.orientation_xyzw),
+            size=Vector3(x=o.size_m[0], y=o.size_m[1], z=o.size_m[2]),
+            color=PARCEL_COLOR,
+        )
+        for o in objects.objects.values()
+    ]
+    entity = SceneEntity(timestamp=Time.from_ns(objects.stamp_ns), frame_id=WORLD_FRAME, id="parcels", cubes=cubes)
     return SceneUpdate(entities=[entity])

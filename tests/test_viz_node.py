@@ -1,0 +1,73 @@
+"""The viz service as a process, fed by the sim service over Zenoh: transforms for every link, and scene
+entities for the terrain, the support polygon and a spawned parcel, all valid Foxglove messages."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import jsonschema
+import zenoh
+
+from robot.model import build_model
+from schemas.export import schema_for
+from schemas.foxglove import FrameTransforms, SceneUpdate
+from schemas.registry import SIM_CONTROL, VIZ_SCENE, VIZ_TF, key_for
+from schemas.sim import SimControlReply, SimControlRequest
+from services.common import query_json
+from tests.zenoh_fixtures import TokenWatch, service_process
+
+ROBOT = "viztest"
+WAIT_S = 30.0
+
+
+def test_viz_draws_the_robot_terrain_support_and_parcels(
+    router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
+) -> None:
+    """sim + viz processes: FrameTransforms cover every joint; SceneUpdates hold terrain, support and parcels."""
+    tf: list[FrameTransforms] = []
+    entities: dict[str, SceneUpdate] = {}
+    seen = threading.Event()
+
+    def on_scene(sample: zenoh.Sample) -> None:
+        update = SceneUpdate.model_validate_json(sample.payload.to_bytes())
+        for entity in update.entities:
+            entities[entity.id] = update
+        if {"terrain", "support", "parcels"} <= set(entities) and tf:
+            seen.set()
+
+    subscribers = [
+        zenoh_client.declare_subscriber(key_for(VIZ_SCENE, robot=ROBOT), on_scene),
+        zenoh_client.declare_subscriber(
+            key_for(VIZ_TF, robot=ROBOT),
+            lambda s: tf.append(FrameTransforms.model_validate_json(s.payload.to_bytes())),
+        ),
+    ]
+    sim_flags = ["--sim-mode", "lockstep", "--log-level", "warning"]
+    try:
+        with (
+            service_process("sim", router, tokens, "sim", sim_flags, robot=ROBOT),
+            service_process("services.viz", router, tokens, "viz", ["--log-level", "warning"], robot=ROBOT),
+        ):
+            control = key_for(SIM_CONTROL, robot=ROBOT)
+            spawn = SimControlRequest(
+                op="spawn_parcel",
+                parcel_size_m=(0.1, 0.2, 0.12),
+                parcel_mass_kg=0.5,
+                parcel_position_m=(0.4, 0.0, 0.07),
+            )
+            assert query_json(zenoh_client, control, spawn, reply_model=SimControlReply).ok
+            for _ in range(50):  # bounded: 50 x 0.2 s of sim time
+                query_json(zenoh_client, control, SimControlRequest(op="step", steps=200), reply_model=SimControlReply)
+                if seen.wait(0.1):
+                    break
+    finally:
+        for subscriber in subscribers:
+            subscriber.undeclare()  # type: ignore[no-untyped-call]
+    assert seen.is_set(), f"scene entities seen: {sorted(entities)}; transforms: {len(tf)}"
+    assert len(tf[-1].transforms) == len(build_model().joints) + 1  # every joint, plus world -> base_link
+    for message in (tf[-1], *entities.values()):
+        _, official = schema_for(type(message))
+        jsonschema.validate(json.loads(message.model_dump_json()), json.loads(official))
+    parcels = next(e for e in entities["parcels"].entities if e.id == "parcels")
+    assert len(parcels.cubes) == 1 and parcels.cubes[0].size.y == 0.2
