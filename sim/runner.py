@@ -187,7 +187,7 @@ class SimRunner:
 
     def _spawn_parcel(self, request: SimControlRequest) -> str:
         assert request.parcel_size_m and request.parcel_mass_kg and request.parcel_position_m  # schema-required
-        name = f"parcel_{len(self.world.object_states())}"
+        name = f"parcel_{len(self.world.tracked_objects)}"
         parcel = add_parcel(self.world, request.parcel_size_m, request.parcel_mass_kg, request.parcel_position_m)
         self.world.track_object(name, parcel.body_id, parcel.size_m)
         self._publish()

@@ -333,6 +333,11 @@ class SimWorld:
             raise ConfigError(f"an object named {name!r} is already tracked", name=name)
         self._objects[name] = (body_id, size_m)
 
+    @property
+    def tracked_objects(self) -> tuple[str, ...]:
+        """Names of the tracked objects, in the order they were added."""
+        return tuple(self._objects)
+
     def object_states(self) -> tuple[ObjectReadout, ...]:
         """Pose of every tracked object, in the world frame."""
         out = []

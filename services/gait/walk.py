@@ -85,7 +85,9 @@ class Walk:
         self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
         self.subscriber = session.declare_subscriber(f"mulebot/{args.robot}/**", self._on_sample)
         sim = ServiceEntry(
-            "sim", "sim", ("--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode)
+            "sim",
+            CATALOG["sim"].module,
+            ("--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode),
         )
         connect = args.listen.replace("0.0.0.0", "127.0.0.1")
         flags = ["--connect", connect, "--robot", args.robot, "--log-level", "warning"]
