@@ -1,9 +1,13 @@
 """IK service benchmark, each number beside its anchor from the same run.
 
 1. Query round trip of ``mulebot/ik/leg`` against a bare echo queryable on the same router (both child
-   processes, same payload): medians of per-run medians and their ratio (aim: ≤ 1.10×).
+   processes, same payload), in runs of ``--queries`` each, the runs of the keys interleaved and their order
+   alternated: medians of per-run medians and their ratio (aim: ≤ 1.10×). A third anchor, an echo that first
+   validates the request with the service's own pydantic model, shows what parsing alone costs. (Alternating
+   single queries instead leaves every process's caches cold and raised the IK ratio to about 1.4.)
 2. Batch IK through Zenoh (``mulebot/ik/leg/batch``): leg solutions per second, end to end (client JSON
-   encoding and reply validation included) and on the wire (request sent → reply bytes back). Aim: ≥ 500k/s.
+   encoding with ``pydantic_core.to_json`` and reply validation included) and on the wire (request sent →
+   reply bytes back). Aim: ≥ 500k/s.
 3. Local IK (``robot.kinematics``, per call and batch) against ``pybullet.calculateInverseKinematics`` on the
    same URDF (jointDamping 1e-3), with each one's position error (pybullet's via its double-precision COM
    position, the foot link's COM being its frame origin).
@@ -27,18 +31,21 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import pydantic_core
 import zenoh
 
 from robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
 from robot.names import LegName, foot_frame
 from robot.spec import DEFAULT_SPEC
-from schemas.kinematics import IkLegBatchReply
+from schemas.kinematics import IkLegBatchReply, IkLegRequest
 from schemas.registry import IK_LEG, IK_LEG_BATCH
 from services.common import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
 from services.common.context import JSON
 
 ECHO_KEY = "bench/echo"
 ECHO_TOKEN = "bench/echo/alive"
+PARSE_KEY = "bench/echo_parsed"
+PARSE_TOKEN = "bench/echo_parsed/alive"
 ROBOT = "bench"
 LEG: LegName = "left_front"
 READY_S = 30.0
@@ -47,17 +54,24 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def serve_echo(args: argparse.Namespace) -> int:
-    """Child mode: a queryable on ``bench/echo`` that replies each query's payload, until SIGTERM."""
+    """Child mode: a queryable that replies each query's payload, until SIGTERM.
+
+    With ``--parse`` it serves ``bench/echo_parsed`` and validates each payload as an ``IkLegRequest`` first.
+    """
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    key, alive = (PARSE_KEY, PARSE_TOKEN) if args.parse else (ECHO_KEY, ECHO_TOKEN)
     with open_session(args) as session:
 
         def echo(query: zenoh.Query) -> None:
             payload = query.payload
-            query.reply(ECHO_KEY, payload.to_bytes() if payload is not None else b"", encoding=JSON)
+            body = payload.to_bytes() if payload is not None else b""
+            if args.parse:
+                IkLegRequest.model_validate_json(body)
+            query.reply(key, body, encoding=JSON)
 
-        queryable = session.declare_queryable(ECHO_KEY, echo)
-        token = session.liveliness().declare_token(ECHO_TOKEN)
+        queryable = session.declare_queryable(key, echo)
+        token = session.liveliness().declare_token(alive)
         stop.wait()
         token.undeclare()  # type: ignore[no-untyped-call]
         queryable.undeclare()  # type: ignore[no-untyped-call]
@@ -104,19 +118,21 @@ def _round_trips_s(session: zenoh.Session, key: str, payload: bytes, n: int) -> 
 
 
 def bench_round_trip(session: zenoh.Session, runs: int, queries: int) -> list[tuple[str, str]]:
-    """Median round trip of the IK query and of the echo, over ``runs`` interleaved runs."""
-    ik_medians: list[float] = []
-    echo_medians: list[float] = []
+    """Median round trips of the IK query and both echoes over ``runs`` interleaved runs of ``queries`` each."""
+    keys = (IK_LEG, ECHO_KEY, PARSE_KEY)
+    medians: dict[str, list[float]] = {key: [] for key in keys}
     for run in range(runs):
-        pair = [(ik_medians, IK_LEG), (echo_medians, ECHO_KEY)]
-        for medians, key in pair if run % 2 == 0 else pair[::-1]:
-            medians.append(statistics.median(_round_trips_s(session, key, REQUEST, queries)))
-    ik_s, echo_s = statistics.median(ik_medians), statistics.median(echo_medians)
+        for key in keys if run % 2 == 0 else keys[::-1]:
+            medians[key].append(statistics.median(_round_trips_s(session, key, REQUEST, queries)))
+    ik_s, echo_s, parsed_s = (statistics.median(medians[key]) for key in keys)
+    per_run = zip(medians[IK_LEG], medians[ECHO_KEY], strict=True)
     return [
         ("IK leg query round trip (median)", f"{ik_s * 1e6:.0f} µs"),
         ("echo queryable round trip (median)", f"{echo_s * 1e6:.0f} µs"),
+        ("echo that validates the request first (median)", f"{parsed_s * 1e6:.0f} µs"),
         ("ratio IK / echo (aim ≤ 1.10)", f"{ik_s / echo_s:.3f}"),
-        ("per-run ratios", ", ".join(f"{i / e:.2f}" for i, e in zip(ik_medians, echo_medians, strict=True))),
+        ("ratio validating echo / echo", f"{parsed_s / echo_s:.3f}"),
+        ("per-run ratios IK / echo", ", ".join(f"{i / e:.2f}" for i, e in per_run)),
     ]
 
 
@@ -136,7 +152,7 @@ def bench_batches(session: zenoh.Session, sizes: Sequence[int], repeats: int) ->
         end_to_end, wire = [], []
         for _ in range(repeats):
             start = time.perf_counter()
-            body = json.dumps({"leg": LEG, "feet": feet.tolist()})
+            body = pydantic_core.to_json({"leg": LEG, "feet": feet.tolist()})
             sent = time.perf_counter()
             replies = list(session.get(IK_LEG_BATCH, payload=body, encoding=JSON, timeout=120))
             if len(replies) != 1 or replies[0].ok is None:
@@ -213,6 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="repeats per batch size (default: 3)")
     parser.add_argument("--pybullet-calls", type=int, default=2000, help="IK calls for the pybullet part")
     parser.add_argument("--serve-echo", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--parse", action="store_true", help=argparse.SUPPRESS)
     add_service_flags(parser)
     args = parser.parse_args(argv)
     if args.serve_echo:
@@ -224,9 +241,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ):
         ik_cmd = [sys.executable, "-m", "services.ik", "--connect", endpoint, "--robot", ROBOT, "--log-level", "error"]
         echo_cmd = [sys.executable, "-m", "bench.bench_ik_service", "--serve-echo", "--connect", endpoint]
-        with child(s, ik_cmd, f"mulebot/{ROBOT}/alive/ik"), child(s, echo_cmd, ECHO_TOKEN):
-            _round_trips_s(s, IK_LEG, REQUEST, 50)  # warm up both paths
-            _round_trips_s(s, ECHO_KEY, REQUEST, 50)
+        with (
+            child(s, ik_cmd, f"mulebot/{ROBOT}/alive/ik"),
+            child(s, echo_cmd, ECHO_TOKEN),
+            child(s, [*echo_cmd, "--parse"], PARSE_TOKEN),
+        ):
+            for key in (IK_LEG, ECHO_KEY, PARSE_KEY):  # warm up every path
+                _round_trips_s(s, key, REQUEST, 50)
             _print_table(
                 "IK query vs echo, one router, both child processes", bench_round_trip(s, args.runs, args.queries)
             )
