@@ -6,7 +6,7 @@ wall time; then the totals: grasp success (both pick-ups lifted the parcel clear
 and upright, whole missions.
 
 ``python -m bench.bench_deliver [--seeds 10] [--first 0] [--gait walk|trot|none] [--grip friction|constraint]
-[--json FILE]``
+[--out FILE] [--record FILE]`` (``--record``: one MCAP per seed, ``<stem>-seed<N>.mcap``)
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ def main(argv: Sequence[str]) -> int:
     parser.add_argument("--first", type=int, default=0, help="first seed (default 0)")
     parser.add_argument("--out", default=None, metavar="FILE", help="also write every summary as JSON here")
     args = parser.parse_args(argv)
+    record = args.record
     rows: list[dict[str, Any]] = []
     print(
         f"{'seed':>4} {'pick':>5} {'plat':>5} {'walk':>7} {'take':>5} {'down':>5} {'plat_err':>9} {'door_err':>9} "
@@ -40,6 +41,8 @@ def main(argv: Sequence[str]) -> int:
     )
     for seed in range(args.first, args.first + args.seeds):
         args.seed = seed
+        if record is not None:  # one recording per seed: <stem>-seed<N>.mcap
+            args.record = record.with_name(f"{record.stem}-seed{seed}{record.suffix or '.mcap'}")
         summary = deliver(args, status=lambda line: None)
         rows.append(summary)
         stages = {

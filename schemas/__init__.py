@@ -33,6 +33,7 @@ from schemas.kinematics import (
     IkLegReply,
     IkLegRequest,
 )
+from schemas.mission import MissionStage
 from schemas.recorder import RecorderControlRequest, RecorderStatus
 from schemas.sim import SimControlReply, SimControlRequest, SimMode
 from schemas.state import BaseState, FootContact, FootContacts, FrameStates, JointState, SimClock
@@ -66,6 +67,7 @@ __all__ = [
     "JointPositions",
     "JointState",
     "LegBranch",
+    "MissionStage",
     "Pose",
     "Quat",
     "RecorderControlRequest",

@@ -29,6 +29,7 @@ from schemas.kinematics import (
     IkLegReply,
     IkLegRequest,
 )
+from schemas.mission import MissionStage
 from schemas.recorder import RecorderControlRequest, RecorderStatus
 from schemas.sim import SimControlReply, SimControlRequest
 from schemas.state import BaseState, FootContacts, FrameStates, JointState, ObjectStates, SimClock
@@ -83,6 +84,7 @@ STATE_ARM_STATUS: Final = "mulebot/<robot>/state/arms/status"
 CMD_VELOCITY: Final = "mulebot/<robot>/cmd/velocity"
 CMD_BODY: Final = "mulebot/<robot>/cmd/body"
 CMD_GAIT: Final = "mulebot/<robot>/cmd/gait"
+MISSION_STAGE: Final = "mulebot/<robot>/mission/stage"
 SIM_CONTROL: Final = "mulebot/<robot>/sim/control"
 RECORDER_CONTROL: Final = "mulebot/<robot>/recorder/control"
 IK_LEG: Final = "mulebot/ik/leg"
@@ -130,6 +132,8 @@ SPECS: Final[tuple[KeySpec, ...]] = (
             "Desired base height and pitch."),
     KeySpec(CMD_GAIT, GaitCommand, "pub", _OPERATORS, ("gait", "recorder"),
             "Which gait to run."),
+    KeySpec(MISSION_STAGE, MissionStage, "pub", ("mission",), ("client", "recorder"),
+            "Delivery mission stage transitions: a stage starts, or ends ok, failed or skipped."),
     KeySpec(SIM_CONTROL, SimControlRequest, "query", ("sim",), _OPERATORS,
             "Status, reset, pause, resume, step and mode of the simulator.", SimControlReply),
     KeySpec(RECORDER_CONTROL, RecorderControlRequest, "query", ("recorder",), _OPERATORS,

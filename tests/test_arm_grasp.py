@@ -9,13 +9,31 @@ import numpy as np
 import pytest
 
 from mulebot.errors import ConfigError
-from robot.kinematics import tool_in_base_batch
-from robot.names import arm_joints
+from robot.kinematics import leg_ik, tool_in_base_batch
+from robot.names import LEGS, arm_joints
 from robot.spec import DEFAULT_SPEC
-from services.arms.clearance import ARM_MARGIN_M, MARGIN_M, Box, arm_gaps_m, rectangle_gaps_m, standing_scene
+from services.arms.clearance import (
+    ARM_MARGIN_M,
+    MARGIN_M,
+    Box,
+    arm_gaps_m,
+    legs_only,
+    measured_scene,
+    rectangle_gaps_m,
+    standing_scene,
+)
 from services.arms.errors import GraspError
-from services.arms.grasp import Parcel, contact_opening_m, pad_centre_offset_m, required_squeeze_n, tool_for_pad_centre
-from services.arms.parcel_gaps import parcel_outline_m
+from services.arms.grasp import (
+    Parcel,
+    centring_limit_m,
+    centring_openings_m,
+    contact_opening_m,
+    pad_centre_offset_m,
+    parcel_centre_y_m,
+    required_squeeze_n,
+    tool_for_pad_centre,
+)
+from services.arms.parcel_gaps import carry_gaps_m, parcel_outline_m
 from services.arms.payload import payload_com_shift, payload_mass_from_torques_kg
 from services.arms.transfer import TransferPlan, plan_transfer
 from services.mission.scenario import DEFAULT_PARCEL
@@ -47,6 +65,53 @@ def test_pad_centre_sits_half_a_pad_back_along_the_hand() -> None:
     assert pad_centre_offset_m(math.pi / 2) == pytest.approx((0.0, 0.02))
     tool = tool_for_pad_centre("right", (0.3, -0.1), math.pi / 2)
     assert tool == pytest.approx((0.3, -0.125, -0.12))
+
+
+def test_centring_openings_put_the_parcel_where_asked() -> None:
+    """Openings contact ∓ y put the centre at y (and back); the limit keeps off the links and in the stroke."""
+    contact = contact_opening_m(DEFAULT_PARCEL)
+    openings = centring_openings_m(contact, 0.012)
+    assert openings == pytest.approx({"left": contact - 0.012, "right": contact + 0.012})
+    assert parcel_centre_y_m(openings["left"], openings["right"]) == pytest.approx(0.012)
+    with pytest.raises(GraspError) as info:
+        centring_openings_m(contact, 0.025)
+    assert info.value.details["centre_y_m"] == 0.025
+    assert centring_limit_m(DEFAULT_PARCEL) == pytest.approx(0.115 - 0.1 - 0.003)  # the arm links
+    assert centring_limit_m(Parcel(width_m=0.17)) == pytest.approx(0.04 - 0.035 - 0.003)  # the stroke
+
+
+def _stand_angles(foot_dx_m: float = 0.0) -> dict[str, float]:
+    angles: dict[str, float] = {}
+    for leg in LEGS:
+        hip = DEFAULT_SPEC.hip_in_base_m(leg)
+        foot = (hip[0] + foot_dx_m, hip[1], DEFAULT_SPEC.stance.foot_z_in_base_m)
+        angles.update(leg_ik(leg, foot).joints())
+    return angles
+
+
+def test_measured_scene_follows_the_legs() -> None:
+    """At the stand's joints it is the standing scene; feet set forward move the knees forward; gaps refused."""
+    assert measured_scene(_stand_angles()) == standing_scene()
+    nominal = {b.name: b for b in standing_scene().robot_parts}
+    moved = {b.name: b for b in measured_scene(_stand_angles(0.02)).robot_parts}
+    assert moved["left_front_thigh"].x_m[1] > nominal["left_front_thigh"].x_m[1] + 0.01
+    legs = {b.name for b in legs_only(standing_scene()).robot_parts}
+    assert legs == {name for name in nominal if name.endswith(("thigh", "shank"))}
+    with pytest.raises(ConfigError):
+        measured_scene({"left_front_hip": 0.1})
+
+
+def test_a_set_down_must_pass_the_knees_by_the_margin() -> None:
+    """Set down 0.25 m ahead: it clears the nominal knees by the margin and is refused with the knees 1 cm forward."""
+    pick = (0.0, 0.0, PLATFORM_Z + 0.5 * DEFAULT_PARCEL.height_m)
+    top = GROUND_Z + 0.045
+    place = (0.25, 0.0, top + 0.5 * DEFAULT_PARCEL.height_m)
+    step = Box("doorstep", (0.19, 1.25), (-10.0, top))
+    plan = plan_transfer(DEFAULT_PARCEL, pick, place, standing_scene().with_box(step))
+    q = plan.segment("above_place", "place").path(np.linspace(0.0, 1.0, 200))[:, 0:3]
+    assert carry_gaps_m(plan.clamp, q, legs_only(standing_scene()))[1].min() >= MARGIN_M
+    with pytest.raises(GraspError):
+        plan_transfer(DEFAULT_PARCEL, pick, place, measured_scene(_stand_angles(0.02)).with_box(step))
 
 
 def test_rectangle_gaps_measure_distance_and_overlap() -> None:

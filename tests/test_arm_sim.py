@@ -72,3 +72,23 @@ def test_closing_on_nothing_is_a_grasp_error(world: SimWorld) -> None:
     with pytest.raises(GraspError) as info:
         arms.close(contact_opening_m(p), absent)
     assert min(info.value.details["openings_m"].values()) > 0.035
+
+
+def test_pads_moved_together_centre_the_parcel_where_asked(world: SimWorld) -> None:
+    """A parcel 8 mm off-centre is clamped at y = 0; let go on the ground, the pads push it to y = −10 mm."""
+    p = DEFAULT_PARCEL
+    base = world.base_state()
+    body = add_parcel(world, (p.length_m, p.width_m, p.height_m), p.mass_kg, (0.25, 0.008, 0.5 * p.height_m))
+    world.step(200)
+    centre, _ = parcel_pose(world, body)
+    arms = SimArms(world, "friction")
+    _approach(arms, to_base(base.position_m, base.orientation_xyzw, centre))
+    arms.close(contact_opening_m(p), body)
+    clamped = to_base(base.position_m, base.orientation_xyzw, parcel_pose(world, body)[0])
+    assert clamped[1] == pytest.approx(0.0, abs=0.002)
+    arms.release()
+    arms.centre(contact_opening_m(p), -0.01)
+    arms.release()
+    moved, orientation = parcel_pose(world, body)
+    assert to_base(base.position_m, base.orientation_xyzw, moved)[1] == pytest.approx(-0.01, abs=0.002)
+    assert tilt_rad(orientation) < 0.02

@@ -6,7 +6,7 @@ import pytest
 
 from mulebot.errors import ConfigError
 from services.mission.machine import ORDER, DeliveryMachine, StageResult
-from services.mission.scenario import DEFAULT_PARCEL, make_scenario
+from services.mission.scenario import DEFAULT_PARCEL, STAND_OFF_M, STEP_EDGE_AHEAD_M, make_scenario
 
 
 def run_machine(outcomes: dict[str, str]) -> DeliveryMachine:
@@ -50,10 +50,11 @@ def test_a_result_for_the_wrong_stage_is_refused() -> None:
 
 
 def test_scenario_is_a_function_of_the_seed() -> None:
-    """Same seed, same scenario; another seed moves the parcel; overrides win; in place has no route."""
+    """Same seed, same scenario; another seed moves the parcel; overrides win; routes stop short; in place: none."""
     assert make_scenario(3) == make_scenario(3)
     assert make_scenario(3).parcel_centre_m != make_scenario(4).parcel_centre_m
     fixed = make_scenario(3, step_height_m=0.05, door_distance_m=0.7)
-    assert fixed.step_height_m == 0.05 and fixed.waypoints_m[-1] == (0.7, 0.0)
+    assert fixed.step_height_m == 0.05 and fixed.waypoints_m[-1] == pytest.approx((0.7 - STAND_OFF_M, 0.0))
+    assert fixed.step_edge_x_m == pytest.approx(0.7 + STEP_EDGE_AHEAD_M)
     assert fixed.doorstep_goal_m[2] == pytest.approx(0.05 + 0.5 * DEFAULT_PARCEL.height_m)
     assert make_scenario(3, door_distance_m=0.0).waypoints_m == ()

@@ -84,7 +84,7 @@ def test_every_command_is_accounted_for() -> None:
 
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, stock-client IK query, record, info, replay, plot,
-    recover, urdf, walk, deliver, validate."""
+    recover, urdf, walk, deliver (recorded), info, validate."""
     session_dir = tmp_path  # the user's working directory
     commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
     endpoint = free_endpoint()
@@ -119,7 +119,8 @@ def test_readme_session(tmp_path: Path) -> None:
                 recorder.send_signal(signal.SIGTERM)
                 assert recorder.wait(WAIT_S) == 0
             elif words[1] == "info":
-                assert "state/joints" in _run(_mulebot(command, endpoint), session_dir).stdout
+                out = _run(_mulebot(command, endpoint), session_dir).stdout
+                assert "state/joints" in out and ("mission/stage" in out) == (words[2] == "delivery.mcap")
             elif words[1] == "replay":
                 assert up is not None
                 stop_process(up)  # replay onto a bus without the sim, which would publish the same keys
@@ -142,7 +143,7 @@ def test_readme_session(tmp_path: Path) -> None:
                 assert summary["command"]["gait"] == "trot" and "mean_speed_m_s" in summary and not summary["fell"]
             elif words[1] == "deliver":
                 summary = json.loads(_run(_mulebot(command, endpoint), session_dir).stdout)
-                assert "success" in summary and summary["stages"]
+                assert summary["success"] and (session_dir / summary["recording"]).is_file()
             elif words[1] == "validate":
                 assert "Largest errors" in _run(_mulebot(command, endpoint), session_dir).stdout
             else:

@@ -54,6 +54,7 @@ from schemas import (
 from schemas import foxglove as fg
 from schemas.arms import ArmGoal, ArmStatus, ToolTarget
 from schemas.export import schema_for
+from schemas.mission import MissionStage
 from schemas.registry import all_models
 from schemas.state import ObjectPose, ObjectStates, rpy_from_xyzw, xyzw_from_rpy
 
@@ -136,6 +137,7 @@ SAMPLES: list[StrictModel] = [
     GaitCommand(stamp_ns=0, gait="trot"),
     ArmGoal(stamp_ns=0, goal_id="g1", tools={"left": ToolTarget(tool_in_base_m=(0.3, 0.125, -0.1))}, payload_kg=0.5),
     ArmStatus(stamp_ns=1, goal_id="g1", state="moving", progress=0.5, duration_s=2.0),
+    MissionStage(stamp_ns=7, stage="set_down", event="failed", duration_s=3.5, error="unreachable", message="far"),
     SimControlRequest(op="reset", seed=3, base_position_m=(0.0, 0.0, 0.3), base_yaw_rad=0.5),
     SimControlRequest(
         op="spawn_parcel", parcel_size_m=(0.1, 0.2, 0.12), parcel_mass_kg=0.5, parcel_position_m=(0.4, 0.0, 0.1)

@@ -3,21 +3,24 @@
 Every arm joint pitches about +y, so everything moves in x-z; an obstacle is an axis-aligned x-z box with the
 y band it occupies. A carried parcel spans y ±width/2 and meets every box whose band overlaps that; an arm
 link lies in its plane (y = ±0.125 m, 0.02 m wide), outboard of the body and the legs, so only the ground and
-a doorstep (which span every y) can touch it. The legs are boxes around their stand pose (hip, knee and foot
-from the spec's stand), grown by half the link width: manipulation happens standing.
+a doorstep (which span every y) can touch it. The legs are boxes around hip-knee and knee-foot, grown by half
+the link width, at the nominal stand (:func:`standing_scene`) or at measured joints (:func:`measured_scene`):
+manipulation happens standing.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
 
+from mulebot.errors import ConfigError
 from robot.kinematics import arm_limb, leg_ik, leg_limb
 from robot.limb import FloatArray
-from robot.names import LEGS, ArmName
+from robot.names import LEGS, ArmName, leg_joints
 from robot.spec import DEFAULT_SPEC, RobotSpec
 
 MARGIN_M = 0.01
@@ -58,6 +61,21 @@ class Scene:
 @lru_cache(maxsize=8)
 def standing_scene(spec: RobotSpec = DEFAULT_SPEC) -> Scene:
     """The robot in its nominal stand on flat ground."""
+    angles = {}
+    for leg in LEGS:
+        hip = spec.hip_in_base_m(leg)
+        solution = leg_ik(leg, (hip[0], hip[1], spec.stance.foot_z_in_base_m), spec=spec)
+        angles.update(solution.joints())
+    return measured_scene(angles, spec)
+
+
+def measured_scene(joint_positions_rad: Mapping[str, float], spec: RobotSpec = DEFAULT_SPEC) -> Scene:
+    """The robot with its legs at ``joint_positions_rad`` (e.g. the measured joints; other names are ignored).
+
+    After a walk the legs are not at the nominal stand (the stand keeps the gait's CoM offset for a payload:
+    measured, the front knees sat 1 cm further forward), and a parcel set down in front passes close to them.
+    Raises :class:`ConfigError` when a leg joint is missing or not finite.
+    """
     b = spec.body
     parts = [
         Box("body", (-0.5 * b.length_m, 0.5 * b.length_m), (-0.5 * b.height_m, 0.5 * b.height_m), _band(b.width_m)),
@@ -70,8 +88,11 @@ def standing_scene(spec: RobotSpec = DEFAULT_SPEC) -> Scene:
     ]
     half = 0.5 * spec.leg.link_width_m
     for leg in LEGS:
+        names = leg_joints(leg)
+        angles = tuple(joint_positions_rad.get(name, math.nan) for name in names)
+        if not all(math.isfinite(a) for a in angles):
+            raise ConfigError(f"the scene needs finite angles of {names}, got {angles}", leg=leg)
         hip = spec.hip_in_base_m(leg)
-        angles = leg_ik(leg, (hip[0], hip[1], spec.stance.foot_z_in_base_m), spec=spec).angles_rad
         limb = leg_limb(leg, spec)
         thigh = limb.lengths_m[0]
         knee = limb.from_plane(thigh * math.cos(angles[0]), thigh * math.sin(angles[0]))
@@ -86,6 +107,12 @@ def standing_scene(spec: RobotSpec = DEFAULT_SPEC) -> Scene:
                 )
             )
     return Scene(tuple(parts), -spec.stand_height_m)
+
+
+def legs_only(scene: Scene) -> Scene:
+    """Only the legs of ``scene`` (no body, platform, ground or extras): what a parcel lowered onto a support
+    must still clear while the support itself comes within millimetres."""
+    return Scene(tuple(b for b in scene.robot_parts if b.name.startswith(LEGS)), -math.inf)
 
 
 def _band(width_m: float) -> tuple[float, float]:

@@ -29,6 +29,8 @@ GRIP_SAFETY = 2.0
 """Required squeeze = GRIP_SAFETY × the force that just holds the parcel against gravity."""
 CONTACT_TOLERANCE_M = 0.004
 """How far past the parcel's side a pad may close before the grip counts as lost (pad and parcel compliance)."""
+CENTRING_MARGIN_M = 0.003
+"""Room kept between a centred parcel's side and the arm links' inner faces."""
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,43 @@ def tool_for_pad_centre(
     dx, dz = pad_centre_offset_m(pitch_rad, spec)
     y = spec.shoulder_in_base_m(arm)[1]
     return (pad_xz_m[0] - dx, y, pad_xz_m[1] - dz)
+
+
+def centring_openings_m(contact_m: float, centre_y_m: float, spec: RobotSpec = DEFAULT_SPEC) -> dict[ArmName, float]:
+    """Gripper openings (m) that hold a parcel touched at ``contact_m`` with its centre at base y ``centre_y_m``.
+
+    A pad's face is at ``|y| = shoulder_y − thickness/2 − opening``, so the left opening is ``contact − y`` and
+    the right ``contact + y``. Both pads moved together to these openings push the parcel there (the pads
+    cannot move the tools sideways, but the parcel can slide between them). Raises :class:`GraspError` when
+    either opening falls outside the stroke.
+    """
+    openings: dict[ArmName, float] = {"left": contact_m - centre_y_m, "right": contact_m + centre_y_m}
+    stroke = spec.arm.gripper_limit
+    if not all(math.isfinite(o) and stroke.lower <= o <= stroke.upper for o in openings.values()):
+        raise GraspError(
+            f"no pad openings put the parcel's centre at y = {centre_y_m:.4f} m: {openings} leave the stroke",
+            centre_y_m=centre_y_m,
+            openings_m=openings,
+        )
+    return openings
+
+
+def centring_limit_m(parcel: Parcel, spec: RobotSpec = DEFAULT_SPEC) -> float:
+    """The largest |y| (m) to which the pads should push ``parcel``'s centre.
+
+    Its side must stay :data:`CENTRING_MARGIN_M` inside the arm links' inner faces (``|y| = shoulder_y −
+    link_width/2``, 0.115 m: a 0.20 m parcel has 1.5 cm either way), or the links rub it as the arms rise
+    away, and both openings must stay within the stroke.
+    """
+    links = spec.arm.shoulder_y_m - 0.5 * spec.arm.link_width_m - 0.5 * parcel.width_m
+    contact = contact_opening_m(parcel, spec)
+    stroke = min(contact - spec.arm.gripper_limit.lower, spec.arm.gripper_limit.upper - contact)
+    return max(0.0, min(links, stroke) - CENTRING_MARGIN_M)
+
+
+def parcel_centre_y_m(left_opening_m: float, right_opening_m: float) -> float:
+    """Base y (m) of a clamped parcel's centre from the two gripper openings (the inverse of the above)."""
+    return 0.5 * (right_opening_m - left_opening_m)
 
 
 def grip_lost_by_m(gripper_m: float, contact_m: float) -> float:

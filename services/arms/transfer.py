@@ -37,11 +37,11 @@ from robot.limb import FloatArray
 from robot.names import ARMS, ArmName, arm_joints
 from robot.spec import DEFAULT_SPEC, RobotSpec
 from services.arms.carry import plan_carry
-from services.arms.clearance import ARM_MARGIN_M, Scene, arm_gaps_m
+from services.arms.clearance import ARM_MARGIN_M, MARGIN_M, Scene, arm_gaps_m, legs_only
 from services.arms.errors import GraspError, TrajectoryError
 from services.arms.grasp import Parcel, pad_centre_offset_m, tool_for_pad_centre
 from services.arms.limits import DEFAULT_SPEED_FRACTION, arm_joint_bounds
-from services.arms.parcel_gaps import Clamp, carry_clearance_m, carry_free
+from services.arms.parcel_gaps import Clamp, carry_clearance_m, carry_free, carry_gaps_m
 from services.arms.trajectory import Segment, ToolGoal, joint_move, line_move
 
 Vec3 = tuple[float, float, float]
@@ -54,6 +54,9 @@ PITCH_STEP_RAD = math.radians(2.5)
 OFFSET_FRACTION = 0.75
 """Pad offsets tried: 0 and ±this fraction of the room the pad has on the face, along x and z."""
 PATH_SAMPLES = 60
+CLAMPED_LINES = (("grasp", "lift"), ("above_place", "place"))
+"""The straight segments that move the clamped parcel: besides the arms, the parcel must clear the legs there
+(its support, which it leaves or reaches, is left out)."""
 CARRY_SPEED_FRACTION = 0.25
 """Speed fraction (of the spec's joint speeds, see :mod:`services.arms.limits`) while a parcel is clamped: the
 friction grip must also hold the parcel against the carry's accelerations."""
@@ -207,6 +210,13 @@ def _check(plan: TransferPlan, scene: Scene, spec: RobotSpec) -> TransferPlan:
         gap = float(arm_gaps_m(scene, "left", q[:, 0:3], spec).min())  # the arms mirror each other
         if gap < ARM_MARGIN_M:
             raise GraspError(f"{before} → {after}: an arm comes within {gap:.3f} m of the ground", arm_gap_m=gap)
+        if (before, after) in CLAMPED_LINES:
+            legs = legs_only(scene)
+            parcel_gap = float(carry_gaps_m(plan.clamp, q[:, 0:3], legs, spec)[1].min())
+            if parcel_gap < MARGIN_M:
+                raise GraspError(
+                    f"{before} → {after}: the parcel comes within {parcel_gap:.3f} m of a leg", parcel_gap_m=parcel_gap
+                )
     start, goal = _left(plan.joints["lift"]), _left(plan.joints["above_place"])
     carry = plan_carry(start, goal, plan.pitch_rad, lambda q: carry_free(plan.clamp, q, scene, spec), spec)
     vias = carry.poses_rad[1:-1]

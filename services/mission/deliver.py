@@ -3,7 +3,9 @@
 Stages (see :mod:`services.mission.machine`): spawn → pick up the parcel from the ground → place it on the
 platform → walk the waypoints to the door → take it off → set it down on the doorstep; a safe stance on any
 failure. ``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against
-its goal, top-level ``success``) on stdout. Exit code 0 on success, 1 on a failed mission.
+its goal, top-level ``success``) on stdout. Exit code 0 on success, 1 on a failed mission. ``--record FILE``
+writes the whole mission into an MCAP file (:mod:`services.mission.recording`) that ``mulebot info``,
+``replay`` and ``plot`` read; an existing file is never overwritten.
 
 ``--gait none`` runs the manipulation in place (the doorstep appears in front of the robot once the parcel is
 on the platform); the walk stage then counts as skipped and ``success`` is false.
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from services.arms.grasp import Parcel
@@ -34,6 +37,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--door-distance", type=float, default=None, metavar="M", help="walk length to the door, m")
     parser.add_argument("--parcel-mass", type=float, default=DEFAULT_PARCEL.mass_kg, metavar="KG")
     parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
+    parser.add_argument(
+        "--record", type=Path, default=None, metavar="FILE", help="record the whole mission into this MCAP file"
+    )
 
 
 def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
@@ -46,8 +52,21 @@ def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     distance = 0.0 if gait is None else args.door_distance
     scenario = make_scenario(args.seed, parcel, args.step_height, distance)
     say = status or (lambda line: print(f"deliver seed {args.seed}: {line}", file=sys.stderr, flush=True))
-    with SimWorld(seed=args.seed, gui=args.gui) as world:
-        return DeliveryRun(world, scenario, MissionOptions(gait=gait, grip=args.grip), say).run()
+    options = MissionOptions(gait=gait, grip=args.grip)
+    if args.record is None:
+        with SimWorld(seed=args.seed, gui=args.gui) as world:
+            return DeliveryRun(world, scenario, options, say).run()
+    from services.mission.recorded_world import RecordedWorld
+    from services.mission.recording import MissionRecorder
+
+    recorder = MissionRecorder(args.record, sys.argv)
+    try:
+        with RecordedWorld(recorder, seed=args.seed, gui=args.gui) as world:
+            summary = DeliveryRun(world, scenario, options, say, recorder).run()
+    finally:
+        recorder.close()
+    summary["recording"] = str(recorder.path)
+    return summary
 
 
 def run(args: argparse.Namespace) -> int:

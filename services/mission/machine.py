@@ -17,9 +17,11 @@ from dataclasses import dataclass, field
 from typing import Any, Final, Literal
 
 from mulebot.errors import ConfigError
+from schemas.mission import MissionStageName, StageOutcome
 
-Stage = Literal["spawn", "pick_up", "place_on_platform", "walk", "take_off", "set_down", "safe_stance"]
-Outcome = Literal["ok", "failed", "skipped"]
+Stage = MissionStageName
+Outcome = StageOutcome
+
 Status = Literal["running", "done", "failed"]
 
 ORDER: Final[tuple[Stage, ...]] = ("spawn", "pick_up", "place_on_platform", "walk", "take_off", "set_down")

@@ -8,7 +8,6 @@ base frame. Times are sim seconds.
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Callable
@@ -16,15 +15,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from mulebot.errors import MulebotError
-from robot.names import ARM_JOINTS
 from schemas.commands import GaitName
-from services.arms.clearance import Box, standing_scene
-from services.arms.grasp import contact_opening_m
-from services.arms.limits import arm_joint_bounds
-from services.arms.trajectory import joint_move
+from schemas.mission import StageEvent
+from services.arms.clearance import Box, Scene, measured_scene
 from services.arms.transfer import TransferPlan, plan_transfer
 from services.mission.frames import parcel_report, tilt_rad, to_base
-from services.mission.machine import DeliveryMachine, Stage, StageResult
+from services.mission.handling import carry_and_release, grasp_and_lift, move_arms
+from services.mission.machine import DeliveryMachine, Outcome, Stage, StageResult
+from services.mission.recording import MissionRecorder
 from services.mission.scenario import Scenario
 from services.mission.sim_arms import SimArms
 from sim.pose import stand_leg_targets, stowed_arm_targets
@@ -37,6 +35,8 @@ LIFTED_CLEAR_M = 0.02
 PLACE_TOLERANCE_M = 0.03
 UPRIGHT_TOLERANCE_RAD = math.radians(5.0)
 Status = Callable[[str], None]
+PARCEL_NAME = "parcel_0"
+"""The parcel's name in ``state/objects`` (the sim node names its parcels the same way)."""
 
 
 @dataclass(frozen=True)
@@ -51,8 +51,16 @@ class MissionOptions:
 class DeliveryRun:
     """One delivery on one world; :meth:`run` steps the machine through every stage."""
 
-    def __init__(self, world: SimWorld, scenario: Scenario, options: MissionOptions, status: Status) -> None:
+    def __init__(
+        self,
+        world: SimWorld,
+        scenario: Scenario,
+        options: MissionOptions,
+        status: Status,
+        recorder: MissionRecorder | None = None,
+    ) -> None:
         self.world = world
+        self.recorder = recorder
         self.scenario = scenario
         self.options = options
         self.status = status
@@ -77,16 +85,19 @@ class DeliveryRun:
             stage = machine.stage
             start = self.world.time_ns / 1e9
             self.status(f"[{start:7.2f} s] {stage}: start")
+            self._record_stage(stage, "start", start)
+            outcome: Outcome
             try:
                 detail = self.handlers[stage]()
                 outcome = "skipped" if detail.pop("skipped", False) else "ok"
             except MulebotError as exc:
                 detail, outcome = {"error": exc.code, "message": exc.message}, "failed"
             end = self.world.time_ns / 1e9
+            self._record_stage(stage, outcome, start, detail)
             self.status(
                 f"[{end:7.2f} s] {stage}: {outcome}" + (f" ({detail['message']})" if "message" in detail else "")
             )
-            machine.advance(StageResult(stage, outcome, start, end - start, detail))  # type: ignore[arg-type]
+            machine.advance(StageResult(stage, outcome, start, end - start, detail))
         summary = machine.summary()
         summary["seed"] = self.scenario.seed
         summary["grip"] = self.options.grip
@@ -108,6 +119,12 @@ class DeliveryRun:
             )
         return summary
 
+    def _record_stage(
+        self, stage: Stage, event: StageEvent, start_s: float, detail: dict[str, Any] | None = None
+    ) -> None:
+        if self.recorder is not None:
+            self.recorder.stage(stage, event, start_s, self.world.time_ns, detail or {})
+
     # --- stages -----------------------------------------------------------------------------------------
 
     def _spawn(self) -> dict[str, Any]:
@@ -117,6 +134,7 @@ class DeliveryRun:
         self.parcel = add_parcel(
             self.world, (p.length_m, p.width_m, p.height_m), p.mass_kg, s.parcel_centre_m, s.parcel_yaw_rad
         )
+        self.world.track_object(PARCEL_NAME, self.parcel.body_id, self.parcel.size_m)
         if self.options.gait is not None:  # in place, the doorstep appears once the parcel is off the ground
             self._add_doorstep()
         self.arms.hold(SETTLE_STEPS)
@@ -125,11 +143,11 @@ class DeliveryRun:
     def _pick_up(self) -> dict[str, Any]:
         pick = self._parcel_in_base()
         goal = self.scenario.platform_goal_in_base_m()
-        self.plan = plan_transfer(self.scenario.parcel, pick, goal, standing_scene())
+        self.plan = plan_transfer(self.scenario.parcel, pick, goal, self._scene())
         return self._grasp_and_lift(pick)
 
     def _place_on_platform(self) -> dict[str, Any]:
-        self._carry_and_release()
+        centring = carry_and_release(self.arms, self._plan(), self.scenario.platform_goal_in_base_m()[1])
         position, orientation = parcel_pose(self.world, self._body())
         base = self.world.base_state()
         in_base = to_base(base.position_m, base.orientation_xyzw, position)
@@ -141,6 +159,7 @@ class DeliveryRun:
             "parcel_in_base_m": [round(c, 4) for c in in_base],
             "error_m": round(error, 4),
             "tilt_rad": round(tilt, 4),
+            **centring,
         }
 
     def _walk(self) -> dict[str, Any]:
@@ -160,6 +179,8 @@ class DeliveryRun:
             self.scenario.parcel.mass_kg,
             payload,
             self.options.walk_timeout_s,
+            None if self.recorder is None else self.recorder.write,
+            "mule1" if self.recorder is None else self.recorder.robot,
         )
         if not result.arrived:
             raise MulebotError(f"the walk did not reach the door within {self.options.walk_timeout_s} s")
@@ -176,23 +197,25 @@ class DeliveryRun:
         step_top = to_base(
             base.position_m, base.orientation_xyzw, (self.scenario.step_edge_x_m, 0.0, self.scenario.step_height_m)
         )
-        scene = standing_scene().with_box(Box("doorstep", (step_top[0], step_top[0] + 1.0), (-10.0, step_top[2])))
+        scene = self._scene().with_box(Box("doorstep", (step_top[0], step_top[0] + 1.0), (-10.0, step_top[2])))
         self.plan = plan_transfer(self.scenario.parcel, pick, (goal[0], 0.0, goal[2]), scene)
         return {"lateral_offset_m": round(goal[1], 4), **self._grasp_and_lift(pick)}
 
     def _set_down(self) -> dict[str, Any]:
-        self._carry_and_release()
+        base = self.world.base_state()
+        goal = to_base(base.position_m, base.orientation_xyzw, self.scenario.doorstep_goal_m)
+        centring = carry_and_release(self.arms, self._plan(), goal[1])
         position, orientation = parcel_pose(self.world, self._body())
         error = math.dist(position, self.scenario.doorstep_goal_m)
         tilt = tilt_rad(orientation)
         self._require(error <= PLACE_TOLERANCE_M and tilt <= UPRIGHT_TOLERANCE_RAD, error, tilt, "doorstep")
-        return {"error_m": round(error, 4), "tilt_rad": round(tilt, 4)}
+        return {"error_m": round(error, 4), "tilt_rad": round(tilt, 4), **centring}
 
     def _safe_stance(self) -> dict[str, Any]:
         held = self.arms.contact_m is not None
         self.world.set_joint_targets(stand_leg_targets())
         if not held:
-            self._move_arms(stowed_arm_targets())
+            move_arms(self.arms, stowed_arm_targets())
         self.arms.hold(SETTLE_STEPS)
         return {"holding_parcel": held}
 
@@ -205,6 +228,10 @@ class DeliveryRun:
             add_marker(self.world, (x, y, 0.01))
         add_marker(self.world, s.doorstep_goal_m, rgba=(0.9, 0.2, 0.2, 0.6))
 
+    def _scene(self) -> Scene:
+        """The robot as it stands now (legs at the measured joints), for the arms' clearance checks."""
+        return measured_scene(self.world.joint_state().position_rad)
+
     def _body(self) -> ParcelBody:
         if self.parcel is None:
             raise MulebotError("no parcel in the world")
@@ -215,19 +242,9 @@ class DeliveryRun:
         base = self.world.base_state()
         return to_base(base.position_m, base.orientation_xyzw, position)
 
-    def _move_arms(self, goal: dict[str, float], payload_kg: float = 0.0) -> None:
-        bounds = arm_joint_bounds("left", 0.5 * payload_kg) + arm_joint_bounds("right", 0.5 * payload_kg)
-        self.arms.play(joint_move(self.arms.arm_targets(), goal, bounds))
-
     def _grasp_and_lift(self, pick: tuple[float, float, float]) -> dict[str, Any]:
         plan = self._plan()
-        names = plan.waypoints
-        self._move_arms({n: plan.joints[names[0]][n] for n in ARM_JOINTS})
-        grasp = names.index("grasp")
-        for before, after in itertools.pairwise(names[: grasp + 1]):
-            self.arms.play(plan.segment(before, after))
-        openings = self.arms.close(contact_opening_m(plan.parcel), self._body())
-        self.arms.play(plan.segment("grasp", "lift", plan.parcel.mass_kg))
+        openings = grasp_and_lift(self.arms, plan, self._body())
         rise = self._parcel_in_base()[2] - pick[2]
         if rise < LIFTED_CLEAR_M:
             raise MulebotError(f"the parcel rose only {rise:.3f} m", rise_m=rise)
@@ -238,16 +255,6 @@ class DeliveryRun:
             "rise_m": round(rise, 4),
             "grip": self.arms.grip,
         }
-
-    def _carry_and_release(self) -> None:
-        plan = self._plan()
-        names = plan.waypoints
-        lift = names.index("lift")
-        for before, after in itertools.pairwise(names[lift:]):
-            self.arms.play(plan.segment(before, after, plan.parcel.mass_kg))
-        self.arms.release()
-        self._move_arms(stowed_arm_targets())
-        self.arms.hold(SETTLE_STEPS)
 
     def _plan(self) -> TransferPlan:
         if self.plan is None:

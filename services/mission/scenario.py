@@ -2,8 +2,9 @@
 
 World frame: the robot spawns standing over the origin, facing +x. The parcel lies on the ground in front of
 it, its centre :data:`PICK_X_M` ahead (the front knees reach x ≈ 0.18 m, the clamp's ground reach ends near
-0.27 m), with small seeded offsets in x, y and yaw. The route runs straight along +x to a stop point in front of
-a doorstep; the parcel's goal is on the step top, :data:`PLACE_AHEAD_M` ahead of the stopped base. The platform
+0.27 m), with small seeded offsets in x, y and yaw. The doorstep is laid out from a stop point: its near edge
+:data:`STEP_EDGE_AHEAD_M` and the parcel's goal on the step top :data:`PLACE_AHEAD_M` beyond it. The route runs
+straight along +x to :data:`STAND_OFF_M` short of that stop point. The platform
 goal is :data:`PLATFORM_GOAL_X_M` on the tray in the base frame.
 
 Parcel size default 0.10 × 0.20 × 0.12 m (length x, width y, height z), 0.5 kg. Why 0.12 m tall rather than
@@ -31,7 +32,14 @@ PICK_JITTER_YAW_RAD: Final = math.radians(2.0)
 PLATFORM_GOAL_X_M: Final = 0.0
 PLACE_AHEAD_M: Final = 0.25
 STEP_EDGE_AHEAD_M: Final = 0.19
-"""How far ahead of the stopped base the doorstep's near edge is: just clear of the front knees (x ≈ 0.18 m)."""
+"""How far ahead of the stop point the doorstep's near edge is (the parcel's goal: :data:`PLACE_AHEAD_M`)."""
+STAND_OFF_M: Final = 0.03
+"""The route's last waypoint is this far short of the stop point the doorstep is laid out from, so the parcel
+goes down about 0.28 m ahead of the base with its near face 4 cm clear of the front knees. At 0.25 m it passed
+them by 1 cm or less (after a walk the knees stand 1 cm further forward than in the nominal stand), and a
+parcel turned a few degrees in the pads caught a knee and came to rest tilted on the step's edge. The arms
+place anywhere from about 0.255 m (the knees, measured) to beyond 0.38 m ahead, so the walk's stopping error
+(measured: 12 mm long to 48 mm short) stays inside that window."""
 DOOR_DISTANCE_M: Final = (0.5, 0.9)
 STEP_HEIGHT_M: Final = (0.03, 0.06)
 DEFAULT_PARCEL: Final = Parcel(length_m=0.10, width_m=0.20, height_m=0.12, mass_kg=0.5)
@@ -80,7 +88,7 @@ def make_scenario(
         parcel_centre_m=(PICK_X_M + dx, dy, 0.5 * parcel.height_m),
         parcel_yaw_rad=yaw,
         stop_x_m=distance,
-        waypoints_m=((0.5 * distance, 0.0), (distance, 0.0)) if distance > 0.0 else (),
+        waypoints_m=((0.5 * distance, 0.0), (distance - STAND_OFF_M, 0.0)) if distance > 0.0 else (),
         step_height_m=height,
         step_edge_x_m=edge,
         doorstep_goal_m=(distance + PLACE_AHEAD_M, 0.0, height + 0.5 * parcel.height_m),

@@ -15,13 +15,18 @@ import numpy as np
 
 from robot.names import ARM_JOINTS, GRIPPER_JOINTS, gripper_joint
 from services.arms.errors import GraspError, GraspSlipError
-from services.arms.grasp import CONTACT_TOLERANCE_M
-from services.arms.trajectory import Segment
+from services.arms.grasp import CONTACT_TOLERANCE_M, centring_openings_m
+from services.arms.trajectory import Segment, quintic
 from sim.scene import GripMode, ParcelBody, release_weld, weld_to_pad
 from sim.world import SimWorld
 
 SETTLE_STEPS = 400
 """Physics steps (0.4 s at 1 kHz) given to the grippers to close or open."""
+RAMP_STEPS = 400
+"""Physics steps (0.4 s) over which both pads move together to the centring openings (2 cm at most: peak speed
+0.094 m/s, under the gripper's 0.1 m/s)."""
+CENTRE_HOLD_STEPS = 100
+"""Physics steps (0.1 s) the pads hold the centring openings, so the pushed parcel comes to rest."""
 HOLD_COMMAND_EVERY = 20
 """While holding still, targets are re-sent this often (steps) to keep the watchdog quiet."""
 CHECK_EVERY = 10
@@ -66,8 +71,25 @@ class SimArms:
         position = self.world.joint_state().position_rad
         return {name: position[name] for name in GRIPPER_JOINTS}
 
-    def close(self, contact_m: float, parcel: ParcelBody) -> dict[str, float]:
-        """Close both pads with force (target: the full stroke) and check that each stopped on the parcel."""
+    def centre(self, contact_m: float, centre_y_m: float = 0.0) -> dict[str, float]:
+        """Move both pads together to the openings that put the parcel's centre at base y ``centre_y_m``.
+
+        The pad that meets the parcel first pushes it across its support until the other one touches, so a
+        parcel that sits off-centre (or drifted between the equal pads during a carry) ends where it should.
+        Returns the openings reached.
+        """
+        goal = {gripper_joint(arm): v for arm, v in centring_openings_m(contact_m, centre_y_m).items()}
+        start = {name: self.world.targets[name] for name in GRIPPER_JOINTS}
+        for s in quintic(np.arange(1, RAMP_STEPS + 1) / RAMP_STEPS).tolist():
+            self.world.set_joint_targets({name: start[name] + s * (goal[name] - start[name]) for name in goal})
+            self.world.step()
+        self.hold(CENTRE_HOLD_STEPS, goal)
+        return self.openings_m()
+
+    def close(self, contact_m: float, parcel: ParcelBody, centre_y_m: float = 0.0) -> dict[str, float]:
+        """Centre the parcel at ``centre_y_m``, close both pads with force (target: the full stroke), and check
+        that each stopped on the parcel."""
+        self.centre(contact_m, centre_y_m)
         stroke = self.world.robot.limits[gripper_joint("left")][1]
         self.hold(SETTLE_STEPS, dict.fromkeys(GRIPPER_JOINTS, stroke))
         openings = self.openings_m()

@@ -14,8 +14,11 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from pydantic import BaseModel
+
 from robot.spec import DEFAULT_SPEC
 from schemas.commands import GaitName
+from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, key_for
 from services.arms.payload import payload_com_shift
 from services.gait.com import com_in_base_m, stand_com_x_m
 from services.gait.planner import Command, PlannerConfig
@@ -27,6 +30,9 @@ from sim.world import SimWorld
 Vec3 = tuple[float, float, float]
 Steer = Callable[[BaseReadout], "Command | None"]
 """The command for the current base state, or None when this phase is done."""
+Sink = Callable[[str, BaseModel, int], None]
+"""Takes the chain's command messages (key, message, sim stamp ns): foot targets, gait and velocity commands."""
+COMMAND_KEYS = (CMD_FEET, CMD_GAIT, CMD_VELOCITY)
 ALIGN_ATTEMPTS = 3
 HEADING_GAIN = 1.5
 MAX_YAW_RATE_RAD_S = 0.4
@@ -58,11 +64,14 @@ def walk_waypoints(
     payload_kg: float,
     payload_in_base_m: Vec3,
     timeout_s: float,
+    sink: Sink | None = None,
+    robot: str = "mule1",
 ) -> WalkResult:
     """Walk through ``waypoints_m`` (world x, y) with ``gait``, stand, and turn in place to the last leg's heading.
 
     The turn is retried (up to :data:`ALIGN_ATTEMPTS`) because settling into the stand can turn the body again.
-    Everything is bounded by ``timeout_s`` of sim time.
+    Everything is bounded by ``timeout_s`` of sim time. ``sink`` (if given) gets the chain's command messages
+    on ``robot``'s keys; the state messages are left to the world (:mod:`services.mission.recorded_world`).
     """
     robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
     shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, payload_kg, payload_in_base_m)
@@ -91,12 +100,12 @@ def walk_waypoints(
             return None
         return Command(gait, 0.0, _yaw_rate(final_heading, base.yaw_rad))
 
-    arrived = _drive(world, route, config, deadline_s)
+    arrived = _drive(world, route, config, deadline_s, sink, robot)
     for _ in range(ALIGN_ATTEMPTS):
         error = math.remainder(final_heading - world.base_state().yaw_rad, math.tau)
         if not arrived or abs(error) <= HEADING_TOLERANCE_RAD:
             break
-        arrived = _drive(world, align, config, deadline_s)
+        arrived = _drive(world, align, config, deadline_s, sink, robot)
     base = world.base_state()
     return WalkResult(arrived, base.position_m, base.yaw_rad, world.time_ns / 1e9 - start_s, config.com_x_m)
 
@@ -127,12 +136,15 @@ def _yaw_rate(heading_rad: float, yaw_rad: float) -> float:
     return max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, HEADING_GAIN * error))
 
 
-def _drive(world: SimWorld, steer: Steer, config: PlannerConfig, deadline_s: float) -> bool:
+def _drive(
+    world: SimWorld, steer: Steer, config: PlannerConfig, deadline_s: float, sink: Sink | None, robot: str
+) -> bool:
     """Run the gait chain with ``steer``'s commands until it returns None, then stand for :data:`SETTLE_S`.
 
-    False when ``deadline_s`` (sim time) comes first.
+    False when ``deadline_s`` (sim time) comes first. The chain's command messages go to ``sink``.
     """
     done_s = [-1.0]
+    command_keys = frozenset(key_for(name, robot=robot) for name in COMMAND_KEYS)
 
     def command_at(t_s: float) -> Command:
         if done_s[0] < 0.0:
@@ -145,7 +157,9 @@ def _drive(world: SimWorld, steer: Steer, config: PlannerConfig, deadline_s: flo
     remaining = deadline_s - world.time_ns / 1e9
     if remaining <= 0.0:
         return False
-    for _ in run_chain(world, command_at, remaining, config):
+    for key, message, stamp_ns in run_chain(world, command_at, remaining, config, robot=robot):
+        if sink is not None and key in command_keys:
+            sink(key, message, stamp_ns)
         if 0.0 <= done_s[0] <= world.time_ns / 1e9 - SETTLE_S:
             return True
     return False

@@ -1,0 +1,70 @@
+"""The mission's manipulation steps: :class:`SimArms` following a :class:`TransferPlan` on the sim world.
+
+``grasp_and_lift``: open pads to ``approach`` and ``grasp``, centre and clamp, lift. ``carry_and_release``:
+carry to ``place``, let go, centre the parcel on its support, retract and stow. Why the centring: the two
+pads push with the same saturated 30 N, so nothing holds the parcel in the middle and it slides sideways
+during a carry until it meets an arm link (measured: 1.5 cm, every doorstep carry); the arms move only in
+their planes, but once the parcel rests on its support both pads moved together push it to any y within
+their stroke (:meth:`SimArms.centre`).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+from robot.names import ARM_JOINTS, gripper_joint
+from services.arms.grasp import centring_limit_m, contact_opening_m, parcel_centre_y_m
+from services.arms.limits import arm_joint_bounds
+from services.arms.trajectory import joint_move
+from services.arms.transfer import TransferPlan
+from services.mission.sim_arms import SimArms
+from sim.pose import stowed_arm_targets
+from sim.scene import ParcelBody
+
+STOW_HOLD_STEPS = 500
+
+
+def move_arms(arms: SimArms, goal: dict[str, float], payload_kg: float = 0.0) -> None:
+    """A joint move of both arms from their current targets to ``goal`` (rad), carrying ``payload_kg``."""
+    bounds = arm_joint_bounds("left", 0.5 * payload_kg) + arm_joint_bounds("right", 0.5 * payload_kg)
+    arms.play(joint_move(arms.arm_targets(), goal, bounds))
+
+
+def parcel_y_from_pads(openings_m: dict[str, float]) -> float:
+    """The clamped parcel's base y (m) from the measured gripper openings."""
+    return parcel_centre_y_m(openings_m[gripper_joint("left")], openings_m[gripper_joint("right")])
+
+
+def grasp_and_lift(arms: SimArms, plan: TransferPlan, parcel: ParcelBody) -> dict[str, float]:
+    """Bring the open pads beside the parcel, clamp it centred between the arms, lift; the openings at the clamp."""
+    names = plan.waypoints
+    move_arms(arms, {n: plan.joints[names[0]][n] for n in ARM_JOINTS})
+    grasp = names.index("grasp")
+    for before, after in itertools.pairwise(names[: grasp + 1]):
+        arms.play(plan.segment(before, after))
+    openings = arms.close(contact_opening_m(plan.parcel), parcel)
+    arms.play(plan.segment("grasp", "lift", plan.parcel.mass_kg))
+    return openings
+
+
+def carry_and_release(arms: SimArms, plan: TransferPlan, centre_y_m: float) -> dict[str, float]:
+    """Carry to ``place`` and let go; centre the parcel at base y ``centre_y_m``; retract the arms and stow.
+
+    The centre is clipped to :func:`centring_limit_m` (±1.2 cm for the default parcel: its side stays off the
+    arm links). After the centring the pads open, the tools rise straight back to ``above_place`` (the open
+    pads pass beside the parcel, nothing sweeps over it) and the arms stow. Returns the parcel's y as carried
+    and as centred (m, from the openings) and the y asked for.
+    """
+    names = plan.waypoints
+    for before, after in itertools.pairwise(names[names.index("lift") :]):
+        arms.play(plan.segment(before, after, plan.parcel.mass_kg))
+    carried = parcel_y_from_pads(arms.openings_m())
+    arms.release()
+    limit = centring_limit_m(plan.parcel)
+    target = max(-limit, min(limit, centre_y_m))
+    centred = parcel_y_from_pads(arms.centre(contact_opening_m(plan.parcel), target))
+    arms.release()
+    arms.play(plan.segment("place", "above_place"))
+    move_arms(arms, stowed_arm_targets())
+    arms.hold(STOW_HOLD_STEPS)
+    return {"carried_y_m": round(carried, 4), "centre_goal_y_m": round(centre_y_m, 4), "centred_y_m": round(centred, 4)}

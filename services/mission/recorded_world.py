@@ -1,0 +1,66 @@
+"""A :class:`sim.world.SimWorld` that records itself as the sim node would publish it, for ``deliver --record``.
+
+Every :data:`PUBLISH_EVERY` physics steps (4 ms at 1 kHz, the sim node's default rate) it writes
+``state/base``, ``state/contacts``, ``state/joints`` and ``state/objects`` (:mod:`sim.messages`), and for each
+joint group (legs, arms, grippers) that was commanded since the last sample, one ``cmd/joints/<group>``
+``JointCommand`` with the targets last set (source ``mission``: the in-process mission sent them all). The
+walk writes the gait's own messages (foot targets, gait and velocity commands) to the same recorder.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Final
+
+from robot.names import GROUP_JOINTS, JOINT_GROUPS, JointGroup
+from schemas.commands import JointCommand
+from schemas.registry import CMD_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, key_for
+from services.mission.recording import MissionRecorder
+from sim.messages import base_state_message, contacts_message, joint_state_message, objects_message
+from sim.world import SimWorld
+
+PUBLISH_EVERY: Final = 4
+COMMAND_SOURCE: Final = "mission"
+
+
+class RecordedWorld(SimWorld):
+    """A world whose state and joint commands go into ``recorder`` at the sim node's publishing rate."""
+
+    def __init__(self, recorder: MissionRecorder, *args: Any, **kwargs: Any) -> None:
+        self.recorder = recorder
+        robot = recorder.robot
+        self._keys = {
+            name: key_for(name, robot=robot) for name in (STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS)
+        }
+        self._command_keys = {group: key_for(CMD_JOINTS[group], robot=robot) for group in JOINT_GROUPS}
+        self._group_of = {name: group for group in JOINT_GROUPS for name in GROUP_JOINTS[group]}
+        self._pending: dict[JointGroup, dict[str, float]] = {}
+        super().__init__(*args, **kwargs)
+
+    def set_joint_targets(self, targets_rad: Mapping[str, float]) -> None:
+        """As :meth:`SimWorld.set_joint_targets`; an accepted command is recorded at the next sample."""
+        super().set_joint_targets(targets_rad)
+        for name, value in targets_rad.items():
+            self._pending.setdefault(self._group_of[name], {})[name] = float(value)
+
+    def step(self, n: int = 1) -> None:
+        """As :meth:`SimWorld.step`, sampling every :data:`PUBLISH_EVERY` steps on the way."""
+        remaining = n
+        while remaining > 0:
+            chunk = min(remaining, PUBLISH_EVERY - self.step_count % PUBLISH_EVERY)
+            super().step(chunk)
+            remaining -= chunk
+            if self.step_count % PUBLISH_EVERY == 0:
+                self._sample()
+
+    def _sample(self) -> None:
+        stamp = self.time_ns
+        write = self.recorder.write
+        write(self._keys[STATE_BASE], base_state_message(self.base_state()), stamp)
+        write(self._keys[STATE_CONTACTS], contacts_message(self.foot_contacts()), stamp)
+        write(self._keys[STATE_JOINTS], joint_state_message(self.joint_state()), stamp)
+        write(self._keys[STATE_OBJECTS], objects_message(stamp, self.object_states()), stamp)
+        for group, targets in self._pending.items():
+            command = JointCommand(stamp_ns=stamp, group=group, position_rad=targets, source=COMMAND_SOURCE)
+            write(self._command_keys[group], command, stamp)
+        self._pending = {}

@@ -1,0 +1,65 @@
+"""``deliver --record FILE``: the mission's messages into an MCAP recording, with the recorder's own writer.
+
+The mission runs on an in-process world, not over Zenoh, so nothing is received: the mission writes what the
+bus would carry straight into :class:`services.recorder.writer.RecordingWriter` (the core behind ``mulebot
+record``: the same channels, JSON schemas from the key registry and provenance), so ``mulebot info``,
+``mulebot replay`` and ``mulebot plot`` read the file. Log and publish time are both the message's sim time
+(integer ns since the world's reset).
+
+Stage transitions go on ``mulebot/<robot>/mission/stage`` as :class:`schemas.mission.MissionStage`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel
+
+from schemas.mission import MissionStage, MissionStageName, StageEvent
+from schemas.registry import MISSION_STAGE, key_for
+from services.recorder.provenance import provenance
+from services.recorder.writer import RecordingWriter
+
+
+class MissionRecorder:
+    """An open recording of one mission: write models at their sim stamps, then :meth:`close` (in ``finally``)."""
+
+    def __init__(
+        self,
+        path: Path,
+        argv: Sequence[str],
+        robot: str = "mule1",
+        start_ns: int = 0,
+    ) -> None:
+        self.robot = robot
+        self.writer = RecordingWriter(path, provenance(argv, robot), start_ns)
+
+    @property
+    def path(self) -> Path:
+        """The file being written."""
+        return self.writer.path
+
+    def write(self, key: str, message: BaseModel, stamp_ns: int) -> None:
+        """Record ``message`` on ``key`` (a concrete key) at sim time ``stamp_ns``."""
+        self.writer.write(key, message.model_dump_json().encode("utf-8"), stamp_ns, stamp_ns)
+
+    def stage(
+        self, stage: MissionStageName, event: StageEvent, start_s: float, stamp_ns: int, detail: Mapping[str, Any]
+    ) -> None:
+        """Record that ``stage`` (begun at sim ``start_s``) starts or ends (``event``) at ``stamp_ns``; an ended
+        stage's ``detail`` may carry its error code and message."""
+        message = MissionStage(
+            stamp_ns=stamp_ns,
+            stage=stage,
+            event=event,
+            duration_s=max(0.0, stamp_ns / 1e9 - start_s),
+            error=detail.get("error"),
+            message=str(detail.get("message", "")),
+        )
+        self.write(key_for(MISSION_STAGE, robot=self.robot), message, stamp_ns)
+
+    def close(self) -> None:
+        """Finish the file (summary, indexes, footer); safe to call twice."""
+        self.writer.close()
