@@ -82,7 +82,7 @@ def test_parcel_rises_in_state_objects_during_the_pick_up(recording: tuple[Path,
 
 
 def test_mulebot_info_reads_the_recording(recording: tuple[Path, dict[str, Any]]) -> None:
-    """``mulebot info --json`` describes the finished file: every channel, the stage key unregistered."""
+    """``mulebot info --json`` describes the finished file: state, commands, stages and the viz channels."""
     path, _ = recording
     done = subprocess.run(
         [sys.executable, "-m", "mulebot.cli", "info", "--json", str(path)],
@@ -96,6 +96,8 @@ def test_mulebot_info_reads_the_recording(recording: tuple[Path, dict[str, Any]]
     keys = {c["key"]: c for c in info["channels"]}
     assert info["finished"] is True
     assert {ROBOT + "state/objects", ROBOT + "cmd/joints/arms", ROBOT + "mission/stage"} <= set(keys)
+    assert keys[ROBOT + "viz/tf"]["schema_name"] == "foxglove.FrameTransforms"
+    assert keys[ROBOT + "viz/scene"]["schema_name"] == "foxglove.SceneUpdate"
     assert keys[ROBOT + "mission/stage"]["messages"] == 2 * 6
 
 

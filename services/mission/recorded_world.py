@@ -4,7 +4,10 @@ Every :data:`PUBLISH_EVERY` physics steps (4 ms at 1 kHz, the sim node's default
 ``state/base``, ``state/contacts``, ``state/joints`` and ``state/objects`` (:mod:`sim.messages`), and for each
 joint group (legs, arms, grippers) that was commanded since the last sample, one ``cmd/joints/<group>``
 ``JointCommand`` with the targets last set (source ``mission``: the in-process mission sent them all). The
-walk writes the gait's own messages (foot targets, gait and velocity commands) to the same recorder.
+viz core (:class:`services.viz.core.VizCore`, the viz service's) turns the same samples into ``viz/tf`` and
+``viz/scene`` at its rates, so Foxglove shows the mission as it shows a live session (the doorstep, a static
+body of the mission's scene, is not drawn). The walk writes the gait's own messages (foot targets, gait and
+velocity commands) to the same recorder.
 """
 
 from __future__ import annotations
@@ -14,8 +17,18 @@ from typing import Any, Final
 
 from robot.names import GROUP_JOINTS, JOINT_GROUPS, JointGroup
 from schemas.commands import JointCommand
-from schemas.registry import CMD_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, key_for
+from schemas.registry import (
+    CMD_JOINTS,
+    STATE_BASE,
+    STATE_CONTACTS,
+    STATE_JOINTS,
+    STATE_OBJECTS,
+    VIZ_SCENE,
+    VIZ_TF,
+    key_for,
+)
 from services.mission.recording import MissionRecorder
+from services.viz.core import VizCore
 from sim.messages import base_state_message, contacts_message, joint_state_message, objects_message
 from sim.world import SimWorld
 
@@ -30,8 +43,10 @@ class RecordedWorld(SimWorld):
         self.recorder = recorder
         robot = recorder.robot
         self._keys = {
-            name: key_for(name, robot=robot) for name in (STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS)
+            name: key_for(name, robot=robot)
+            for name in (STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, VIZ_TF, VIZ_SCENE)
         }
+        self._viz = VizCore()
         self._command_keys = {group: key_for(CMD_JOINTS[group], robot=robot) for group in JOINT_GROUPS}
         self._group_of = {name: group for group in JOINT_GROUPS for name in GROUP_JOINTS[group]}
         self._pending: dict[JointGroup, dict[str, float]] = {}
@@ -56,10 +71,19 @@ class RecordedWorld(SimWorld):
     def _sample(self) -> None:
         stamp = self.time_ns
         write = self.recorder.write
-        write(self._keys[STATE_BASE], base_state_message(self.base_state()), stamp)
-        write(self._keys[STATE_CONTACTS], contacts_message(self.foot_contacts()), stamp)
-        write(self._keys[STATE_JOINTS], joint_state_message(self.joint_state()), stamp)
-        write(self._keys[STATE_OBJECTS], objects_message(stamp, self.object_states()), stamp)
+        viz = self._viz
+        viz.base = base_state_message(self.base_state())
+        viz.contacts = contacts_message(self.foot_contacts())
+        joints = joint_state_message(self.joint_state())
+        objects = objects_message(stamp, self.object_states())
+        write(self._keys[STATE_BASE], viz.base, stamp)
+        write(self._keys[STATE_CONTACTS], viz.contacts, stamp)
+        write(self._keys[STATE_JOINTS], joints, stamp)
+        write(self._keys[STATE_OBJECTS], objects, stamp)
+        tf, support = viz.on_joints(joints)
+        for key, message in ((VIZ_TF, tf), (VIZ_SCENE, support), (VIZ_SCENE, viz.on_objects(objects))):
+            if message is not None:
+                write(self._keys[key], message, stamp)
         for group, targets in self._pending.items():
             command = JointCommand(stamp_ns=stamp, group=group, position_rad=targets, source=COMMAND_SOURCE)
             write(self._command_keys[group], command, stamp)
