@@ -5,6 +5,7 @@ cores the services run, at the same 250 Hz control rate; 60 s of sim time take ~
 messages into :mod:`services.analysis.summary`, and checks the targets:
 
 * trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;
+  the same at the aim of 1.5 body lengths per second (≥ 0.381 m/s, commanded 0.45 m/s);
 * walk (the crawl), flat: never fewer than three feet down, margin ≥ 10 mm, ≥ 0.0508 m/s;
 * pace, bound, canter, gallop: 30 s forward without a fall, measured offsets within 0.1 cycle;
 * turning: trot at a yaw rate ≥ 0.5 rad/s;
@@ -57,15 +58,20 @@ def _no_fall(s: dict[str, Any]) -> list[str]:
     return [f"fell at {s['fall_time_s']:.1f} s"] if s["fell"] else []
 
 
-def _trot_flat(s: dict[str, Any]) -> list[str]:
-    fails = _no_fall(s)
-    if s["mean_speed_m_s"] < 0.254:
-        fails.append(f"speed {s['mean_speed_m_s']:.3f} < 0.254 m/s")
-    if s["lateral_drift_fraction"] is None or s["lateral_drift_fraction"] >= 0.05:
-        fails.append(f"drift fraction {s['lateral_drift_fraction']} >= 5%")
-    if max(s["max_roll_rad"], s["max_pitch_rad"]) >= TEN_DEG:
-        fails.append(f"roll/pitch {math.degrees(max(s['max_roll_rad'], s['max_pitch_rad'])):.1f} >= 10 deg")
-    return fails
+def _trot(min_speed_m_s: float) -> Check:
+    """No fall, at least ``min_speed_m_s``, drift under 5 % of the distance, roll and pitch under 10°."""
+
+    def check(s: dict[str, Any]) -> list[str]:
+        fails = _no_fall(s)
+        if s["mean_speed_m_s"] < min_speed_m_s:
+            fails.append(f"speed {s['mean_speed_m_s']:.3f} < {min_speed_m_s} m/s")
+        if s["lateral_drift_fraction"] is None or s["lateral_drift_fraction"] >= 0.05:
+            fails.append(f"drift fraction {s['lateral_drift_fraction']} >= 5%")
+        if max(s["max_roll_rad"], s["max_pitch_rad"]) >= TEN_DEG:
+            fails.append(f"roll/pitch {math.degrees(max(s['max_roll_rad'], s['max_pitch_rad'])):.1f} >= 10 deg")
+        return fails
+
+    return check
 
 
 def _crawl(s: dict[str, Any]) -> list[str]:
@@ -104,17 +110,19 @@ def _past(distance_m: float) -> Check:
 
 
 SCENARIOS = (
-    Scenario("trot_flat", "trot", 0.3, 0.0, 60.0, "flat", _trot_flat),
+    Scenario("trot_flat", "trot", 0.3, 0.0, 60.0, "flat", _trot(0.254)),
+    Scenario("trot_fast", "trot", 0.45, 0.0, 60.0, "flat", _trot(0.381)),
     Scenario("crawl_flat", "walk", 0.06, 0.0, 60.0, "flat", _crawl),
     Scenario("pace", "pace", 0.3, 0.0, 30.0, "flat", _offsets),
     Scenario("bound", "bound", 0.3, 0.0, 30.0, "flat", _offsets),
     Scenario("canter", "canter", 0.3, 0.0, 30.0, "flat", _offsets),
     Scenario("gallop", "gallop", 0.3, 0.0, 30.0, "flat", _offsets),
     Scenario("trot_turn", "trot", 0.2, 1.2, 20.0, "flat", _turn),
-    # the ramp's top is at x = 4.34 m and its landing ends at 5.34 m (a drop): stop before the edge
+    # the ramp's top is at x = 4.34 m and its landing ends at 7.34 m (a drop): stop before the edge
     Scenario("trot_slope10", "trot", 0.3, 0.0, 16.0, "slope:10", _past(4.0)),
-    # five 2 cm risers from x = 0.4 m to 1.2 m, the last tread to 1.4 m, the landing to 2.4 m
-    Scenario("trot_steps2cm", "trot", 0.3, 0.0, 8.0, "steps:0.02", _past(1.5)),
+    # five 2 cm risers at x = 0.4, 0.6, ..., 1.2 m, the top (10 cm up) a landing to x = 4.2 m that ends in a
+    # 10 cm drop: past the last riser with every foot (1.5 m), and stop before the front feet reach the edge
+    Scenario("trot_steps2cm", "trot", 0.3, 0.0, 10.0, "steps:0.02", _past(1.5)),
     Scenario("trot_rough1cm", "trot", 0.3, 0.0, 15.0, "rough:0.01", _past(3.0)),
 )
 

@@ -4,10 +4,10 @@
     The ground plane z = 0 only.
 ``slope:DEG``
     A ramp rising along +x at DEG degrees (0 < DEG < 45), its foot on the ground at x = 0.4 m, 4 m long
-    (along the incline) and 2 m wide, then a 1 m landing at the ramp's top height.
+    (along the incline) and 2 m wide, then a 3 m landing at the ramp's top height.
 ``steps:HEIGHT_M``
     A staircase climbing along +x: 5 steps of riser HEIGHT_M (0 < HEIGHT_M ≤ 0.3) and tread 0.2 m, the
-    first riser at x = 0.4 m, then a 1 m landing; 2 m wide.
+    first riser at x = 0.4 m, then a 3 m landing; 2 m wide.
 ``rough:AMPLITUDE_M[:SEED]``
     A heightfield over x ∈ [-2, 6] m, y ∈ [-2, 2] m on a 0.05 m grid: uniform noise in ±AMPLITUDE_M
     (0 < AMPLITUDE_M ≤ 0.1) drawn on a 0.2 m lattice and interpolated bilinearly (uneven ground rather
@@ -41,7 +41,7 @@ SLOPE_THICKNESS_M: Final = 0.1
 MAX_SLOPE_DEG: Final = 45.0
 STEP_TREAD_M: Final = 0.2
 STEP_COUNT: Final = 5
-LANDING_DEPTH_M: Final = 1.0
+LANDING_DEPTH_M: Final = 3.0
 MAX_STEP_HEIGHT_M: Final = 0.3
 ROUGH_SPACING_M: Final = 0.05
 ROUGH_NOISE_SPACING_M: Final = 0.2

@@ -125,3 +125,18 @@ def test_json_payloads_are_decoded_by_key_and_bad_ones_raise() -> None:
         analyzer.feed(key_for(STATE_BASE, robot=ROBOT), '{"stamp_ns": 1}', 1)
     analyzer.feed("mulebot/antest/clock", b"not even json", 2)  # keys the analysis does not use are skipped
     assert len(analyzer.samples) == 1
+
+
+def test_support_counts_every_sample_while_footfalls_filter_chatter() -> None:
+    """A foot out of contact for one sample counts as not down then, but does not make a footfall."""
+    analyzer = WalkAnalyzer(start_s=0.0)
+    for k in range(100):
+        t = k / RATE_HZ
+        feet = {leg: FootContact(in_contact=not (leg == "left_front" and k == 50), normal_force_n=5.0) for leg in LEGS}
+        analyzer.feed(
+            key_for(STATE_CONTACTS, robot=ROBOT), FootContacts(stamp_ns=round(t * NS), feet=feet), round(t * NS)
+        )
+    summary = analyzer.summary()
+    assert summary.min_feet_down == 3
+    assert summary.under_three_feet_s == 0.0
+    assert len(analyzer.footfalls.stances("left_front")) == 1  # one stance, no lift-off

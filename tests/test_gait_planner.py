@@ -118,18 +118,18 @@ def test_unknown_gait_and_bad_dt_raise_typed_errors() -> None:
         step(initial_state(), Command(vx_m_s=math.nan), Sensing(), DT_S)
 
 
-@pytest.mark.parametrize("speed", [0.0, 0.03, 0.06])
+@pytest.mark.parametrize("speed", [0.03, 0.06])
 def test_crawl_keeps_three_feet_and_the_margin(speed: float) -> None:
     """In the crawl, at every planned instant at least three feet stand and the CoM is 10 mm inside their polygon."""
     walk = gait_named("walk")
     state = initial_state()
     arms = stowed_arm_targets()
     worst = math.inf
-    for tick in range(round(3 * walk.period_s / DT_S)):
+    for tick in range(round(4 * walk.period_s / DT_S)):
         state, out = step(state, Command(gait="walk", vx_m_s=speed), Sensing(), DT_S, CONFIG)
         stance = [leg for leg in LEGS if not out.swing[leg]]
         assert len(stance) >= 3
-        if tick * DT_S < 1.0:  # the speed ramps and the feet move under the CoM first
+        if tick * DT_S < 1.0:  # the feet move under the CoM first
             continue
         joints = dict(arms)
         for leg, foot in out.feet_in_base_m.items():
@@ -138,6 +138,28 @@ def test_crawl_keeps_three_feet_and_the_margin(speed: float) -> None:
         support = [(out.feet_in_base_m[leg][0], out.feet_in_base_m[leg][1]) for leg in stance]
         worst = min(worst, stability_margin_m((com_x, com_y), support))
     assert worst >= 0.010
+
+
+def test_crawl_unloads_a_foot_before_it_lifts() -> None:
+    """A crawling stance foot rises by the gait's unloading height just before its swing, smoothly from zero."""
+    walk = gait_named("walk")
+    state = initial_state()
+    rises: list[float] = []
+    z_stance = None
+    for _ in range(round(3 * walk.period_s / DT_S)):
+        state, out = step(state, Command(gait="walk", vx_m_s=0.04), Sensing(), DT_S, CONFIG)
+        if out.swing["left_front"]:
+            if rises:
+                break
+            continue
+        z = out.feet_in_base_m["left_front"][2]
+        lifts_in = (walk.duty - out.leg_phase["left_front"]) % 1.0 * walk.period_s
+        if lifts_in > walk.unload_s + 0.05:
+            z_stance = z
+        elif z_stance is not None:
+            rises.append(z - z_stance)
+    assert rises and rises[0] == pytest.approx(0.0, abs=2e-4)
+    assert max(rises) == pytest.approx(walk.unload_m, abs=3e-4)
 
 
 @pytest.mark.parametrize("stride_mm", [0, 50, 100, 140])

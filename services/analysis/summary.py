@@ -31,6 +31,9 @@ NS_PER_S = 1e9
 FALL_ATTITUDE_RAD = math.radians(45.0)
 FALL_HEIGHT_FRACTION = 0.5
 PATH_SAMPLE_S = 0.1
+SUPPORT_HOLD_S = 0.0
+"""The support measures (feet down, the margin) take the contact flags as they are: a foot that lost contact
+in a sample is not down then. Only the footfall timing filters chatter (``footfalls.DEFAULT_HOLD_S``)."""
 USED_SUFFIXES = ("/state/base", "/state/contacts", "/state/joints", "/cmd/feet", "/cmd/velocity", "/cmd/gait")
 
 
@@ -109,6 +112,7 @@ class WalkAnalyzer:
         self.start_s = start_s
         self.gait_settle_s = gait_settle_s
         self.footfalls = FootfallTracker()
+        self.support = FootfallTracker(hold_s=SUPPORT_HOLD_S)
         self.samples: list[Sample] = []
         self.stability: list[StabilitySample] = []
         self.targets: list[tuple[float, FootTargets]] = []
@@ -144,9 +148,11 @@ class WalkAnalyzer:
         if isinstance(msg, BaseState):
             self._base(msg, t)
         elif isinstance(msg, FootContacts):
-            self.footfalls.feed(t, {leg: msg.feet[leg].in_contact for leg in LEGS})
+            flags = {leg: msg.feet[leg].in_contact for leg in LEGS}
+            self.footfalls.feed(t, flags)
+            self.support.feed(t, flags)
             if t >= self.start_s:
-                down = sum(self.footfalls.down().values())
+                down = sum(self.support.down().values())
                 self._min_feet_down = down if self._min_feet_down is None else min(self._min_feet_down, down)
                 if down < 3 and self._last_contacts_s is not None:
                     self._under_three_s += t - self._last_contacts_s
@@ -199,7 +205,7 @@ class WalkAnalyzer:
         self._min_height = min(self._min_height, height)
         if height < FALL_HEIGHT_FRACTION * self.spec.stand_height_m:
             self._fall(t)
-        down = self.footfalls.down()
+        down = self.support.down()
         support = [(feet[leg][0], feet[leg][1]) for leg in LEGS if down[leg]]
         if len(support) >= 3:
             margin = stability_margin_m((com[0], com[1]), support)

@@ -1,9 +1,15 @@
 """Feedback from the base estimate (IMU attitude, heading, velocity) for the gait planner: pure step functions.
 
 * Leveling: PI on roll and pitch errors tilts the planned ground plane in the base frame, i.e. changes
-  each leg's length (z) in proportion to its foot's x (pitch) and y (roll).
-* Heading: the yaw reference integrates the commanded yaw rate; a P term on the heading error is added
-  to the yaw rate that the stride differences between the left and right sides produce.
+  each leg's length (z) in proportion to its foot's x (pitch) and y (roll). The P gain is the gait's
+  (``Gait.level_kp``): the crawl's three-foot support wants it, but in the trot it answers the rocking of
+  every step, and with the 4-12 ms (1-3 ticks at 250 Hz) a base sample takes through the services to the
+  joints it fed that rocking (roll and pitch 6-11 degrees, or a fall); the integral alone holds a slope.
+* Heading: the yaw reference integrates the commanded yaw rate; a PI on the heading error is added to the
+  yaw rate that the stride differences between the left and right sides produce. The integral (bounded)
+  takes out a steady yaw disturbance, which a P term alone leaves as a steady heading error: over a straight
+  walk that error is lateral drift (a 0.06 rad mean error is 6 % of the distance). It integrates only while
+  the error is under 0.2 rad: a commanded turn faster than the robot can follow is not a steady disturbance.
 * Speed: a low-pass of the measured forward speed feeds the touchdown rule, and an integral trim (bounded
   to a fraction of the command) raises the stance speed to make up for slip.
 """
@@ -38,10 +44,12 @@ class BaseEstimate:
 class FeedbackGains:
     """Gains and limits of the attitude, heading and speed loops."""
 
-    level_kp: float = 0.1
     level_ki_per_s: float = 0.5
     level_limit_rad: float = 0.35
     heading_kp_per_s: float = 1.0
+    heading_ki_per_s2: float = 1.0
+    heading_integral_limit_rad_s: float = 0.3
+    heading_integral_band_rad: float = 0.2
     yaw_correction_limit_rad_s: float = 1.0
     speed_ki_per_s: float = 0.0
     speed_trim_fraction: float = 0.3
@@ -56,6 +64,7 @@ class FeedbackState:
     roll_integral_rad: float = 0.0
     pitch_integral_rad: float = 0.0
     heading_ref_rad: float | None = None
+    heading_integral_rad_s: float = 0.0
     speed_trim_m_s: float = 0.0
     speed_filtered_m_s: float = 0.0
 
@@ -80,8 +89,9 @@ def step_feedback(
     walking: bool,
     dt_s: float,
     gains: FeedbackGains,
+    level_kp: float = 0.0,
 ) -> tuple[FeedbackState, Corrections]:
-    """One step of the loops. Without a base estimate nothing is corrected (open loop)."""
+    """One step of the loops, with the gait's leveling P gain. Without a base estimate nothing is corrected."""
     if base is None:
         return state, Corrections(pitch_cmd_rad, 0.0, 0.0, state.speed_trim_m_s, None)
     e_pitch = base.pitch_rad - pitch_cmd_rad
@@ -89,11 +99,15 @@ def step_feedback(
     lim = gains.level_limit_rad
     pitch_i = clamp(state.pitch_integral_rad + gains.level_ki_per_s * e_pitch * dt_s, lim)
     roll_i = clamp(state.roll_integral_rad + gains.level_ki_per_s * e_roll * dt_s, lim)
-    plane_pitch = pitch_cmd_rad - clamp(gains.level_kp * e_pitch + pitch_i, lim)
-    plane_roll = -clamp(gains.level_kp * e_roll + roll_i, lim)
+    plane_pitch = pitch_cmd_rad - clamp(level_kp * e_pitch + pitch_i, lim)
+    plane_roll = -clamp(level_kp * e_roll + roll_i, lim)
 
     ref = base.yaw_rad if state.heading_ref_rad is None or not walking else state.heading_ref_rad
-    yaw_corr = clamp(gains.heading_kp_per_s * wrap_rad(ref - base.yaw_rad), gains.yaw_correction_limit_rad_s)
+    e_yaw = wrap_rad(ref - base.yaw_rad)
+    yaw_i = state.heading_integral_rad_s if walking else 0.0
+    if walking and abs(e_yaw) < gains.heading_integral_band_rad:  # a turn the robot lags is no steady error
+        yaw_i = clamp(yaw_i + gains.heading_ki_per_s2 * e_yaw * dt_s, gains.heading_integral_limit_rad_s)
+    yaw_corr = clamp(gains.heading_kp_per_s * e_yaw + yaw_i, gains.yaw_correction_limit_rad_s)
     next_ref = wrap_rad(ref + yaw_rate_cmd_rad_s * dt_s)
 
     alpha = min(1.0, dt_s / gains.speed_filter_s)
@@ -107,6 +121,7 @@ def step_feedback(
         roll_integral_rad=roll_i,
         pitch_integral_rad=pitch_i,
         heading_ref_rad=next_ref,
+        heading_integral_rad_s=yaw_i,
         speed_trim_m_s=trim,
         speed_filtered_m_s=speed,
     )

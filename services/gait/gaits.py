@@ -30,26 +30,35 @@ from schemas.commands import GaitName
 
 @dataclass(frozen=True)
 class Gait:
-    """One gait: footfall offsets (cycles, left_front = 0), duty factor, period (s), swing clearance (m)."""
+    """One gait: footfall offsets (cycles, left_front = 0), duty factor, period (s), swing clearance (m), and
+    the pre-lift unloading: how far (m) a stance foot rises over the last ``unload_s`` seconds before it lifts;
+    and the proportional gain of the leveling (rad of ground-plane tilt per rad of attitude error)."""
 
     name: GaitName
     offsets_cycles: tuple[float, float, float, float]  # in robot.names.LEGS order
     duty: float
     period_s: float
     swing_height_m: float
+    unload_m: float = 0.0
+    unload_s: float = 0.0
+    level_kp: float = 0.0
 
     def __post_init__(self) -> None:
-        values = (*self.offsets_cycles, self.duty, self.period_s, self.swing_height_m)
+        values: list[float] = [*self.offsets_cycles, self.duty, self.period_s, self.swing_height_m]
+        values += [self.unload_m, self.unload_s, self.level_kp]
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"gait {self.name!r}: every parameter must be finite", gait=self.name)
-        if not 0.0 < self.duty <= 1.0 or self.period_s <= 0.0 or self.swing_height_m < 0.0:
+        if not 0.0 < self.duty <= 1.0 or self.period_s <= 0.0 or min(self.swing_height_m, self.unload_m) < 0.0:
             raise ConfigError(
-                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance >= 0",
+                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance and unloading >= 0",
                 gait=self.name,
                 duty=self.duty,
                 period_s=self.period_s,
                 swing_height_m=self.swing_height_m,
+                unload_m=self.unload_m,
             )
+        if self.unload_s < 0.0 or (self.unload_m > 0.0 and self.unload_s <= 0.0):
+            raise ConfigError(f"gait {self.name!r}: unloading needs a time > 0", gait=self.name, unload_s=self.unload_s)
 
     def offset(self, leg: LegName) -> float:
         """The footfall phase offset of ``leg`` in cycles, in [0, 1)."""
@@ -66,7 +75,7 @@ def _offsets(lf: float, rf: float, rr: float, lr: float) -> tuple[float, float, 
 
 GAITS: Final[dict[GaitName, Gait]] = {
     "stand": Gait("stand", _offsets(0.0, 0.0, 0.0, 0.0), 1.0, 1.0, 0.0),
-    "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.03),
+    "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.02, 0.0015, 0.15, 0.1),
     "trot": Gait("trot", _offsets(0.0, 0.5, 0.0, 0.5), 0.65, 0.4, 0.03),
     "pace": Gait("pace", _offsets(0.0, 0.5, 0.5, 0.0), 0.6, 0.2, 0.02),
     "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.02),

@@ -3,7 +3,10 @@
 A stance leg lifts off when its phase leaves ``[0, duty)`` (and only then: a leg whose stance range moved
 away under it during a blend waits a cycle). Its swing lasts ``(1 - duty) · period`` and ends early on a
 sensed contact in its second half. A foot still in the air at the planned end keeps reaching down (bounded)
-until it touches. A stance foot moves back at the hip's planned ground speed. Positions are in the leg's
+until it touches. A stance foot moves back at the hip's planned ground speed, and over the gait's
+``unload_s`` before it lifts it rises by ``unload_m`` along a minimum-jerk curve: its load passes to the
+other feet gradually, so the lift-off is not a step in the support (with the stiff legs that step rocked
+the body onto the diagonal opposite and lifted the foot across from the swing). Positions are in the leg's
 reference frame: x (m) from the neutral point, z (m) from the nominal stance height.
 """
 
@@ -12,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from services.gait.feedback import clamp
-from services.gait.swing import swing_point
+from services.gait.swing import min_jerk, swing_point
 
 Point2 = tuple[float, float]
 
@@ -29,6 +32,7 @@ class LegParams:
     late_lift_cycles: float = 0.1
     contact_hold_s: float = 0.03
     height_relax_s: float = 1.0
+    unload_rate_m_s: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -43,11 +47,12 @@ class LegState:
     foot_xz_m: Point2 = (0.0, 0.0)
     reaching: bool = False
     off_ground_s: float = 0.0
+    unload_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class LegInputs:
-    """What the leg needs this step: its phase and the gait's timing, speeds (m/s), touchdown x, contact."""
+    """What the leg needs this step: its phase, the gait's timing and unloading, speeds (m/s), touchdown x, contact."""
 
     leg_phase: float
     duty: float
@@ -57,6 +62,16 @@ class LegInputs:
     touchdown_x_m: float
     contact: bool | None
     may_lift: bool
+    unload_m: float = 0.0
+    unload_s: float = 0.0
+
+
+def _unload_target(inp: LegInputs, in_zone: bool) -> float:
+    """How far (m) a stance foot should have risen now, ahead of its lift-off."""
+    if not (in_zone and inp.may_lift and inp.unload_m > 0.0 and inp.unload_s > 0.0):
+        return 0.0
+    lifts_in_s = (inp.duty - inp.leg_phase) * inp.period_s
+    return inp.unload_m * min_jerk(1.0 - lifts_in_s / inp.unload_s)
 
 
 def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegState:
@@ -73,18 +88,20 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
         if progress >= 1.0 or early:
             return LegState(False, in_zone, 0.0, 0.0, foot, foot, touching is False, off_ground)
         return replace(ls, in_zone=in_zone, progress=progress, foot_xz_m=foot, off_ground_s=off_ground)
-    x, z = ls.foot_xz_m
+    x, z = ls.foot_xz_m[0], ls.foot_xz_m[1] - ls.unload_m
     x = clamp(x - inp.back_speed_m_s * dt_s, p.step_limit_m)
     reaching = ls.reaching and touching is False and z > -p.reach_down_m
     if reaching:
         z = max(-p.reach_down_m, z - p.reach_speed_m_s * dt_s)
     else:  # leg length offsets relax back to the nominal height; leveling keeps the body level meanwhile
         z -= z * min(1.0, dt_s / p.height_relax_s)
+    unload = ls.unload_m + clamp(_unload_target(inp, in_zone) - ls.unload_m, p.unload_rate_m_s * dt_s)
+    z += unload
     swing_s = (1.0 - inp.duty) * inp.period_s
     on_time = inp.leg_phase - inp.duty < p.late_lift_cycles
     if ls.in_zone and not in_zone and on_time and inp.may_lift and swing_s >= p.min_swing_s:
         return LegState(True, in_zone, 0.0, swing_s, (x, z), (x, z), False, off_ground)
-    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground)
+    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground, unload)
 
 
 def lifts_in_s(ls: LegState, leg_phase: float, duty: float, period_s: float) -> float:

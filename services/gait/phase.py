@@ -61,6 +61,21 @@ class GaitClock:
         """The blended swing clearance (m)."""
         return self._mix(self.source.swing_height_m, self.target.swing_height_m)
 
+    @property
+    def unload_m(self) -> float:
+        """The blended pre-lift unloading height (m)."""
+        return self._mix(self.source.unload_m, self.target.unload_m)
+
+    @property
+    def unload_s(self) -> float:
+        """The blended pre-lift unloading time (s)."""
+        return self._mix(self.source.unload_s, self.target.unload_s)
+
+    @property
+    def level_kp(self) -> float:
+        """The blended proportional gain of the leveling."""
+        return self._mix(self.source.level_kp, self.target.level_kp)
+
     def leg_phase(self, leg: LegName) -> float:
         """The phase of ``leg`` in its own cycle (0 = touchdown), in [0, 1)."""
         return (self.phase_cycles - self.offset(leg)) % 1.0
@@ -81,6 +96,9 @@ class GaitClock:
             self.duty,
             self.period_s,
             self.swing_height_m,
+            self.unload_m,
+            self.unload_s,
+            self.level_kp,
         )
         return replace(self, source=frozen, target=gait, blend=0.0)
 

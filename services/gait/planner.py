@@ -37,9 +37,10 @@ class PlannerConfig:
 
     spec: RobotSpec = DEFAULT_SPEC
     com_x_m: float = 0.0
-    crawl_margin_m: float = 0.015
+    crawl_margin_m: float = 0.022
     reach_margin_m: float = 0.004
     accel_limit_m_s2: float = 0.5
+    crawl_accel_limit_m_s2: float = 0.1
     yaw_accel_limit_rad_s2: float = 2.0
     height_rate_m_s: float = 0.05
     pitch_rate_rad_s: float = 0.3
@@ -133,20 +134,28 @@ def step(
     _check(command, dt_s)
     config = config or PlannerConfig()
     spec = config.spec
-    vx = _ramp(state.vx_m_s, command.vx_m_s, config.accel_limit_m_s2, dt_s)
-    yaw_rate = _ramp(state.yaw_rate_rad_s, command.yaw_rate_rad_s, config.yaw_accel_limit_rad_s2, dt_s)
+    clock = state.clock.switch_to(gait_named(command.gait)).step(dt_s)
+    walk = gait_named("walk")
+    crawling = clock.target.name == "walk"
+    # the sway fades in (and out) over 0.85 walk cycle: from a stand (phase 0) the first foot to lift is then
+    # the left front (at 0.9), whose shift has the whole fade-in; over half a cycle it was the left rear, and
+    # the left front's shift right after it needed more than SWAY_ACCEL_M_S2 allows
+    sway_weight = _ramp(state.sway_weight, float(crawling), 1.0 / (0.85 * walk.period_s), dt_s)
+    walking = clock.target.name != "stand" or clock.blend < 1.0
+    may_lift = walking and (sway_weight >= 1.0 or not crawling)  # a crawl lifts a foot only once it sways
+    # a crawl that may not step yet stands still: its feet would only be dragged back to their reach limit
+    vx_target, yaw_target = (command.vx_m_s, command.yaw_rate_rad_s) if may_lift or not crawling else (0.0, 0.0)
+    accel = config.crawl_accel_limit_m_s2 if crawling else config.accel_limit_m_s2
+    vx = _ramp(state.vx_m_s, vx_target, accel, dt_s)
+    yaw_rate = _ramp(state.yaw_rate_rad_s, yaw_target, config.yaw_accel_limit_rad_s2, dt_s)
     height = _ramp(state.height_m, command.height_m, config.height_rate_m_s, dt_s)
     pitch = _ramp(state.pitch_rad, command.pitch_rad, config.pitch_rate_rad_s, dt_s)
     # feet centred under the CoM, which itself moves forward with the legs' share of the feet's shift
     neutral_target = config.com_x_m / (1.0 - 4.0 * com_x_per_foot_x(spec))
     neutral_x = _ramp(state.neutral_x_m, neutral_target, config.neutral_rate_m_s, dt_s)
-    clock = state.clock.switch_to(gait_named(command.gait)).step(dt_s)
-    walk = gait_named("walk")
-    crawling = clock.target.name == "walk"  # the sway fades in and out over half a walk cycle
-    sway_weight = _ramp(state.sway_weight, float(crawling), 2.0 / walk.period_s, dt_s)
-    walking = clock.target.name != "stand" or clock.blend < 1.0
-    may_lift = walking and (sway_weight >= 1.0 or not crawling)  # a crawl lifts a foot only once it sways
-    feedback, corr = step_feedback(state.feedback, sensing.base, pitch, yaw_rate, vx, walking, dt_s, config.gains)
+    feedback, corr = step_feedback(
+        state.feedback, sensing.base, pitch, yaw_rate, vx, walking, dt_s, config.gains, clock.level_kp
+    )
     yaw_eff = yaw_rate + corr.yaw_rate_correction_rad_s if walking else 0.0
     v_plan = vx + corr.speed_trim_m_s if walking else 0.0
     v_meas = v_plan if corr.measured_speed_m_s is None else corr.measured_speed_m_s
@@ -163,7 +172,9 @@ def step(
         x_td = clamp(raibert, config.legs.step_limit_m)
         phase = clock.leg_phase(leg)
         contact = None if contacts is None else contacts[leg]
-        inputs = LegInputs(phase, duty, period, clock.swing_height_m, v_leg, x_td, contact, may_lift)
+        inputs = LegInputs(
+            phase, duty, period, clock.swing_height_m, v_leg, x_td, contact, may_lift, clock.unload_m, clock.unload_s
+        )
         new = step_leg(ls, inputs, dt_s, config.legs)
         legs.append(new)
         x_now = x_td if new.swinging else new.foot_xz_m[0]

@@ -4,11 +4,12 @@ Before each swing the sway it needs is computed from where the feet will be duri
 in :mod:`services.gait.crawl`), so the start from a stand, speed changes and turning are covered, not only
 the steady state. Between swings the sway moves to that value along a minimum-jerk curve timed to arrive
 exactly at lift-off; during the swing it is held (no acceleration, so the statics hold). The sway fades in
-over half a walk cycle before the first foot lifts, and fades out when the gait changes.
+over 0.85 walk cycle before the first foot lifts (see the planner), and fades out when the gait changes.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from robot.names import LEGS, LegName
@@ -20,6 +21,12 @@ SWAY_LIMIT_M = 0.06
 """The largest body sway the crawl uses (m)."""
 SWAY_RATE_M_S = 0.25
 """The fastest the sway moves (m/s); a 40 mm shift in the crawl's 0.39 s four-foot phase peaks at 0.19 m/s."""
+SWAY_ACCEL_M_S2 = 1.8
+"""The largest acceleration of a shift (m/s²): the body's acceleration moves the load between the feet
+(by h·a/g, 31 mm at the stand height), and the 68 mm shift the first steps from a stand asked for (2.5 m/s²)
+unloaded both rear feet, then both front ones. A longer shift stops short: that swing gets less margin."""
+MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
+"""Peak acceleration of a minimum-jerk move of distance D in time T, in units of D / T²."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +74,8 @@ def step_sway(
         geometry = live_swing(coming, legs, swing_s, com_stand_x_m, com_per_foot, spec)
         target = best_sway(geometry, margin_m, SWAY_LIMIT_M)
         elapsed += dt_s
+        reach = SWAY_ACCEL_M_S2 * (elapsed + remaining) ** 2 / MIN_JERK_PEAK
+        target = shift_from + max(-reach, min(reach, target - shift_from))
         sway = shift_from + min_jerk(elapsed / (elapsed + remaining)) * (target - shift_from)
         # the target can step when the predicted support changes (a gait change): never move faster than this
         sway = state.sway_m + max(-SWAY_RATE_M_S * dt_s, min(SWAY_RATE_M_S * dt_s, sway - state.sway_m))
