@@ -35,6 +35,8 @@ from sim.world import DEFAULT_PHYSICS_HZ, SimWorld
 T = TypeVar("T")
 NAME = "sim"
 DEFAULT_PUBLISH_HZ = 250
+DEFAULT_SYNC_WAIT_MS = 4.0
+"""One control tick at the default rates: after it the loop goes on without the command."""
 JOIN_TIMEOUT_S = 10.0
 
 
@@ -98,7 +100,10 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
 
         world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=on_watchdog)
         inbox = _CommandInbox(ctx)
-        runner = SimRunner(world, publish, inbox.pending, ctx.log, mode=args.sim_mode, publish_every=every)
+        runner = SimRunner(
+            world, publish, inbox.pending, ctx.log, mode=args.sim_mode, publish_every=every,
+            leg_stamp_ns=inbox.newest_leg_stamp_ns, sync_wait_s=args.sync_wait_ms / 1000.0,
+        )  # fmt: skip
         declare_json_queryable(ctx, SIM_CONTROL, SimControlRequest, runner.control)
         loop = _Loop(ctx, runner)
         ctx.keep(loop)
@@ -119,6 +124,11 @@ class _CommandInbox:
     def __init__(self, ctx: ServiceContext) -> None:
         self.ctx = ctx
         self.subscribers = {g: ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS[g]))) for g in JOINT_GROUPS}
+        self._newest_leg_ns: int | None = None
+
+    def newest_leg_stamp_ns(self) -> int | None:
+        """The stamp of the newest valid leg command pulled so far (None before the first)."""
+        return self._newest_leg_ns
 
     def pending(self) -> list[dict[str, float]]:
         """The targets of every valid command received since the last call; bad ones are logged and dropped."""
@@ -128,6 +138,8 @@ class _CommandInbox:
                 command = self._parse(group, sample.payload.to_bytes())
                 if command is not None:
                     targets.append(dict(command.position_rad))
+                    if group == "legs":
+                        self._newest_leg_ns = max(command.stamp_ns, self._newest_leg_ns or 0)
         return targets
 
     def _parse(self, group: JointGroup, payload: bytes) -> JointCommand | None:
@@ -162,6 +174,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--sim-mode", choices=get_args(SimMode), default="realtime",
         help="realtime: paced to the wall clock; free: as fast as possible; lockstep: steps only on sim/control "
         "step requests (default: realtime)",
+    )  # fmt: skip
+    group.add_argument(
+        "--sync-wait-ms", type=float, default=DEFAULT_SYNC_WAIT_MS,
+        help="realtime: after each tick, wait at most this long for the leg command answering the last state "
+        f"(0: never wait; default: {DEFAULT_SYNC_WAIT_MS:g})",
     )  # fmt: skip
     group.add_argument(
         "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,

@@ -9,6 +9,12 @@ State is published whenever the step count reaches a multiple of ``publish_every
 every ``step`` request, before its reply. Joint commands come from ``pull_targets`` (every pending
 command, oldest first), called at each publish boundary while running and before each control request,
 so a lock-step client that sends commands and then a ``step`` gets them applied before that step.
+In real time with ``sync_wait_s`` > 0, while a controller is in the loop (the newest leg command answers a
+state at most :data:`SYNC_ACTIVE_NS` old), the loop waits after each tick's pacing, at most ``sync_wait_s``,
+for the leg command that answers the state it last published (its stamp is that state's stamp: the gait
+stamps foot targets with the base state's, IK the command with the targets'). The sense → act latency is
+then one tick whenever the services keep up, not one or two depending on how the tick fell; a wait that
+runs out counts in ``sync_misses`` and the loop goes on without it.
 ``spawn_parcel`` drops a box parcel into the world (:func:`sim.scene.add_parcel`); tracked parcels go out on
 ``state/objects`` with the state, until the next reset removes them.
 """
@@ -39,6 +45,11 @@ Publish = Callable[[SimState, float], None]
 """Called with the state and the real-time factor at each publish point."""
 PullTargets = Callable[[], Iterable[Mapping[str, float]]]
 """Returns the joint-target commands that arrived since the last call, oldest first."""
+LegStamp = Callable[[], "int | None"]
+"""The stamp (ns) of the newest leg command pulled so far; None before the first."""
+SYNC_ACTIVE_NS: Final = 250_000_000
+"""Leg commands count as flowing while the newest answers a state at most this old (the watchdog's window)."""
+SYNC_POLL_S: Final = 0.0002
 
 
 class Logger(Protocol):
@@ -59,6 +70,8 @@ class SimRunner:
         log: Logger,
         mode: SimMode = "realtime",
         publish_every: int = 4,
+        leg_stamp_ns: LegStamp | None = None,
+        sync_wait_s: float = 0.0,
     ) -> None:
         if publish_every < 1:
             raise MulebotError(f"publish_every must be at least 1, got {publish_every}")
@@ -69,6 +82,9 @@ class SimRunner:
         self.mode: SimMode = mode
         self.paused = False
         self.publish_every = publish_every
+        self.leg_stamp_ns = leg_stamp_ns
+        self.sync_wait_s = sync_wait_s
+        self.sync_misses = 0
         self.rate = RateLimiter(publish_every * world.dt_ns)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
@@ -106,6 +122,7 @@ class SimRunner:
                     self._advance(self.publish_every - self.world.step_count % self.publish_every)
                     if self.mode == "realtime":
                         self._pace()
+                        self._await_leg_command()
         finally:
             self._closed.set()
             self.world.hold_safe_stand()
@@ -146,6 +163,25 @@ class SimRunner:
         if self.rate.late_ticks > late_before and self.rate.late_ticks in (1, 10, 100, 1000, 10000):
             self.log.warning("real time: behind the wall clock", late_ticks=self.rate.late_ticks,
                              slack_ms=self.rate.slack_ns / 1e6)  # fmt: skip
+
+    def _await_leg_command(self) -> None:
+        if self.leg_stamp_ns is None or self.sync_wait_s <= 0.0:
+            return
+        published_ns = self.world.time_ns
+        newest = self.leg_stamp_ns()
+        if newest is None or published_ns - newest > SYNC_ACTIVE_NS:
+            return  # no controller in the loop: nothing to wait for
+        deadline = time.monotonic() + self.sync_wait_s
+        while newest < published_ns:
+            if time.monotonic() >= deadline:
+                self.sync_misses += 1
+                if self.sync_misses in (1, 10, 100, 1000, 10000):
+                    self.log.warning("real time: a leg command came later than --sync-wait-ms",
+                                     misses=self.sync_misses, behind_ms=(published_ns - newest) / 1e6)  # fmt: skip
+                return
+            time.sleep(SYNC_POLL_S)
+            self._apply_targets()
+            newest = self.leg_stamp_ns() or newest
 
     def _advance(self, steps: int) -> None:
         every = self.publish_every
