@@ -19,7 +19,9 @@ from schemas.commands import FootTargets, GaitCommand, VelocityCommand
 from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, key_for
 from schemas.state import BaseState, FootContact, FootContacts
 from services.common import ServiceContext, started_service
+from services.gait.com import stand_com_x_m
 from services.gait.node import GaitNode, build_setup, configure
+from services.gait.planner import PlannerConfig
 from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args
 
 ROBOT = "gaittest"
@@ -130,3 +132,27 @@ def test_mulebot_walk_moves_forward_through_the_stack() -> None:
     assert result["distance_m"] > 0.1
     assert result["fell"] is False
     assert result["touchdowns"]["left_front"] >= 3
+
+
+def _contacts(stamp_ns: int) -> FootContacts:
+    feet = {leg: FootContact(in_contact=True, normal_force_n=5.0) for leg in LEGS}
+    return FootContacts(stamp_ns=stamp_ns, feet=feet)
+
+
+def test_a_tick_waits_for_the_contacts_of_its_own_base_sample() -> None:
+    """Base k with contacts k−1 in hand waits; contacts k then tick it, with those contacts."""
+    node = GaitNode(250, 1.0, PlannerConfig(com_x_m=stand_com_x_m()))
+    assert node.on_contacts(_contacts(BASE_EVERY_NS)) is None  # nothing waiting
+    assert node.on_base(_base(BASE_EVERY_NS)) is not None  # its contacts are in: tick at once
+    assert node.on_base(_base(2 * BASE_EVERY_NS)) is None  # contacts one sample behind: wait
+    targets = node.on_contacts(_contacts(2 * BASE_EVERY_NS))
+    assert targets is not None and targets.stamp_ns == 2 * BASE_EVERY_NS
+    assert node.contacts is not None and node.contacts.stamp_ns == targets.stamp_ns
+
+
+def test_without_a_live_contact_stream_the_base_ticks_alone() -> None:
+    """No contacts at all, or contacts older than two ticks: every due base sample ticks at once."""
+    node = GaitNode(250, 1.0, PlannerConfig(com_x_m=stand_com_x_m()))
+    assert node.on_base(_base(BASE_EVERY_NS)) is not None
+    node.on_contacts(_contacts(BASE_EVERY_NS))
+    assert node.on_base(_base(BASE_EVERY_NS + 3 * TICK_NS)) is not None

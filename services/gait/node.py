@@ -8,6 +8,11 @@ real time, faster or in lock-step. The default 250 Hz matches the sim's 4 ms bas
 a tick: at 200 Hz the ticks came 4 or 8 ms apart, and that jitter cost the trot over Zenoh half its speed.
 A velocity command older than ``--command-timeout`` seconds of sim time counts as zero (a dead man's
 switch); the gait, body height and pitch commands latch.
+
+A tick uses the contacts of its own base sample. The sim publishes the base state, then the contacts, and the
+two subscriptions' callbacks may run in either order: a base sample that finds the contacts one sample
+behind waits for them (:meth:`GaitNode.on_base`, :meth:`GaitNode.on_contacts`), unless the contacts are more
+than :data:`CONTACTS_WAIT_TICKS` ticks old (no contact stream: it ticks with what it has).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ NS_PER_S = 1_000_000_000
 MAX_DT_S = 0.05
 """The longest step the planner takes at once (after a pause the sim's time may jump)."""
 UNSTAMPED = -1
+CONTACTS_WAIT_TICKS = 2
 Setup = Callable[[ServiceContext], None]
 
 
@@ -45,6 +51,7 @@ class GaitNode:
         self.velocity_at_ns: int | None = None
         self.contacts: FootContacts | None = None
         self.base: BaseState | None = None
+        self.pending: BaseState | None = None
         self.last_tick_ns: int | None = None
         self.next_tick_ns = 0
         self.lock = threading.Lock()
@@ -53,6 +60,24 @@ class GaitNode:
         """Latch a velocity command with the sim time it came at (the next base sample's, before any)."""
         self.command = replace(self.command, vx_m_s=msg.vx_m_s, yaw_rate_rad_s=msg.yaw_rate_rad_s)
         self.velocity_at_ns = UNSTAMPED if self.base is None else self.base.stamp_ns
+
+    def on_base(self, base: BaseState) -> FootTargets | None:
+        """Tick for ``base`` now if its contacts are in (or no contact stream is live); else wait for them."""
+        contacts = self.contacts
+        if contacts is not None and 0 < base.stamp_ns - contacts.stamp_ns <= CONTACTS_WAIT_TICKS * self.tick_ns:
+            self.pending = base
+            return None
+        self.pending = None
+        return self.tick(base)
+
+    def on_contacts(self, contacts: FootContacts) -> FootTargets | None:
+        """Latch ``contacts``; tick for the base sample that waited for them, if any."""
+        self.contacts = contacts
+        pending = self.pending
+        if pending is None or pending.stamp_ns > contacts.stamp_ns:
+            return None
+        self.pending = None
+        return self.tick(pending)
 
     def tick(self, base: BaseState) -> FootTargets | None:
         """The foot targets for this base sample if a control tick is due, else None."""
@@ -94,15 +119,19 @@ def build_setup(args: argparse.Namespace) -> tuple[GaitNode, Setup]:
                 node.command = replace(node.command, gait=msg.gait)
             ctx.log.info("gait", gait=msg.gait)
 
+        def publish(targets: FootTargets | None) -> None:
+            if targets is not None:
+                ctx.publish(CMD_FEET, targets)
+
         def on_contacts(msg: FootContacts) -> None:
             with node.lock:
-                node.contacts = msg
+                targets = node.on_contacts(msg)
+            publish(targets)
 
         def on_base(msg: BaseState) -> None:
             with node.lock:
-                targets = node.tick(msg)
-            if targets is not None:
-                ctx.publish(CMD_FEET, targets)
+                targets = node.on_base(msg)
+            publish(targets)
 
         ctx.subscribe(CMD_VELOCITY, VelocityCommand, on_velocity)
         ctx.subscribe(CMD_BODY, BodyPoseCommand, on_body)
