@@ -82,7 +82,7 @@ def test_targets_follow_sim_time_and_commands(
         sub.undeclare()  # type: ignore[no-untyped-call]
     got = [t.stamp_ns for t in targets]
     assert set(got) <= set(stamps)
-    assert all(BASE_EVERY_NS <= b - a <= 2 * BASE_EVERY_NS for a, b in itertools.pairwise(got))
+    assert all(BASE_EVERY_NS <= b - a <= 2 * BASE_EVERY_NS for a, b in itertools.pairwise(got)), [(a // 10**6, b // 10**6) for a, b in itertools.pairwise(got) if not BASE_EVERY_NS <= b - a <= 2 * BASE_EVERY_NS]
     assert abs(len(got) - (got[-1] - got[0]) / TICK_NS) <= 2
     assert any(any(t.swing.values()) for t in targets if t.swing)
     for t in targets:
@@ -142,17 +142,27 @@ def _contacts(stamp_ns: int) -> FootContacts:
 def test_a_tick_waits_for_the_contacts_of_its_own_base_sample() -> None:
     """Base k with contacts k−1 in hand waits; contacts k then tick it, with those contacts."""
     node = GaitNode(250, 1.0, PlannerConfig(com_x_m=stand_com_x_m()))
-    assert node.on_contacts(_contacts(BASE_EVERY_NS)) is None  # nothing waiting
-    assert node.on_base(_base(BASE_EVERY_NS)) is not None  # its contacts are in: tick at once
-    assert node.on_base(_base(2 * BASE_EVERY_NS)) is None  # contacts one sample behind: wait
-    targets = node.on_contacts(_contacts(2 * BASE_EVERY_NS))
-    assert targets is not None and targets.stamp_ns == 2 * BASE_EVERY_NS
+    assert node.on_contacts(_contacts(BASE_EVERY_NS)) == []  # nothing waiting
+    assert len(node.on_base(_base(BASE_EVERY_NS))) == 1  # its contacts are in: tick at once
+    assert node.on_base(_base(2 * BASE_EVERY_NS)) == []  # contacts one sample behind: wait
+    (targets,) = node.on_contacts(_contacts(2 * BASE_EVERY_NS))
+    assert targets.stamp_ns == 2 * BASE_EVERY_NS
     assert node.contacts is not None and node.contacts.stamp_ns == targets.stamp_ns
+
+
+def test_a_waiting_sample_ticks_when_the_next_comes_before_its_contacts() -> None:
+    """Base k waits, base k+1 comes before contacts k: k ticks then (no tick lost) and k+1 waits in turn."""
+    node = GaitNode(250, 1.0, PlannerConfig(com_x_m=stand_com_x_m()))
+    node.on_contacts(_contacts(BASE_EVERY_NS))
+    node.on_base(_base(BASE_EVERY_NS))
+    assert node.on_base(_base(2 * BASE_EVERY_NS)) == []
+    assert [t.stamp_ns for t in node.on_base(_base(3 * BASE_EVERY_NS))] == [2 * BASE_EVERY_NS]
+    assert [t.stamp_ns for t in node.on_contacts(_contacts(3 * BASE_EVERY_NS))] == [3 * BASE_EVERY_NS]
 
 
 def test_without_a_live_contact_stream_the_base_ticks_alone() -> None:
     """No contacts at all, or contacts older than two ticks: every due base sample ticks at once."""
     node = GaitNode(250, 1.0, PlannerConfig(com_x_m=stand_com_x_m()))
-    assert node.on_base(_base(BASE_EVERY_NS)) is not None
+    assert len(node.on_base(_base(BASE_EVERY_NS))) == 1
     node.on_contacts(_contacts(BASE_EVERY_NS))
-    assert node.on_base(_base(BASE_EVERY_NS + 3 * TICK_NS)) is not None
+    assert len(node.on_base(_base(BASE_EVERY_NS + 3 * TICK_NS))) == 1

@@ -12,7 +12,8 @@ switch); the gait, body height and pitch commands latch.
 A tick uses the contacts of its own base sample. The sim publishes the base state, then the contacts, and the
 two subscriptions' callbacks may run in either order: a base sample that finds the contacts one sample
 behind waits for them (:meth:`GaitNode.on_base`, :meth:`GaitNode.on_contacts`), unless the contacts are more
-than :data:`CONTACTS_WAIT_TICKS` ticks old (no contact stream: it ticks with what it has).
+than :data:`CONTACTS_WAIT_TICKS` ticks old (no contact stream: it ticks with what it has); a waiting sample
+whose contacts have not come when the next base sample does ticks then, so no tick is lost.
 """
 
 from __future__ import annotations
@@ -61,23 +62,30 @@ class GaitNode:
         self.command = replace(self.command, vx_m_s=msg.vx_m_s, yaw_rate_rad_s=msg.yaw_rate_rad_s)
         self.velocity_at_ns = UNSTAMPED if self.base is None else self.base.stamp_ns
 
-    def on_base(self, base: BaseState) -> FootTargets | None:
-        """Tick for ``base`` now if its contacts are in (or no contact stream is live); else wait for them."""
+    def on_base(self, base: BaseState) -> list[FootTargets]:
+        """The ticks this base sample lets out: an older sample still waiting for its contacts goes first, with the
+        contacts in hand; then this one, now if its contacts are in (or no contact stream is live), else it waits."""
+        out = []
+        waiting = self.pending
+        if waiting is not None and waiting.stamp_ns < base.stamp_ns:
+            out.append(self.tick(waiting))
+        self.pending = None
         contacts = self.contacts
         if contacts is not None and 0 < base.stamp_ns - contacts.stamp_ns <= CONTACTS_WAIT_TICKS * self.tick_ns:
             self.pending = base
-            return None
-        self.pending = None
-        return self.tick(base)
+        else:
+            out.append(self.tick(base))
+        return [t for t in out if t is not None]
 
-    def on_contacts(self, contacts: FootContacts) -> FootTargets | None:
-        """Latch ``contacts``; tick for the base sample that waited for them, if any."""
+    def on_contacts(self, contacts: FootContacts) -> list[FootTargets]:
+        """Latch ``contacts``; the tick of the base sample that waited for them, if any."""
         self.contacts = contacts
-        pending = self.pending
-        if pending is None or pending.stamp_ns > contacts.stamp_ns:
-            return None
+        waiting = self.pending
+        if waiting is None or waiting.stamp_ns > contacts.stamp_ns:
+            return []
         self.pending = None
-        return self.tick(pending)
+        targets = self.tick(waiting)
+        return [] if targets is None else [targets]
 
     def tick(self, base: BaseState) -> FootTargets | None:
         """The foot targets for this base sample if a control tick is due, else None."""
@@ -119,19 +127,17 @@ def build_setup(args: argparse.Namespace) -> tuple[GaitNode, Setup]:
                 node.command = replace(node.command, gait=msg.gait)
             ctx.log.info("gait", gait=msg.gait)
 
-        def publish(targets: FootTargets | None) -> None:
-            if targets is not None:
+        def publish(ticks: list[FootTargets]) -> None:  # under the lock: the two callbacks' ticks stay in order
+            for targets in ticks:
                 ctx.publish(CMD_FEET, targets)
 
         def on_contacts(msg: FootContacts) -> None:
             with node.lock:
-                targets = node.on_contacts(msg)
-            publish(targets)
+                publish(node.on_contacts(msg))
 
         def on_base(msg: BaseState) -> None:
             with node.lock:
-                targets = node.on_base(msg)
-            publish(targets)
+                publish(node.on_base(msg))
 
         ctx.subscribe(CMD_VELOCITY, VelocityCommand, on_velocity)
         ctx.subscribe(CMD_BODY, BodyPoseCommand, on_body)
