@@ -82,7 +82,8 @@ def test_targets_follow_sim_time_and_commands(
         sub.undeclare()  # type: ignore[no-untyped-call]
     got = [t.stamp_ns for t in targets]
     assert set(got) <= set(stamps)
-    assert all(BASE_EVERY_NS <= b - a <= 2 * BASE_EVERY_NS for a, b in itertools.pairwise(got)), [(a // 10**6, b // 10**6) for a, b in itertools.pairwise(got) if not BASE_EVERY_NS <= b - a <= 2 * BASE_EVERY_NS]
+    gaps_ms = [((b - a) / 1e6, a // 10**6) for a, b in itertools.pairwise(got)]
+    assert all(BASE_EVERY_NS / 1e6 <= gap <= 2 * BASE_EVERY_NS / 1e6 for gap, _ in gaps_ms), gaps_ms
     assert abs(len(got) - (got[-1] - got[0]) / TICK_NS) <= 2
     assert any(any(t.swing.values()) for t in targets if t.swing)
     for t in targets:
