@@ -93,6 +93,8 @@ Vec3 = Annotated[tuple[float, float, float], Strict(False)]
 Quat = Annotated[tuple[float, float, float, float], Strict(False), AfterValidator(_unit_norm)]
 """A unit quaternion in (x, y, z, w) order."""
 
+DEFAULT_ROBOT = "mule1"
+"""The robot id every command and service uses unless told otherwise."""
 ROBOT_ID_PATTERN = r"[a-z0-9][a-z0-9_-]{0,62}"
 """What a robot id looks like: it becomes one segment of a key expression."""
 

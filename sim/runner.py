@@ -181,7 +181,7 @@ class SimRunner:
                 return
             time.sleep(SYNC_POLL_S)
             self._apply_targets()
-            newest = self.leg_stamp_ns() or newest
+            newest = max(newest, self.leg_stamp_ns() or 0)
 
     def _advance(self, steps: int) -> None:
         every = self.publish_every

@@ -61,24 +61,22 @@ def world() -> Iterator[SimWorld]:
 
 
 def _run(world: SimWorld, controller: _Controller, sync_wait_s: float, *, stamps: bool = True) -> SimRunner:
+    stop = threading.Event()
+
+    def publish(state: SimState, factor: float) -> None:
+        controller.on_publish(state, factor)
+        if len(controller.published) >= TICKS:
+            stop.set()
+
     runner = SimRunner(
         world,
-        controller.on_publish,
+        publish,
         controller.pull,
         _QuietLog(),
         mode="realtime",
         leg_stamp_ns=(lambda: controller.newest_ns) if stamps else None,
         sync_wait_s=sync_wait_s,
     )
-    stop = threading.Event()
-    publish = controller.on_publish
-
-    def counted(state: SimState, factor: float) -> None:
-        publish(state, factor)
-        if len(controller.published) >= TICKS:
-            stop.set()
-
-    runner.publish = counted
     thread = threading.Thread(target=runner.run, args=(stop,))
     thread.start()
     thread.join(JOIN_S)

@@ -18,10 +18,11 @@ from functools import lru_cache
 import numpy as np
 
 from mulebot.errors import ConfigError
-from robot.kinematics import arm_limb, leg_ik, leg_limb
+from robot.kinematics import arm_limb, leg_limb
 from robot.limb import FloatArray
 from robot.names import LEGS, ArmName, leg_joints
 from robot.spec import DEFAULT_SPEC, RobotSpec
+from sim.pose import stand_leg_targets
 
 MARGIN_M = 0.01
 """Clearance demanded between a carried parcel and every obstacle along a planned carry."""
@@ -61,12 +62,7 @@ class Scene:
 @lru_cache(maxsize=8)
 def standing_scene(spec: RobotSpec = DEFAULT_SPEC) -> Scene:
     """The robot in its nominal stand on flat ground."""
-    angles = {}
-    for leg in LEGS:
-        hip = spec.hip_in_base_m(leg)
-        solution = leg_ik(leg, (hip[0], hip[1], spec.stance.foot_z_in_base_m), spec=spec)
-        angles.update(solution.joints())
-    return measured_scene(angles, spec)
+    return measured_scene(stand_leg_targets(spec), spec)
 
 
 def measured_scene(joint_positions_rad: Mapping[str, float], spec: RobotSpec = DEFAULT_SPEC) -> Scene:

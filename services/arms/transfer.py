@@ -203,6 +203,7 @@ def _check(plan: TransferPlan, scene: Scene, spec: RobotSpec) -> TransferPlan:
     """Check every straight segment, then find a carry (direct, else through a via pose); return the final plan."""
     s = np.linspace(0.0, 1.0, PATH_SAMPLES)
     names = plan.waypoints
+    legs = legs_only(scene)
     for before, after in itertools.pairwise(names):
         if (before, after) == ("lift", "above_place"):  # the carry: planned below
             continue
@@ -211,7 +212,6 @@ def _check(plan: TransferPlan, scene: Scene, spec: RobotSpec) -> TransferPlan:
         if gap < ARM_MARGIN_M:
             raise GraspError(f"{before} → {after}: an arm comes within {gap:.3f} m of the ground", arm_gap_m=gap)
         if (before, after) in CLAMPED_LINES:
-            legs = legs_only(scene)
             parcel_gap = float(carry_gaps_m(plan.clamp, q[:, 0:3], legs, spec)[1].min())
             if parcel_gap < MARGIN_M:
                 raise GraspError(

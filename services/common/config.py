@@ -19,6 +19,7 @@ from pathlib import Path
 import zenoh
 
 from mulebot.errors import ConfigError
+from schemas.base import DEFAULT_ROBOT
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 """Where a client connects when neither the flags nor the config file name an endpoint."""
@@ -29,7 +30,7 @@ CONFIG_ENV = "ZENOH_CONFIG"
 LOG_LEVELS = ("debug", "info", "warning", "error")
 
 
-def add_service_flags(parser: argparse.ArgumentParser, robot_default: str | None = "mule1") -> None:
+def add_service_flags(parser: argparse.ArgumentParser, robot_default: str | None = DEFAULT_ROBOT) -> None:
     """Add ``--connect``, ``--listen``, ``--mode``, ``--config``, ``--robot`` and ``--log-level`` to ``parser``.
 
     ``robot_default=None`` makes ``--robot`` an optional filter (default: every robot), as for ``mulebot health``.

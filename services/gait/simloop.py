@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator
 from pydantic import BaseModel
 
 from mulebot.errors import ConfigError
+from schemas.base import DEFAULT_ROBOT
 from schemas.commands import GaitCommand, VelocityCommand
 from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from schemas.state import BaseState, FootContacts, JointState
@@ -42,7 +43,7 @@ def run_chain(
     config: PlannerConfig | None = None,
     control_hz: int = 250,
     joints_every: int = 4,
-    robot: str = "mule1",
+    robot: str = DEFAULT_ROBOT,
 ) -> Iterator[Message]:
     """Walk ``world`` for ``duration_s`` of sim time; yield base, contacts and foot targets every control tick.
 

@@ -23,6 +23,7 @@ import zenoh
 from pydantic import BaseModel
 
 from mulebot.errors import ConfigError, ServiceError
+from schemas.base import DEFAULT_ROBOT
 from schemas.commands import GaitCommand, GaitName, VelocityCommand
 from schemas.registry import CMD_GAIT, CMD_VELOCITY, key_for
 from schemas.state import BaseState
@@ -63,7 +64,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="also run the fk and viz services and record mulebot/** into this MCAP file",
     )
-    parser.add_argument("--robot", default="mule1", help="robot id (default: mule1)")
+    parser.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot id (default: {DEFAULT_ROBOT})")
     parser.add_argument("--listen", default=None, metavar="ENDPOINT", help="router endpoint (default: a free port)")
     parser.add_argument("--ready-timeout", type=float, default=60.0, metavar="S", help="seconds (default: 60)")
 

@@ -17,6 +17,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from schemas.base import DEFAULT_ROBOT
 from schemas.mission import MissionStage, MissionStageName, StageEvent
 from schemas.registry import MISSION_STAGE, key_for
 from services.recorder.provenance import provenance
@@ -30,11 +31,10 @@ class MissionRecorder:
         self,
         path: Path,
         argv: Sequence[str],
-        robot: str = "mule1",
-        start_ns: int = 0,
+        robot: str = DEFAULT_ROBOT,
     ) -> None:
         self.robot = robot
-        self.writer = RecordingWriter(path, provenance(argv, robot), start_ns)
+        self.writer = RecordingWriter(path, provenance(argv, robot), start_ns=0)  # sim time starts at the reset
 
     @property
     def path(self) -> Path:

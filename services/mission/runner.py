@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mulebot.errors import MulebotError
+from schemas.base import DEFAULT_ROBOT
 from schemas.commands import GaitName
 from schemas.mission import StageEvent
 from services.arms.clearance import Box, Scene, measured_scene
@@ -149,8 +150,7 @@ class DeliveryRun:
     def _place_on_platform(self) -> dict[str, Any]:
         centring = carry_and_release(self.arms, self._plan(), self.scenario.platform_goal_in_base_m()[1])
         position, orientation = parcel_pose(self.world, self._body())
-        base = self.world.base_state()
-        in_base = to_base(base.position_m, base.orientation_xyzw, position)
+        in_base = self._in_base(position)
         goal = self.scenario.platform_goal_in_base_m()
         error = math.dist(in_base, goal)
         tilt = tilt_rad(orientation)
@@ -169,18 +169,16 @@ class DeliveryRun:
             return {"skipped": True, "message": "no gait chosen: the doorstep work runs in place"}
         from services.mission.walker import walk_waypoints  # the gait cores, only when walking
 
-        position, _ = parcel_pose(self.world, self._body())
-        base = self.world.base_state()
-        payload = to_base(base.position_m, base.orientation_xyzw, position)
+        sink, robot = (None, DEFAULT_ROBOT) if self.recorder is None else (self.recorder.write, self.recorder.robot)
         result = walk_waypoints(
             self.world,
             self.scenario.waypoints_m,
             gait,
             self.scenario.parcel.mass_kg,
-            payload,
+            self._parcel_in_base(),
             self.options.walk_timeout_s,
-            None if self.recorder is None else self.recorder.write,
-            "mule1" if self.recorder is None else self.recorder.robot,
+            sink,
+            robot,
         )
         if not result.arrived:
             raise MulebotError(f"the walk did not reach the door within {self.options.walk_timeout_s} s")
@@ -191,19 +189,15 @@ class DeliveryRun:
         }
 
     def _take_off(self) -> dict[str, Any]:
-        base = self.world.base_state()
         pick = self._parcel_in_base()
-        goal = to_base(base.position_m, base.orientation_xyzw, self.scenario.doorstep_goal_m)
-        step_top = to_base(
-            base.position_m, base.orientation_xyzw, (self.scenario.step_edge_x_m, 0.0, self.scenario.step_height_m)
-        )
+        goal = self._in_base(self.scenario.doorstep_goal_m)
+        step_top = self._in_base((self.scenario.step_edge_x_m, 0.0, self.scenario.step_height_m))
         scene = self._scene().with_box(Box("doorstep", (step_top[0], step_top[0] + 1.0), (-10.0, step_top[2])))
         self.plan = plan_transfer(self.scenario.parcel, pick, (goal[0], 0.0, goal[2]), scene)
         return {"lateral_offset_m": round(goal[1], 4), **self._grasp_and_lift(pick)}
 
     def _set_down(self) -> dict[str, Any]:
-        base = self.world.base_state()
-        goal = to_base(base.position_m, base.orientation_xyzw, self.scenario.doorstep_goal_m)
+        goal = self._in_base(self.scenario.doorstep_goal_m)
         centring = carry_and_release(self.arms, self._plan(), goal[1])
         position, orientation = parcel_pose(self.world, self._body())
         error = math.dist(position, self.scenario.doorstep_goal_m)
@@ -237,10 +231,13 @@ class DeliveryRun:
             raise MulebotError("no parcel in the world")
         return self.parcel
 
-    def _parcel_in_base(self) -> tuple[float, float, float]:
-        position, _ = parcel_pose(self.world, self._body())
+    def _in_base(self, point_in_world_m: tuple[float, float, float]) -> tuple[float, float, float]:
+        """A world point in the base frame of the robot as it stands now."""
         base = self.world.base_state()
-        return to_base(base.position_m, base.orientation_xyzw, position)
+        return to_base(base.position_m, base.orientation_xyzw, point_in_world_m)
+
+    def _parcel_in_base(self) -> tuple[float, float, float]:
+        return self._in_base(parcel_pose(self.world, self._body())[0])
 
     def _grasp_and_lift(self, pick: tuple[float, float, float]) -> dict[str, Any]:
         plan = self._plan()

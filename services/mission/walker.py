@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pydantic import BaseModel
 
 from robot.spec import DEFAULT_SPEC
+from schemas.base import DEFAULT_ROBOT
 from schemas.commands import GaitName
 from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, key_for
 from services.arms.payload import payload_com_shift
@@ -65,7 +66,7 @@ def walk_waypoints(
     payload_in_base_m: Vec3,
     timeout_s: float,
     sink: Sink | None = None,
-    robot: str = "mule1",
+    robot: str = DEFAULT_ROBOT,
 ) -> WalkResult:
     """Walk through ``waypoints_m`` (world x, y) with ``gait``, stand, and turn in place to the last leg's heading.
 

@@ -18,6 +18,7 @@ from types import FrameType
 import zenoh
 
 from mulebot.errors import ConfigError, ServiceError
+from schemas.base import DEFAULT_ROBOT
 from schemas.registry import liveliness_selector
 from services.common import DEFAULT_ROUTER, ServiceLogger, router_config
 from services.common.config import LOG_LEVELS
@@ -36,7 +37,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--listen", action="append", default=[], metavar="ENDPOINT", help=f"router endpoint (default: {DEFAULT_ROUTER})"
     )
     parser.add_argument("--config", type=Path, default=None, metavar="FILE", help="Zenoh JSON5 config of the router")
-    parser.add_argument("--robot", default="mule1", help="robot id passed to every service (default: mule1)")
+    parser.add_argument(
+        "--robot", default=DEFAULT_ROBOT, help=f"robot id passed to every service (default: {DEFAULT_ROBOT})"
+    )
     parser.add_argument(
         "--services",
         type=lambda text: [s for s in text.split(",") if s],
