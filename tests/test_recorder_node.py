@@ -6,7 +6,6 @@ import argparse
 import json
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -21,7 +20,7 @@ from schemas.state import SimClock
 from services.common import query_json, started_service
 from services.recorder.node import RecorderNode, configure
 from services.recorder.reader import extent, iter_messages
-from tests.zenoh_fixtures import REPO, TokenWatch, python_env
+from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env
 
 pytestmark = pytest.mark.integration
 
@@ -49,12 +48,15 @@ def _control(session: zenoh.Session, robot: str, op: str, path: Path | None = No
 
 
 def _wait_for_messages(session: zenoh.Session, robot: str, count: int) -> RecorderStatus:
-    deadline = time.monotonic() + WAIT_S
-    while (status := _control(session, robot, "status")).messages + status.dropped < count:
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"recorder saw {status.messages} + {status.dropped} dropped, not {count}")
-        time.sleep(0.02)
-    return status
+    seen: list[RecorderStatus] = []
+
+    def counted() -> bool:
+        seen.append(_control(session, robot, "status"))
+        return seen[-1].messages + seen[-1].dropped >= count
+
+    if not poll_until(counted, WAIT_S):
+        raise TimeoutError(f"recorder saw {seen[-1].messages} + {seen[-1].dropped} dropped, not {count}")
+    return seen[-1]
 
 
 def _clock(i: int) -> str:

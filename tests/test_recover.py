@@ -9,7 +9,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -25,7 +25,7 @@ from services.recorder.provenance import provenance
 from services.recorder.reader import extent, iter_messages
 from services.recorder.recover import recover
 from services.recorder.writer import RecordingWriter
-from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_process
+from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_process
 
 pytestmark = pytest.mark.integration
 
@@ -75,12 +75,9 @@ def _steps(path: Path) -> list[int]:
     return [SimClock.model_validate_json(m.payload).step for m in iter_messages(path)]
 
 
-def _wait_until(predicate: object, timeout_s: float = WAIT_S) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():  # type: ignore[operator]
-        if time.monotonic() > deadline:
-            raise TimeoutError("condition not met in time")
-        time.sleep(0.05)
+def _wait_until(predicate: Callable[[], bool], timeout_s: float = WAIT_S) -> None:
+    if not poll_until(predicate, timeout_s):
+        raise TimeoutError("condition not met in time")
 
 
 def test_sigkill_loses_at_most_the_last_second_and_recover_reindexes(

@@ -23,7 +23,7 @@ from services.recorder.node import RecorderNode
 from services.recorder.node import configure as configure_recorder
 from services.recorder.reader import RecordedMessage, iter_messages
 from services.replay.schedule import ReplayOptions, loop_period_ns, parse_remap, schedule
-from tests.zenoh_fixtures import REPO, TokenWatch, python_env
+from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env
 
 MS = 1_000_000
 WAIT_S = 30.0
@@ -162,12 +162,11 @@ def _record(
         for at_s, key, payload in puts:
             time.sleep(max(0.0, start + at_s - time.monotonic()))
             publishers[key].put(payload)
-        deadline = time.monotonic() + WAIT_S
-        while query_json(
-            session, control, RecorderControlRequest(op="status"), reply_model=RecorderStatus
-        ).messages < len(puts):
-            assert time.monotonic() < deadline, "recorder did not receive everything"
-            time.sleep(0.02)
+        status = RecorderControlRequest(op="status")
+        recorded = poll_until(
+            lambda: query_json(session, control, status, reply_model=RecorderStatus).messages >= len(puts), WAIT_S
+        )
+        assert recorded, "recorder did not receive everything"
         for publisher in publishers.values():
             publisher.undeclare()
 

@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -23,7 +22,7 @@ from services.common import ServiceContext, ServiceLogger, declare_json_queryabl
 from services.common.clock import ServiceClock
 from services.common.config import DEFAULT_ROUTER, router_config, zenoh_config
 from services.common.service import run_service
-from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args, stop_process
+from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args, stop_process
 
 WAIT_S = 10.0
 
@@ -145,10 +144,7 @@ def test_now_ns_follows_the_published_sim_clock(router: str, zenoh_client: zenoh
         assert ctx.now_ns() > 10**18
         clock = SimClock(stamp_ns=123_000, step=123, real_time_factor=1.0)
         zenoh_client.put(ctx.key(CLOCK), clock.model_dump_json())
-        for _ in range(1000):  # the callback runs on a Zenoh thread: poll, bounded
-            if ctx.now_ns() == 123_000:
-                break
-            time.sleep(0.01)
+        poll_until(lambda: ctx.now_ns() == 123_000, WAIT_S)  # the callback runs on a Zenoh thread
         assert ctx.now_ns() == 123_000
 
 

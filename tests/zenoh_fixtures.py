@@ -10,7 +10,8 @@ import subprocess
 import sys
 import tempfile
 import threading
-from collections.abc import Iterator, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -21,6 +22,19 @@ from services.common import add_service_flags, free_loopback_endpoint, router_co
 REPO = Path(__file__).resolve().parent.parent
 READY_TIMEOUT_S = 30.0
 STOP_GRACE_S = 10.0
+POLL_S = 0.02
+
+
+def poll_until(predicate: Callable[[], bool], timeout_s: float, interval_s: float = POLL_S) -> bool:
+    """Check ``predicate`` every ``interval_s`` until it holds (True) or ``timeout_s`` passes (False).
+
+    For state that arrives on a Zenoh thread (a callback, a recorder's count); readiness is from liveliness."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(interval_s)
+    return True
 
 
 def free_endpoint() -> str:
