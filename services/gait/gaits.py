@@ -9,12 +9,22 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   (duty ≥ 0.75; 0.9 leaves the four-foot phases in which the body shifts, see ``crawl.py``);
 * trot: diagonal pairs (1+3, 2+4) half a cycle apart, duty 0.65 (short four-foot phases);
 * pace: lateral pairs, bound: front pair then rear pair; both support the body on a line 0.10 m from the
-  CoM, so they only survive stepping fast (0.2 s cycle) with low clearance;
+  CoM, so they only survive stepping fast (0.2 s cycle) with low clearance; the bound keeps contact
+  (``keep_m``, ``legs.py``) and lifts 1.5 cm: without keeping its hops grew until it fell in 3 s; with it
+  2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
+  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4: the bound stays sensitive to its parameters;
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
-  left front lead, each a quarter cycle after the last (duty 0.6: the report's phases, RR alone, RR + the
-  diagonal, the diagonal + LF, then LF alone);
+  left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
+  at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
+  (at moments all four feet off), and the contacts showed nearly twice the planned footfalls; at 0.7 those
+  phases shrink to 0.05 cycle, and keeping holds down the tripod's third foot, which otherwise rocks off
+  during a single-leg swing;
 * gallop (four-beat, transverse): right rear, left rear a split later, right front, then the left front
-  lead, followed by a suspension with all four feet off the ground (duty 0.35 gives 0.15 cycle of it).
+  lead. Duty 0.5 at a 0.5 s cycle, with contact keeping: at 0.3 m/s there is no suspension (duty 0.35 gave
+  0.15 cycle of it, and the body bounced off the ground in the middle of stances).
+
+``keep_m`` (contact keeping) is on only where it was measured to help: the pace went slower with it, and
+the crawl and the trot keep the behaviour they were tuned with.
 """
 
 from __future__ import annotations
@@ -32,7 +42,8 @@ from schemas.commands import GaitName
 class Gait:
     """One gait: footfall offsets (cycles, left_front = 0), duty factor, period (s), swing clearance (m), and
     the pre-lift unloading: how far (m) a stance foot rises over the last ``unload_s`` seconds before it lifts;
-    and the proportional gain of the leveling (rad of ground-plane tilt per rad of attitude error)."""
+    the proportional gain of the leveling (rad of ground-plane tilt per rad of attitude error); and how far (m)
+    a stance foot that lost contact may extend to follow the ground (contact keeping, ``legs.py``; 0: off)."""
 
     name: GaitName
     offsets_cycles: tuple[float, float, float, float]  # in robot.names.LEGS order
@@ -42,20 +53,23 @@ class Gait:
     unload_m: float = 0.0
     unload_s: float = 0.0
     level_kp: float = 0.0
+    keep_m: float = 0.0
 
     def __post_init__(self) -> None:
         values: list[float] = [*self.offsets_cycles, self.duty, self.period_s, self.swing_height_m]
-        values += [self.unload_m, self.unload_s, self.level_kp]
+        values += [self.unload_m, self.unload_s, self.level_kp, self.keep_m]
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"gait {self.name!r}: every parameter must be finite", gait=self.name)
-        if not 0.0 < self.duty <= 1.0 or self.period_s <= 0.0 or min(self.swing_height_m, self.unload_m) < 0.0:
+        lengths_m = (self.swing_height_m, self.unload_m, self.keep_m)
+        if not 0.0 < self.duty <= 1.0 or self.period_s <= 0.0 or min(lengths_m) < 0.0:
             raise ConfigError(
-                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance and unloading >= 0",
+                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance, unloading and keeping >= 0",
                 gait=self.name,
                 duty=self.duty,
                 period_s=self.period_s,
                 swing_height_m=self.swing_height_m,
                 unload_m=self.unload_m,
+                keep_m=self.keep_m,
             )
         if self.unload_s < 0.0 or (self.unload_m > 0.0 and self.unload_s <= 0.0):
             raise ConfigError(f"gait {self.name!r}: unloading needs a time > 0", gait=self.name, unload_s=self.unload_s)
@@ -78,9 +92,9 @@ GAITS: Final[dict[GaitName, Gait]] = {
     "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.02, 0.0015, 0.15, 0.1),
     "trot": Gait("trot", _offsets(0.0, 0.5, 0.0, 0.5), 0.65, 0.4, 0.03),
     "pace": Gait("pace", _offsets(0.0, 0.5, 0.5, 0.0), 0.6, 0.2, 0.02),
-    "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.02),
-    "canter": Gait("canter", _offsets(0.0, 0.75, 0.5, 0.75), 0.6, 0.25, 0.02),
-    "gallop": Gait("gallop", _offsets(0.0, 0.9, 0.5, 0.6), 0.35, 0.4, 0.03),
+    "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.015, keep_m=0.01),
+    "canter": Gait("canter", _offsets(0.0, 0.75, 0.5, 0.75), 0.7, 0.3, 0.02, keep_m=0.01),
+    "gallop": Gait("gallop", _offsets(0.0, 0.9, 0.5, 0.6), 0.5, 0.5, 0.03, keep_m=0.01),
 }
 """The built-in gaits by name; ``stand`` keeps every foot down."""
 

@@ -6,8 +6,16 @@ sensed contact in its second half. A foot still in the air at the planned end ke
 until it touches. A stance foot moves back at the hip's planned ground speed, and over the gait's
 ``unload_s`` before it lifts it rises by ``unload_m`` along a minimum-jerk curve: its load passes to the
 other feet gradually, so the lift-off is not a step in the support (with the stiff legs that step rocked
-the body onto the diagonal opposite and lifted the foot across from the swing). Positions are in the leg's
-reference frame: x (m) from the neutral point, z (m) from the nominal stance height.
+the body onto the diagonal opposite and lifted the foot across from the swing).
+
+Contact keeping (for the gaits whose ``keep_m`` > 0): a stance foot that has had no contact for
+``keep_after_s`` in the middle of its stance extends its leg at ``keep_rate_m_s``, at most by the gait's
+``keep_m``, to follow the ground, and the extension relaxes back (time constant ``keep_relax_s``) while the
+foot touches. In the dynamic gaits the body rocks about the diagonal of a tripod during a single-leg swing
+and the tripod's third foot, which carries almost none of the weight, rises a few millimetres off the ground
+for ~90 ms in the middle of its stance; following the ground keeps it in the support (and able to catch the
+body when the rocking turns back) instead of leaving it in the air. Positions are in the leg's reference
+frame: x (m) from the neutral point, z (m) from the nominal stance height.
 """
 
 from __future__ import annotations
@@ -22,7 +30,13 @@ Point2 = tuple[float, float]
 
 @dataclass(frozen=True)
 class LegParams:
-    """Limits and timing of the leg machine."""
+    """Limits and timing of the leg machine.
+
+    Contact keeping: ``keep_after_s`` (3 ticks at 250 Hz) is longer than the chatter of a standing stiff leg
+    (a sample or two) and short enough to follow the ground before the analysis' 60 ms counts a gap as a
+    lift; ``keep_rate_m_s`` follows a corner rising ~3-8 mm in ~45 ms; ``keep_relax_s`` gives the extension
+    back once the foot is loaded again, within a stance of the fast gaits.
+    """
 
     step_limit_m: float = 0.085
     reach_down_m: float = 0.03
@@ -33,6 +47,9 @@ class LegParams:
     contact_hold_s: float = 0.03
     height_relax_s: float = 1.0
     unload_rate_m_s: float = 0.05
+    keep_after_s: float = 0.012
+    keep_rate_m_s: float = 0.15
+    keep_relax_s: float = 0.15
 
 
 @dataclass(frozen=True)
@@ -48,11 +65,13 @@ class LegState:
     reaching: bool = False
     off_ground_s: float = 0.0
     unload_m: float = 0.0
+    keep_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class LegInputs:
-    """What the leg needs this step: its phase, the gait's timing and unloading, speeds (m/s), touchdown x, contact."""
+    """What the leg needs this step: its phase, the gait's timing, unloading and contact keeping (m), speeds (m/s),
+    touchdown x, contact."""
 
     leg_phase: float
     duty: float
@@ -64,6 +83,16 @@ class LegInputs:
     may_lift: bool
     unload_m: float = 0.0
     unload_s: float = 0.0
+    keep_m: float = 0.0
+
+
+def _keep(ls: LegState, inp: LegInputs, in_zone: bool, off_ground_s: float, dt_s: float, p: LegParams) -> float:
+    """The stance leg's extension (m, >= 0) that follows the ground under a foot that lost contact mid-stance."""
+    if inp.keep_m > 0.0 and in_zone and inp.contact is False:
+        if off_ground_s >= p.keep_after_s:
+            return min(inp.keep_m, ls.keep_m + p.keep_rate_m_s * dt_s)
+        return ls.keep_m  # chatter, or not yet long enough off the ground to tell
+    return ls.keep_m * (1.0 - min(1.0, dt_s / p.keep_relax_s))
 
 
 def _unload_target(inp: LegInputs, in_zone: bool) -> float:
@@ -88,7 +117,7 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
         if progress >= 1.0 or early:
             return LegState(False, in_zone, 0.0, 0.0, foot, foot, touching is False, off_ground)
         return replace(ls, in_zone=in_zone, progress=progress, foot_xz_m=foot, off_ground_s=off_ground)
-    x, z = ls.foot_xz_m[0], ls.foot_xz_m[1] - ls.unload_m
+    x, z = ls.foot_xz_m[0], ls.foot_xz_m[1] - ls.unload_m + ls.keep_m
     x = clamp(x - inp.back_speed_m_s * dt_s, p.step_limit_m)
     reaching = ls.reaching and touching is False and z > -p.reach_down_m
     if reaching:
@@ -96,12 +125,14 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
     else:  # leg length offsets relax back to the nominal height; leveling keeps the body level meanwhile
         z -= z * min(1.0, dt_s / p.height_relax_s)
     unload = ls.unload_m + clamp(_unload_target(inp, in_zone) - ls.unload_m, p.unload_rate_m_s * dt_s)
-    z += unload
+    # a foot reaching for the ground after its swing already extends (and starts with no keeping)
+    keep = _keep(ls, inp, in_zone, off_ground, dt_s, p) if not reaching else 0.0
+    z += unload - keep
     swing_s = (1.0 - inp.duty) * inp.period_s
     on_time = inp.leg_phase - inp.duty < p.late_lift_cycles
     if ls.in_zone and not in_zone and on_time and inp.may_lift and swing_s >= p.min_swing_s:
         return LegState(True, in_zone, 0.0, swing_s, (x, z), (x, z), False, off_ground)
-    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground, unload)
+    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground, unload, keep)
 
 
 def lifts_in_s(ls: LegState, leg_phase: float, duty: float, period_s: float) -> float:

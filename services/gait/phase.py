@@ -76,6 +76,11 @@ class GaitClock:
         """The blended proportional gain of the leveling."""
         return self._mix(self.source.level_kp, self.target.level_kp)
 
+    @property
+    def keep_m(self) -> float:
+        """The blended contact-keeping extension limit (m)."""
+        return self._mix(self.source.keep_m, self.target.keep_m)
+
     def leg_phase(self, leg: LegName) -> float:
         """The phase of ``leg`` in its own cycle (0 = touchdown), in [0, 1)."""
         return (self.phase_cycles - self.offset(leg)) % 1.0
@@ -99,6 +104,7 @@ class GaitClock:
             self.unload_m,
             self.unload_s,
             self.level_kp,
+            self.keep_m,
         )
         return replace(self, source=frozen, target=gait, blend=0.0)
 

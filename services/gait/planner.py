@@ -173,7 +173,17 @@ def step(
         phase = clock.leg_phase(leg)
         contact = None if contacts is None else contacts[leg]
         inputs = LegInputs(
-            phase, duty, period, clock.swing_height_m, v_leg, x_td, contact, may_lift, clock.unload_m, clock.unload_s
+            phase,
+            duty,
+            period,
+            clock.swing_height_m,
+            v_leg,
+            x_td,
+            contact,
+            may_lift,
+            clock.unload_m,
+            clock.unload_s,
+            clock.keep_m,
         )
         new = step_leg(ls, inputs, dt_s, config.legs)
         legs.append(new)
