@@ -15,7 +15,12 @@ messages into :mod:`services.analysis.summary`, and checks the targets:
 The feet are the spec's compliant pads (``LegSpec.foot_contact_stiffness_n_m``, ``..._damping_n_s_m``);
 docs/walking.md says why. ``--stack`` runs each scenario through ``mulebot walk`` (Zenoh, real time) instead.
 
-``python -m bench walk [--only NAME,...] [--stack] [--out FILE.json]``
+The in-process chain is deterministic, so one run says nothing of how a result depends on small changes.
+``--starts 0,0.06,0.3`` runs each scenario once per start: the robot stands for that many sim seconds before
+the gait command, and the measurement starts that much later (through the stack the command comes some
+60 ms after the sim starts; in 2026-12-13's crawl that alone decided between a pass and a fail).
+
+``python -m bench walk [--only NAME,...] [--starts S,...] [--stack] [--out FILE.json]``
 """
 
 from __future__ import annotations
@@ -127,13 +132,14 @@ SCENARIOS = (
 )
 
 
-def run_in_process(sc: Scenario, seed: int) -> dict[str, Any]:
-    """The scenario on the chain in this process; the summary as a dict."""
+def run_in_process(sc: Scenario, seed: int, start_s: float = 0.0) -> dict[str, Any]:
+    """The scenario on the chain in this process, its gait commanded after ``start_s`` of standing."""
     with SimWorld(sc.terrain, seed=seed) as world:
         command = Command(gait=sc.gait, vx_m_s=sc.speed_m_s, yaw_rate_rad_s=sc.yaw_rate_rad_s)
+        stand = Command()
         config = PlannerConfig(com_x_m=stand_com_x_m())
-        chain = run_chain(world, lambda _t: command, sc.duration_s + 1.0, config)
-        return WalkAnalyzer(start_s=1.0).feed_all(chain).summary().to_dict()
+        chain = run_chain(world, lambda t: command if t >= start_s else stand, start_s + sc.duration_s + 1.0, config)
+        return WalkAnalyzer(start_s=start_s + 1.0).feed_all(chain).summary().to_dict()
 
 
 def run_on_stack(sc: Scenario, seed: int) -> dict[str, Any]:
@@ -148,11 +154,11 @@ def run_on_stack(sc: Scenario, seed: int) -> dict[str, Any]:
     return result
 
 
-def _row(sc: Scenario, s: dict[str, Any], fails: list[str], wall_s: float) -> str:
+def _row(name: str, s: dict[str, Any], fails: list[str], wall_s: float) -> str:
     worst = max(s["offset_errors_cycles"].values()) if s["offset_errors_cycles"] else float("nan")
     margin = s["min_stability_margin_m"]
     return (
-        f"{sc.name:14s} {'PASS' if not fails else 'FAIL'} v={s['mean_speed_m_s']:+.3f} m/s "
+        f"{name:14s} {'PASS' if not fails else 'FAIL'} v={s['mean_speed_m_s']:+.3f} m/s "
         f"d={s['distance_m']:+.2f} m drift={s['lateral_drift_m']:+.3f} m wz={s['mean_yaw_rate_rad_s']:+.2f} "
         f"roll={math.degrees(s['max_roll_rad']):4.1f} pitch={math.degrees(s['max_pitch_rad']):4.1f} deg "
         f"fell={s['fell']!s:5} feet>={s['min_feet_down']} margin={'-' if margin is None else f'{1000 * margin:.1f}'}"
@@ -164,18 +170,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the scenarios; exit code 0 whether or not they pass (this is a measurement)."""
     parser = argparse.ArgumentParser(prog="python -m bench walk", description=__doc__.split("\n")[0])
     parser.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
+    parser.add_argument(
+        "--starts",
+        default="0",
+        help="in process: comma-separated seconds of standing before the gait command, one run each (default: 0)",
+    )
     parser.add_argument("--stack", action="store_true", help="run through mulebot walk over Zenoh, in real time")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=None, help="write every summary to this JSON file")
     args = parser.parse_args(argv)
     chosen = [s for s in SCENARIOS if not args.only or s.name in args.only.split(",")]
+    try:
+        starts = [float(s) for s in args.starts.split(",")]
+    except ValueError:
+        starts = [math.nan]
+    if any(not math.isfinite(s) or s < 0.0 for s in starts):
+        parser.error(f"--starts must be comma-separated seconds >= 0, got {args.starts!r}")
+    if args.stack and starts != [0.0]:
+        parser.error("--starts is for the in-process chain; the stack's start is its own")
     results = {}
     for sc in chosen:
-        started = time.monotonic()
-        summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed)
-        fails = sc.check(summary)
-        print(_row(sc, summary, fails, time.monotonic() - started), flush=True)
-        results[sc.name] = {"pass": not fails, "failures": fails, "summary": summary}
+        for start_s in starts:
+            started = time.monotonic()
+            summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed, start_s)
+            fails = sc.check(summary)
+            name = sc.name if starts == [0.0] else f"{sc.name}@{start_s:g}"
+            print(_row(name, summary, fails, time.monotonic() - started), flush=True)
+            results[name] = {"pass": not fails, "failures": fails, "start_s": start_s, "summary": summary}
     if args.out:
         with open(args.out, "w") as f:
             json.dump({"stack": args.stack, "results": results}, f, indent=1)

@@ -1,7 +1,8 @@
 """The pybullet world of one mulebot: terrain, robot, position-controlled joints, readouts. No Zenoh, no clock.
 
 Physics: 1 kHz by default (``physics_hz``), a fixed time step, gravity -9.81 m/s² on z, Bullet's default
-50 solver iterations, deterministic overlapping pairs. The world advances only in :meth:`SimWorld.step`,
+50 solver iterations, deterministic overlapping pairs, a contact breaking threshold of 0.2 m
+(:data:`CONTACT_BREAKING_THRESHOLD_M`). The world advances only in :meth:`SimWorld.step`,
 so a caller that steps it in lock-step with the same commands gets bit-identical states (the seed only
 picks a rough terrain's noise; the physics has no randomness). :meth:`SimWorld.reset` rebuilds the whole
 world, so a reset world replays exactly like a new one.
@@ -55,6 +56,15 @@ HOLD_RAMP_NS: Final = 500_000_000
 HOLD_RAMP_EVERY_STEPS: Final = 10
 """The blend's targets are refreshed every this many physics steps (100 Hz at 1 kHz)."""
 RAY_TOP_M: Final = 100.0
+CONTACT_BREAKING_THRESHOLD_M: Final = 0.2
+"""Bullet drops a contact point whose two ends drift further apart than this (its default is 0.02 m). With
+the feet's friction anchors (``sim.robot_body``) the anchored ends stay where the foot first touched, and a
+stance foot rolls and creeps about that far in a long stance: Bullet then dropped the point for one physics
+step, although the foot still sank 0.3-0.9 mm into the ground, and the foot carried no load in that step.
+Measured in the first 6 s of a crawl: 56 such foot-steps at the default (at 1 kHz), so that a foot read "not
+in contact" at some 250 Hz samples and the total foot force dipped to 9.5 N of the 20.7 N weight; 5 at
+0.05 m; none at 0.2 m, with the dips at 17.2 N. A lifted foot's point then lives on at a positive distance
+and carries no load; the contact flags need a distance <= 0 or a force (``sim.contacts``)."""
 STATIC_COLLISION_GROUP: Final = 2
 """Bullet's StaticFilter: pybullet puts every mass-0 body (all terrain) in it, and the robot's links not."""
 
@@ -122,7 +132,11 @@ class SimWorld:
         p.resetSimulation(physicsClientId=client)
         p.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=client)
         p.setPhysicsEngineParameter(
-            fixedTimeStep=self.dt_s, deterministicOverlappingPairs=1, numSubSteps=0, physicsClientId=client
+            fixedTimeStep=self.dt_s,
+            deterministicOverlappingPairs=1,
+            numSubSteps=0,
+            contactBreakingThreshold=CONTACT_BREAKING_THRESHOLD_M,
+            physicsClientId=client,
         )
         self.terrain_bodies = frozenset(build_terrain(p, client, self.terrain, self.seed))
         orientation = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))

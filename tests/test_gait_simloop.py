@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from schemas.commands import FootTargets
+from schemas.state import FootContacts
 from services.analysis.plot import write_plots
 from services.analysis.summary import WalkAnalyzer
 from services.gait.com import stand_com_x_m
@@ -41,3 +42,23 @@ def test_crawl_plan_never_lifts_two_feet() -> None:
     assert targets
     assert all(sum((t.swing or {}).values()) <= 1 for t in targets)
     assert any(any((t.swing or {}).values()) for t in targets)
+
+
+def test_a_foot_sunk_into_the_ground_reads_in_contact_through_a_crawl() -> None:
+    """Every 250 Hz sample of a crawl's first steps: a foot 0.1 mm or more into the ground reads in contact."""
+    crawl, stand = Command(gait="walk", vx_m_s=0.06), Command(gait="stand")
+    sunk = missed = 0
+    with SimWorld("flat") as world:
+        p, client, body, ground = world.pybullet, world.client, world.robot.body_id, min(world.terrain_bodies)
+        # a 60 ms late start, as through the stack: at Bullet's default breaking threshold 9 samples here missed
+        chain = run_chain(world, lambda t: crawl if t >= 0.06 else stand, 8.0, CONFIG)
+        for _key, message, stamp_ns in chain:
+            if not isinstance(message, FootContacts) or stamp_ns < 2_000_000_000:
+                continue
+            for link, leg in world.robot.foot_links.items():
+                closest = p.getClosestPoints(body, ground, 0.005, linkIndexA=link, physicsClientId=client)
+                if min((point[8] for point in closest), default=1.0) <= -1e-4:
+                    sunk += 1
+                    missed += not message.feet[leg].in_contact
+    assert sunk > 4000  # six seconds of feet mostly down
+    assert missed == 0
