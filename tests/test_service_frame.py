@@ -213,3 +213,14 @@ def test_sigint_stops_a_service_process_cleanly(router: str, tokens: TokenWatch)
         tokens.wait_gone("mulebot/frame7/alive/fk")
     finally:
         stop_process(process)
+
+
+def test_a_closed_context_drops_publishes_and_declares_no_publisher(router: str) -> None:
+    """After close (a callback still running at shutdown), publish drops and counts; publisher raises."""
+    with started_service("gait", service_args(router, "--robot", "frame8"), lambda ctx: None) as ctx:
+        ctx.publish(STATE_JOINTS, JointState(stamp_ns=1, position_rad={"left_front_hip": 0.1}))
+    ctx.publish(STATE_JOINTS, JointState(stamp_ns=2, position_rad={"left_front_hip": 0.2}))
+    ctx.publish(VIZ_TF, JointState(stamp_ns=3, position_rad={"left_front_hip": 0.3}))
+    assert ctx.counters["dropped_closing"] == 2
+    with pytest.raises(ServiceError, match="closing"):
+        ctx.publisher(CMD_FEET)

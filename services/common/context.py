@@ -11,6 +11,7 @@ from typing import Any, TypeVar
 import zenoh
 from pydantic import BaseModel, ValidationError
 
+from mulebot.errors import ServiceError
 from schemas.registry import CLOCK, key_for
 from schemas.state import SimClock
 from services.common.clock import ServiceClock
@@ -49,6 +50,7 @@ class ServiceContext:
         self._lock = threading.Lock()
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._declared: list[Any] = []
+        self._closed = False
 
     def key(self, pattern: str, **params: str) -> str:
         """The concrete key of a registered ``pattern`` for this robot (``schemas.registry.key_for``)."""
@@ -71,9 +73,15 @@ class ServiceContext:
         return declared
 
     def publisher(self, key: str) -> zenoh.Publisher:
-        """The (cached) JSON publisher of ``key``: BLOCK for cmd/ and state/ keys, else DROP."""
+        """The (cached) JSON publisher of ``key``: BLOCK for cmd/ and state/ keys, else DROP.
+
+        Raises :class:`ServiceError` once :meth:`close` has begun: a callback still running then must not
+        declare on a session that is being closed (zenoh-python refused that with "Already mutably borrowed").
+        """
         concrete = self.resolve(key)
         with self._lock:
+            if self._closed:
+                raise ServiceError(f"{self.service}: closing, no publisher for {concrete}", key=concrete)
             if concrete not in self._publishers:
                 block = any(s in concrete for s in BLOCKING_SEGMENTS)
                 congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
@@ -83,8 +91,17 @@ class ServiceContext:
             return self._publishers[concrete]
 
     def publish(self, key: str, message: BaseModel) -> None:
-        """Put ``message`` as JSON on ``key`` (a pattern or a concrete key)."""
-        self.publisher(key).put(message.model_dump_json())
+        """Put ``message`` as JSON on ``key`` (a pattern or a concrete key).
+
+        Once :meth:`close` has begun the message is dropped and counted (``dropped_closing``), not raised:
+        subscriber callbacks still in flight during shutdown publish too.
+        """
+        try:
+            self.publisher(key).put(message.model_dump_json())
+        except Exception:  # zenoh's own errors on an undeclared publisher or a closing session, and ours
+            if not self._closed:
+                raise
+            self.count("dropped_closing")
 
     def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> zenoh.Subscriber[None]:
         """Call ``callback`` with each sample on ``key`` validated as ``model``.
@@ -128,8 +145,9 @@ class ServiceContext:
         self.stop.set()
 
     def close(self) -> None:
-        """Undeclare everything declared through this context, newest first."""
+        """Undeclare everything declared through this context, newest first; no publisher is declared after."""
         with self._lock:
+            self._closed = True
             declared = self._declared[::-1] + list(self._publishers.values())
             self._declared.clear()
             self._publishers.clear()
