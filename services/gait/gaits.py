@@ -12,7 +12,8 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   CoM, so they only survive stepping fast (0.2 s cycle) with low clearance; the bound keeps contact
   (``keep_m``, ``legs.py``) and lifts 1.5 cm: without keeping its hops grew until it fell in 3 s; with it
   2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
-  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4: the bound stays sensitive to its parameters;
+  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4, and after the sim's contact fix (``sim.world``)
+  it passed none of three start times: the bound stays sensitive to its parameters (docs/walking.md);
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
   left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
   at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
@@ -21,7 +22,8 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   during a single-leg swing;
 * gallop (four-beat, transverse): right rear, left rear a split later, right front, then the left front
   lead. Duty 0.5 at a 0.5 s cycle, with contact keeping: at 0.3 m/s there is no suspension (duty 0.35 gave
-  0.15 cycle of it, and the body bounced off the ground in the middle of stances).
+  0.15 cycle of it, and the body bounced off the ground in the middle of stances). The report's gallop has
+  that suspension: duty 0.4 keeps 0.1 cycle of it, but passed 4 of 6 start times (offsets up to 0.112 off).
 
 ``keep_m`` (contact keeping) is on only where it was measured to help: the pace went slower with it, and
 the crawl and the trot keep the behaviour they were tuned with.
