@@ -86,10 +86,10 @@ class SimArms:
         self.hold(CENTRE_HOLD_STEPS, goal)
         return self.openings_m()
 
-    def close(self, contact_m: float, parcel: ParcelBody, centre_y_m: float = 0.0) -> dict[str, float]:
-        """Centre the parcel at ``centre_y_m``, close both pads with force (target: the full stroke), and check
+    def close(self, contact_m: float, parcel: ParcelBody) -> dict[str, float]:
+        """Centre the parcel between the arms, close both pads with force (target: the full stroke), and check
         that each stopped on the parcel."""
-        self.centre(contact_m, centre_y_m)
+        self.centre(contact_m)
         stroke = self.world.robot.limits[gripper_joint("left")][1]
         self.hold(SETTLE_STEPS, dict.fromkeys(GRIPPER_JOINTS, stroke))
         openings = self.openings_m()
