@@ -26,7 +26,9 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   that suspension: duty 0.4 keeps 0.1 cycle of it, but passed 4 of 6 start times (offsets up to 0.112 off).
 
 ``keep_m`` (contact keeping) is on only where it was measured to help: the pace went slower with it, and
-the crawl and the trot keep the behaviour they were tuned with.
+the crawl and the trot keep the behaviour they were tuned with. ``press_m`` (the press after an early
+touchdown) is the crawl's: it took the crawl's margin from 2 of 6 start times to 6 of 6, and with it the
+gallop's offsets went from 0.084-0.095 to 0.117-0.133 cycle off.
 """
 
 from __future__ import annotations
@@ -44,8 +46,9 @@ from schemas.commands import GaitName
 class Gait:
     """One gait: footfall offsets (cycles, left_front = 0), duty factor, period (s), swing clearance (m), and
     the pre-lift unloading: how far (m) a stance foot rises over the last ``unload_s`` seconds before it lifts;
-    the proportional gain of the leveling (rad of ground-plane tilt per rad of attitude error); and how far (m)
-    a stance foot that lost contact may extend to follow the ground (contact keeping, ``legs.py``; 0: off)."""
+    the proportional gain of the leveling (rad of ground-plane tilt per rad of attitude error); how far (m)
+    a stance foot that lost contact may extend to follow the ground (contact keeping, ``legs.py``; 0: off);
+    and how far (m) at most a foot that touched down early is pressed on towards the stance height (``legs.py``)."""
 
     name: GaitName
     offsets_cycles: tuple[float, float, float, float]  # in robot.names.LEGS order
@@ -56,22 +59,24 @@ class Gait:
     unload_s: float = 0.0
     level_kp: float = 0.0
     keep_m: float = 0.0
+    press_m: float = 0.0
 
     def __post_init__(self) -> None:
         values: list[float] = [*self.offsets_cycles, self.duty, self.period_s, self.swing_height_m]
-        values += [self.unload_m, self.unload_s, self.level_kp, self.keep_m]
+        values += [self.unload_m, self.unload_s, self.level_kp, self.keep_m, self.press_m]
         if not all(math.isfinite(v) for v in values):
             raise ConfigError(f"gait {self.name!r}: every parameter must be finite", gait=self.name)
-        lengths_m = (self.swing_height_m, self.unload_m, self.keep_m)
+        lengths_m = (self.swing_height_m, self.unload_m, self.keep_m, self.press_m)
         if not 0.0 < self.duty <= 1.0 or self.period_s <= 0.0 or min(lengths_m) < 0.0:
             raise ConfigError(
-                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance, unloading and keeping >= 0",
+                f"gait {self.name!r}: need 0 < duty <= 1, period > 0, clearance, unloading, keeping, press >= 0",
                 gait=self.name,
                 duty=self.duty,
                 period_s=self.period_s,
                 swing_height_m=self.swing_height_m,
                 unload_m=self.unload_m,
                 keep_m=self.keep_m,
+                press_m=self.press_m,
             )
         if self.unload_s < 0.0 or (self.unload_m > 0.0 and self.unload_s <= 0.0):
             raise ConfigError(f"gait {self.name!r}: unloading needs a time > 0", gait=self.name, unload_s=self.unload_s)
@@ -91,7 +96,7 @@ def _offsets(lf: float, rf: float, rr: float, lr: float) -> tuple[float, float, 
 
 GAITS: Final[dict[GaitName, Gait]] = {
     "stand": Gait("stand", _offsets(0.0, 0.0, 0.0, 0.0), 1.0, 1.0, 0.0),
-    "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.02, 0.0015, 0.15, 0.1),
+    "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.02, 0.0015, 0.15, 0.1, press_m=0.002),
     "trot": Gait("trot", _offsets(0.0, 0.5, 0.0, 0.5), 0.65, 0.4, 0.03),
     "pace": Gait("pace", _offsets(0.0, 0.5, 0.5, 0.0), 0.6, 0.2, 0.02),
     "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.015, keep_m=0.01),

@@ -8,6 +8,13 @@ until it touches. A stance foot moves back at the hip's planned ground speed, an
 other feet gradually, so the lift-off is not a step in the support (with the stiff legs that step rocked
 the body onto the diagonal opposite and lifted the foot across from the swing).
 
+A swing that ends early on a sensed contact leaves the foot where it touched, which on flat ground is a
+millimetre or so above the stance height (the foot lags its target and the body sags towards the corner it
+lacks): held there, it only brushed the ground, bounced off it twice in 0.15 s and carried none of the load
+in the shift after the swing. So the stance that follows an early touchdown presses the foot down by what
+it still lacks of the stance height, at most the gait's ``press_m`` (a step up keeps all but that much of its
+height), at ``press_rate_m_s``.
+
 Contact keeping (for the gaits whose ``keep_m`` > 0): a stance foot that has had no contact for
 ``keep_after_s`` in the middle of its stance extends its leg at ``keep_rate_m_s``, at most by the gait's
 ``keep_m``, to follow the ground, and the extension relaxes back (time constant ``keep_relax_s``) while the
@@ -50,11 +57,13 @@ class LegParams:
     keep_after_s: float = 0.012
     keep_rate_m_s: float = 0.15
     keep_relax_s: float = 0.15
+    press_rate_m_s: float = 0.03
 
 
 @dataclass(frozen=True)
 class LegState:
-    """One leg: swinging or not, swing progress and duration, positions in the leg's reference frame (m)."""
+    """One leg: swinging or not, swing progress and duration, positions in the leg's reference frame (m), and
+    the stance's offsets (m): unloading, contact keeping, and the press still to come after an early touchdown."""
 
     swinging: bool = False
     in_zone: bool = True
@@ -66,12 +75,13 @@ class LegState:
     off_ground_s: float = 0.0
     unload_m: float = 0.0
     keep_m: float = 0.0
+    press_m: float = 0.0
 
 
 @dataclass(frozen=True)
 class LegInputs:
-    """What the leg needs this step: its phase, the gait's timing, unloading and contact keeping (m), speeds (m/s),
-    touchdown x, contact."""
+    """What the leg needs this step: its phase, the gait's timing, unloading, contact keeping and the touchdown
+    press (m), speeds (m/s), touchdown x, contact."""
 
     leg_phase: float
     duty: float
@@ -84,6 +94,7 @@ class LegInputs:
     unload_m: float = 0.0
     unload_s: float = 0.0
     keep_m: float = 0.0
+    press_m: float = 0.0
 
 
 def _keep(ls: LegState, inp: LegInputs, in_zone: bool, off_ground_s: float, dt_s: float, p: LegParams) -> float:
@@ -115,7 +126,8 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
         foot = swing_point(ls.start_xz_m, end, inp.clearance_m, progress, -inp.back_speed_m_s * ls.swing_s)
         early = inp.contact is True and progress >= p.touchdown_min_progress
         if progress >= 1.0 or early:
-            return LegState(False, in_zone, 0.0, 0.0, foot, foot, touching is False, off_ground)
+            press = min(max(foot[1], 0.0), inp.press_m) if early else 0.0
+            return LegState(False, in_zone, 0.0, 0.0, foot, foot, touching is False, off_ground, press_m=press)
         return replace(ls, in_zone=in_zone, progress=progress, foot_xz_m=foot, off_ground_s=off_ground)
     x, z = ls.foot_xz_m[0], ls.foot_xz_m[1] - ls.unload_m + ls.keep_m
     x = clamp(x - inp.back_speed_m_s * dt_s, p.step_limit_m)
@@ -127,12 +139,14 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
     unload = ls.unload_m + clamp(_unload_target(inp, in_zone) - ls.unload_m, p.unload_rate_m_s * dt_s)
     # a foot reaching for the ground after its swing already extends (and starts with no keeping)
     keep = _keep(ls, inp, in_zone, off_ground, dt_s, p) if not reaching else 0.0
-    z += unload - keep
+    pressed = min(ls.press_m, p.press_rate_m_s * dt_s)
+    z += unload - keep - pressed
     swing_s = (1.0 - inp.duty) * inp.period_s
     on_time = inp.leg_phase - inp.duty < p.late_lift_cycles
     if ls.in_zone and not in_zone and on_time and inp.may_lift and swing_s >= p.min_swing_s:
         return LegState(True, in_zone, 0.0, swing_s, (x, z), (x, z), False, off_ground)
-    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground, unload, keep)
+    press = ls.press_m - pressed
+    return LegState(False, in_zone, 0.0, 0.0, ls.start_xz_m, (x, z), reaching, off_ground, unload, keep, press)
 
 
 def lifts_in_s(ls: LegState, leg_phase: float, duty: float, period_s: float) -> float:

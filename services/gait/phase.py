@@ -1,9 +1,11 @@
 """The gait clock: a global phase advanced by a pure step, and smooth blends from one gait to the next.
 
 Starting from a settled stand needs no blend: every foot is down, and a leg lifts only when its phase
-leaves the stance range (see the planner). Any other gait change blends the footfall offsets (along the
-shorter way round), the duty factor, the period and the clearance over one cycle with a smoothstep
-weight. Each leg's phase rate stays positive during a blend (an offset moves by at most half a cycle,
+leaves the stance range (see the planner). The new gait starts at phase 0, so its first steps are the same
+whenever the command comes (the stand's clock runs too; continuing from its phase made the crawl's first
+steps depend on the command's time, and its margin with them). Any other gait change blends the footfall
+offsets (along the shorter way round), the duty factor, the period and the clearance over one cycle with a
+smoothstep weight. Each leg's phase rate stays positive during a blend (an offset moves by at most half a cycle,
 at a peak rate of 0.75 cycle per cycle), so no leg runs backwards and every planned foot position stays
 continuous.
 """
@@ -81,6 +83,11 @@ class GaitClock:
         """The blended contact-keeping extension limit (m)."""
         return self._mix(self.source.keep_m, self.target.keep_m)
 
+    @property
+    def press_m(self) -> float:
+        """The blended press limit after an early touchdown (m)."""
+        return self._mix(self.source.press_m, self.target.press_m)
+
     def leg_phase(self, leg: LegName) -> float:
         """The phase of ``leg`` in its own cycle (0 = touchdown), in [0, 1)."""
         return (self.phase_cycles - self.offset(leg)) % 1.0
@@ -94,7 +101,7 @@ class GaitClock:
         if gait == self.target:
             return self
         if self.target.name == "stand" and self.blend >= 1.0:  # every foot is down: start the new gait at once
-            return replace(self, source=gait, target=gait, blend=1.0)
+            return GaitClock(0.0, gait, gait)
         frozen = Gait(
             self.target.name,
             tuple(self.offset(leg) for leg in LEGS),  # type: ignore[arg-type]
@@ -105,6 +112,7 @@ class GaitClock:
             self.unload_s,
             self.level_kp,
             self.keep_m,
+            self.press_m,
         )
         return replace(self, source=frozen, target=gait, blend=0.0)
 

@@ -184,6 +184,7 @@ def step(
             clock.unload_m,
             clock.unload_s,
             clock.keep_m,
+            clock.press_m,
         )
         new = step_leg(ls, inputs, dt_s, config.legs)
         legs.append(new)
