@@ -35,8 +35,10 @@ from sim.world import DEFAULT_PHYSICS_HZ, SimWorld
 T = TypeVar("T")
 NAME = "sim"
 DEFAULT_PUBLISH_HZ = 250
-DEFAULT_SYNC_WAIT_MS = 4.0
-"""One control tick at the default rates: after it the loop goes on without the command."""
+DEFAULT_SYNC_WAIT_MS = 100.0
+"""The most the loop waits for a controller that stopped answering, before it runs on without (``sim.runner``):
+longer than the services' stalls on a loaded 2-core machine (up to ~60 ms seen), short enough that a
+controller that is gone costs a tenth of a second once."""
 JOIN_TIMEOUT_S = 10.0
 
 
@@ -177,8 +179,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     group.add_argument(
         "--sync-wait-ms", type=float, default=DEFAULT_SYNC_WAIT_MS,
-        help="realtime: after each tick, wait at most this long for the leg command answering the last state "
-        f"(0: never wait; default: {DEFAULT_SYNC_WAIT_MS:g})",
+        help="realtime: after each tick, wait for the leg command answering the last state, at most this long in "
+        f"all while no new leg command comes (0: never wait; default: {DEFAULT_SYNC_WAIT_MS:g})",
     )  # fmt: skip
     group.add_argument(
         "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,

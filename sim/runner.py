@@ -10,11 +10,16 @@ every ``step`` request, before its reply. Joint commands come from ``pull_target
 command, oldest first), called at each publish boundary while running and before each control request,
 so a lock-step client that sends commands and then a ``step`` gets them applied before that step.
 In real time with ``sync_wait_s`` > 0, while a controller is in the loop (the newest leg command answers a
-state at most :data:`SYNC_ACTIVE_NS` old), the loop waits after each tick's pacing, at most ``sync_wait_s``,
-for the leg command that answers the state it last published (its stamp is that state's stamp: the gait
-stamps foot targets with the base state's, IK the command with the targets'). The sense → act latency is
-then one tick whenever the services keep up, not one or two depending on how the tick fell; a wait that
-runs out counts in ``sync_misses`` and the loop goes on without it.
+state at most :data:`SYNC_ACTIVE_NS` old), the loop waits after each tick's pacing for the leg command that
+answers the state it last published (its stamp is that state's stamp: the gait stamps foot targets with the
+base state's, IK the command with the targets'). The sense → act latency is then one tick whenever the
+services keep up, not one or two depending on how the tick fell. ``sync_wait_s`` bounds the wait for a
+controller that has stopped answering, in total: it is spent over consecutive ticks and refilled when a new
+leg command arrives. So a service that stalls for less than that (on a loaded machine, tens of ms now and
+then) only slows the sim's clock for that moment, where holding the stale joint targets jolted the walking
+body; and a controller that is gone costs that much wall time once, after which the loop runs on at the
+wall clock's pace (the watchdog's window is sim time). A wait that runs out counts in ``sync_misses``, and
+the loop goes on without the command.
 ``spawn_parcel`` drops a box parcel into the world (:func:`sim.scene.add_parcel`); tracked parcels go out on
 ``state/objects`` with the state, until the next reset removes them.
 """
@@ -85,6 +90,8 @@ class SimRunner:
         self.leg_stamp_ns = leg_stamp_ns
         self.sync_wait_s = sync_wait_s
         self.sync_misses = 0
+        self._wait_left_s = sync_wait_s
+        self._leg_seen_ns: int | None = None
         self.rate = RateLimiter(publish_every * world.dt_ns)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
@@ -171,17 +178,23 @@ class SimRunner:
         newest = self.leg_stamp_ns()
         if newest is None or published_ns - newest > SYNC_ACTIVE_NS:
             return  # no controller in the loop: nothing to wait for
-        deadline = time.monotonic() + self.sync_wait_s
+        if newest != self._leg_seen_ns:  # a new command since the last tick: the controller is answering
+            self._wait_left_s = self.sync_wait_s
+        started = time.monotonic()
         while newest < published_ns:
-            if time.monotonic() >= deadline:
+            if time.monotonic() - started >= self._wait_left_s:
+                self._wait_left_s = 0.0
+                self._leg_seen_ns = newest
                 self.sync_misses += 1
                 if self.sync_misses in (1, 10, 100, 1000, 10000):
-                    self.log.warning("real time: a leg command came later than --sync-wait-ms",
+                    self.log.warning("real time: no leg command within --sync-wait-ms of waiting; running on",
                                      misses=self.sync_misses, behind_ms=(published_ns - newest) / 1e6)  # fmt: skip
                 return
             time.sleep(SYNC_POLL_S)
             self._apply_targets()
             newest = max(newest, self.leg_stamp_ns() or 0)
+        self._wait_left_s = self.sync_wait_s  # it answered: a later stall gets the whole wait again
+        self._leg_seen_ns = newest
 
     def _advance(self, steps: int) -> None:
         every = self.publish_every

@@ -1,9 +1,11 @@
 """The sim loop's command sync in real time, on a real pybullet world: it waits for the leg command that
-answers the state it last published, gives up after ``sync_wait_s``, and never waits without a controller."""
+answers the state it last published, gives up once ``sync_wait_s`` is spent without a new command (and
+then waits no more until one comes), and never waits without a controller."""
 
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -29,17 +31,21 @@ class _QuietLog:
 @dataclass
 class _Controller:
     """Answers the first state on the first pull after it (so the loop knows a controller is there), then each
-    later state only on the ``answer_on``-th pull after it (``None``: never again)."""
+    later state only on the ``answer_on``-th pull after it (``None``: never again), except the states whose
+    index is in ``silent`` (a stalled service): those it never answers."""
 
     answer_on: int | None
+    silent: range = range(0)
     published: list[int] = field(default_factory=list)
     answered_before_next: list[bool] = field(default_factory=list)
+    pulls_per_tick: list[int] = field(default_factory=list)
     newest_ns: int | None = None
     pulls: int = 0
 
     def on_publish(self, state: SimState, _factor: float) -> None:
         if self.published:
             self.answered_before_next.append(self.newest_ns == self.published[-1])
+            self.pulls_per_tick.append(self.pulls)
         self.published.append(state.clock.stamp_ns)
         self.pulls = 0
 
@@ -48,6 +54,8 @@ class _Controller:
             return []
         self.pulls += 1
         first = self.newest_ns is None
+        if len(self.published) - 1 in self.silent:
+            return []
         if first or (self.answer_on is not None and self.pulls == self.answer_on):
             self.newest_ns = self.published[-1]
             return [stand_leg_targets()]
@@ -113,3 +121,66 @@ def test_no_leg_stamps_means_no_wait(world: SimWorld) -> None:
     controller = _Controller(answer_on=3)
     runner = _run(world, controller, sync_wait_s=5.0, stamps=False)
     assert runner.sync_misses == 0 and len(controller.published) >= TICKS
+
+
+def test_a_stopped_controller_costs_the_wait_once_then_the_loop_runs_on(world: SimWorld) -> None:
+    """A leg stream that stops: the first tick spends the whole wait (many polls), every later tick misses at
+    once (the one pull of its loop turn), so a controller that is gone does not slow the sim down for good."""
+    controller = _Controller(answer_on=None)
+    runner = _run(world, controller, sync_wait_s=0.05)
+    waited = [n for n in controller.pulls_per_tick if n > 2]
+    assert len(waited) == 1 and waited[0] > 20  # 50 ms of 0.2 ms polls
+    assert controller.pulls_per_tick.index(waited[0]) <= 1
+    assert runner.sync_misses >= TICKS - 2
+
+
+@dataclass
+class _SlowController:
+    """Answers each state ``delay_s`` of wall time after it was published, as a service would (the newest state
+    that old, if it is newer than the last answer), except the states whose index is in ``silent``."""
+
+    delay_s: float
+    silent: range
+    published: list[tuple[int, float]] = field(default_factory=list)
+    answered_before_next: list[bool] = field(default_factory=list)
+    newest_ns: int | None = None
+
+    def on_publish(self, state: SimState, _factor: float) -> None:
+        if self.published:
+            self.answered_before_next.append(self.newest_ns == self.published[-1][0])
+        self.published.append((state.clock.stamp_ns, time.monotonic()))
+
+    def pull(self) -> list[dict[str, float]]:
+        now = time.monotonic()
+        due = [i for i, (_, t) in enumerate(self.published) if now - t >= self.delay_s and i not in self.silent]
+        if not due or (self.newest_ns is not None and self.published[due[-1]][0] <= self.newest_ns):
+            return []
+        self.newest_ns = self.published[due[-1]][0]
+        return [stand_leg_targets()]
+
+
+def test_after_a_stall_that_outlasts_the_wait_the_sync_comes_back(world: SimWorld) -> None:
+    """A service that answers 6 ms after each state (later than a 4 ms tick) is silent for states 5-9, longer
+    than the 20 ms wait: those miss, and once it answers again every state is answered before the next step."""
+    controller = _SlowController(0.006, range(5, 10))
+    stop = threading.Event()
+
+    def publish(state: SimState, factor: float) -> None:
+        controller.on_publish(state, factor)
+        if len(controller.published) >= TICKS:
+            stop.set()
+
+    runner = SimRunner(
+        world, publish, controller.pull, _QuietLog(), mode="realtime",
+        leg_stamp_ns=lambda: controller.newest_ns, sync_wait_s=0.02,
+    )  # fmt: skip
+    thread = threading.Thread(target=runner.run, args=(stop,))
+    thread.start()
+    thread.join(JOIN_S)
+    stop.set()
+    assert not thread.is_alive()
+    answered = controller.answered_before_next
+    assert len(answered) >= TICKS - 1
+    assert all(answered[2:5]) and not any(answered[5:10])  # the first two: before the loop knew a controller
+    assert all(answered[13:])
+    assert 5 <= runner.sync_misses <= 8
