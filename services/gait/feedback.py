@@ -10,6 +10,9 @@
   takes out a steady yaw disturbance, which a P term alone leaves as a steady heading error: over a straight
   walk that error is lateral drift (a 0.06 rad mean error is 6 % of the distance). It integrates only while
   the error is under 0.2 rad: a commanded turn faster than the robot can follow is not a steady disturbance.
+  The reference stays within ``heading_error_limit_rad`` of the measured heading: in such a turn it ran
+  away, and once the error wrapped past π the correction turned against the command (-1 rad/s for seconds
+  at a time).
 * Speed: a low-pass of the measured forward speed feeds the touchdown rule, and an integral trim (bounded
   to a fraction of the command) raises the stance speed to make up for slip.
 """
@@ -50,6 +53,7 @@ class FeedbackGains:
     heading_ki_per_s2: float = 1.0
     heading_integral_limit_rad_s: float = 0.3
     heading_integral_band_rad: float = 0.2
+    heading_error_limit_rad: float = 0.5
     yaw_correction_limit_rad_s: float = 1.0
     speed_ki_per_s: float = 0.0
     speed_trim_fraction: float = 0.3
@@ -108,7 +112,8 @@ def step_feedback(
     if walking and abs(e_yaw) < gains.heading_integral_band_rad:  # a turn the robot lags is no steady error
         yaw_i = clamp(yaw_i + gains.heading_ki_per_s2 * e_yaw * dt_s, gains.heading_integral_limit_rad_s)
     yaw_corr = clamp(gains.heading_kp_per_s * e_yaw + yaw_i, gains.yaw_correction_limit_rad_s)
-    next_ref = wrap_rad(ref + yaw_rate_cmd_rad_s * dt_s)
+    ahead = clamp(wrap_rad(ref + yaw_rate_cmd_rad_s * dt_s - base.yaw_rad), gains.heading_error_limit_rad)
+    next_ref = wrap_rad(base.yaw_rad + ahead)
 
     alpha = min(1.0, dt_s / gains.speed_filter_s)
     speed = state.speed_filtered_m_s + alpha * (base.forward_speed_m_s - state.speed_filtered_m_s)
