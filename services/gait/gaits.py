@@ -12,8 +12,9 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   CoM, so they only survive stepping fast (0.2 s cycle) with low clearance; the bound keeps contact
   (``keep_m``, ``legs.py``) and lifts 1.5 cm: without keeping its hops grew until it fell in 3 s; with it
   2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
-  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4, and after the sim's contact fix (``sim.world``)
-  it passed none of three start times: the bound stays sensitive to its parameters (docs/walking.md);
+  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4; after the sim's contact fix (``sim.world``) and
+  the start at phase 0 it passes 2 of 3 start times, and 1.0-1.3 cm of clearance range from 0 to 3 of 3:
+  the bound stays sensitive to its parameters (docs/walking.md);
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
   left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
   at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
