@@ -7,7 +7,9 @@ messages into :mod:`services.analysis.summary`, and checks the targets:
 * trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;
   the same at the aim of 1.5 body lengths per second (≥ 0.381 m/s, commanded 0.45 m/s);
 * walk (the crawl), flat: never fewer than three feet down, margin ≥ 10 mm, ≥ 0.0508 m/s;
-* pace, bound, canter, gallop: 30 s forward without a fall, measured offsets within 0.1 cycle;
+* pace, bound, canter, gallop: 30 s forward without a fall, measured offsets within 0.1 cycle, and the
+  measured cycle within 10 % of the gait's period (offsets measured against a reference foot that touches
+  down more often, or less, than once a planned cycle do not describe the planned pattern);
 * turning: trot at a yaw rate ≥ 0.5 rad/s;
 * trot up a 10° slope (to its top), up 2 cm steps (past the last riser), across ±1 cm rough ground (3 m),
   without a fall.
@@ -38,12 +40,14 @@ from typing import Any
 from schemas.commands import GaitName
 from services.analysis.summary import WalkAnalyzer
 from services.gait.com import stand_com_x_m
+from services.gait.gaits import GAITS
 from services.gait.planner import Command, PlannerConfig
 from services.gait.simloop import run_chain
 from sim.world import SimWorld
 
 Check = Callable[[dict[str, Any]], list[str]]
 TEN_DEG = math.radians(10.0)
+PERIOD_TOLERANCE = 0.1
 
 
 @dataclass(frozen=True)
@@ -96,6 +100,9 @@ def _offsets(s: dict[str, Any]) -> list[str]:
     worst = max(errors.values()) if errors else None
     if worst is None or worst > 0.1:
         fails.append(f"worst offset error {worst} > 0.1 cycle")
+    planned_s, measured_s = GAITS[s["gait"]].period_s, s["period_s"]
+    if measured_s is None or abs(measured_s - planned_s) > PERIOD_TOLERANCE * planned_s:
+        fails.append(f"measured cycle {measured_s} s is not within 10 % of the gait's {planned_s} s")
     return fails
 
 
@@ -157,12 +164,13 @@ def run_on_stack(sc: Scenario, seed: int) -> dict[str, Any]:
 def _row(name: str, s: dict[str, Any], fails: list[str], wall_s: float) -> str:
     worst = max(s["offset_errors_cycles"].values()) if s["offset_errors_cycles"] else float("nan")
     margin = s["min_stability_margin_m"]
+    period = "-" if s["period_s"] is None else f"{s['period_s']:.3f}"
     return (
         f"{name:14s} {'PASS' if not fails else 'FAIL'} v={s['mean_speed_m_s']:+.3f} m/s "
         f"d={s['distance_m']:+.2f} m drift={s['lateral_drift_m']:+.3f} m wz={s['mean_yaw_rate_rad_s']:+.2f} "
         f"roll={math.degrees(s['max_roll_rad']):4.1f} pitch={math.degrees(s['max_pitch_rad']):4.1f} deg "
         f"fell={s['fell']!s:5} feet>={s['min_feet_down']} margin={'-' if margin is None else f'{1000 * margin:.1f}'}"
-        f" mm offerr={worst:.3f} [{wall_s:.0f} s] {'; '.join(fails)}"
+        f" mm offerr={worst:.3f} T={period} s [{wall_s:.0f} s] {'; '.join(fails)}"
     )
 
 

@@ -25,6 +25,7 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   lead. Duty 0.5 at a 0.5 s cycle, with contact keeping: at 0.3 m/s there is no suspension (duty 0.35 gave
   0.15 cycle of it, and the body bounced off the ground in the middle of stances). The report's gallop has
   that suspension: duty 0.4 keeps 0.1 cycle of it, but passed 4 of 6 start times (offsets up to 0.112 off).
+  Its measured cycle is 0.4 s, not 0.5: the right front touches down twice a cycle (docs/walking.md).
 
 ``keep_m`` (contact keeping) is on only where it was measured to help: the pace went slower with it, and
 the crawl and the trot keep the behaviour they were tuned with. ``press_m`` (the press after an early
