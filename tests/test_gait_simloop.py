@@ -62,3 +62,16 @@ def test_a_foot_sunk_into_the_ground_reads_in_contact_through_a_crawl() -> None:
                     missed += not message.feet[leg].in_contact
     assert sunk > 4000  # six seconds of feet mostly down
     assert missed == 0
+
+
+@pytest.mark.parametrize("start_s", [0.06, 0.3])
+def test_the_crawls_first_cycle_keeps_three_feet_and_the_margin(start_s: float) -> None:
+    """The first cycle after a stand (where the margin used to fall, depending on when the command came):
+    three feet in contact at every sample and a static margin of at least 10 mm, from the contacts and FK."""
+    crawl, stand = Command(gait="walk", vx_m_s=0.06), Command(gait="stand")
+    with SimWorld("flat") as world:
+        chain = run_chain(world, lambda t: crawl if t >= start_s else stand, start_s + 7.0, CONFIG)
+        summary = WalkAnalyzer(start_s=start_s + 1.0).feed_all(chain).summary()
+    assert not summary.fell and summary.min_feet_down == 3
+    assert summary.min_stability_margin_m is not None and summary.min_stability_margin_m >= 0.010
+    assert sum(summary.touchdowns.values()) >= 4  # every foot stepped once at least
