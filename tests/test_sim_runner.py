@@ -8,6 +8,7 @@ import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import pytest
 
@@ -68,7 +69,15 @@ def world() -> Iterator[SimWorld]:
         yield w
 
 
-def _run(world: SimWorld, controller: _Controller, sync_wait_s: float, *, stamps: bool = True) -> SimRunner:
+class _Answerer(Protocol):
+    published: list[Any]
+    newest_ns: int | None
+
+    def on_publish(self, state: SimState, _factor: float) -> None: ...
+    def pull(self) -> list[dict[str, float]]: ...
+
+
+def _run(world: SimWorld, controller: _Answerer, sync_wait_s: float, *, stamps: bool = True) -> SimRunner:
     stop = threading.Event()
 
     def publish(state: SimState, factor: float) -> None:
@@ -163,22 +172,7 @@ def test_after_a_stall_that_outlasts_the_wait_the_sync_comes_back(world: SimWorl
     """A service that answers 6 ms after each state (later than a 4 ms tick) is silent for states 5-9, longer
     than the 20 ms wait: those miss, and once it answers again every state is answered before the next step."""
     controller = _SlowController(0.006, range(5, 10))
-    stop = threading.Event()
-
-    def publish(state: SimState, factor: float) -> None:
-        controller.on_publish(state, factor)
-        if len(controller.published) >= TICKS:
-            stop.set()
-
-    runner = SimRunner(
-        world, publish, controller.pull, _QuietLog(), mode="realtime",
-        leg_stamp_ns=lambda: controller.newest_ns, sync_wait_s=0.02,
-    )  # fmt: skip
-    thread = threading.Thread(target=runner.run, args=(stop,))
-    thread.start()
-    thread.join(JOIN_S)
-    stop.set()
-    assert not thread.is_alive()
+    runner = _run(world, controller, sync_wait_s=0.02)
     answered = controller.answered_before_next
     assert len(answered) >= TICKS - 1
     assert all(answered[2:5]) and not any(answered[5:10])  # the first two: before the loop knew a controller
