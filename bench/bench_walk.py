@@ -99,10 +99,12 @@ def _offsets(s: dict[str, Any]) -> list[str]:
     errors = s["offset_errors_cycles"]
     worst = max(errors.values()) if errors else None
     if worst is None or worst > 0.1:
-        fails.append(f"worst offset error {worst} > 0.1 cycle")
+        fails.append("no offsets measured" if worst is None else f"worst offset error {worst:.3f} > 0.1 cycle")
     planned_s, measured_s = GAITS[s["gait"]].period_s, s["period_s"]
-    if measured_s is None or abs(measured_s - planned_s) > PERIOD_TOLERANCE * planned_s:
-        fails.append(f"measured cycle {measured_s} s is not within 10 % of the gait's {planned_s} s")
+    if measured_s is None:
+        fails.append("no cycle measured")
+    elif abs(measured_s - planned_s) > PERIOD_TOLERANCE * planned_s:
+        fails.append(f"measured cycle {measured_s:.3f} s is not within 10 % of the gait's {planned_s} s")
     return fails
 
 
