@@ -19,7 +19,8 @@ leg command arrives. So a service that stalls for less than that (on a loaded ma
 then) only slows the sim's clock for that moment, where holding the stale joint targets jolted the walking
 body; and a controller that is gone costs that much wall time once, after which the loop runs on at the
 wall clock's pace (the watchdog's window is sim time). A wait that runs out counts in ``sync_misses``, and
-the loop goes on without the command.
+the loop goes on without the command; a stop ends a wait at once (at shutdown the services often exit
+before the sim).
 ``spawn_parcel`` drops a box parcel into the world (:func:`sim.scene.add_parcel`); tracked parcels go out on
 ``state/objects`` with the state, until the next reset removes them.
 """
@@ -129,7 +130,7 @@ class SimRunner:
                     self._advance(self.publish_every - self.world.step_count % self.publish_every)
                     if self.mode == "realtime":
                         self._pace()
-                        self._await_leg_command()
+                        self._await_leg_command(stop)
         finally:
             self._closed.set()
             self.world.hold_safe_stand()
@@ -171,7 +172,7 @@ class SimRunner:
             self.log.warning("real time: behind the wall clock", late_ticks=self.rate.late_ticks,
                              slack_ms=self.rate.slack_ns / 1e6)  # fmt: skip
 
-    def _await_leg_command(self) -> None:
+    def _await_leg_command(self, stop: threading.Event) -> None:
         if self.leg_stamp_ns is None or self.sync_wait_s <= 0.0:
             return
         published_ns = self.world.time_ns
@@ -182,6 +183,8 @@ class SimRunner:
             self._wait_left_s = self.sync_wait_s
         started = time.monotonic()
         while newest < published_ns:
+            if stop.is_set():  # shutting down: the controller may already be gone, and nothing is missed
+                return
             if time.monotonic() - started >= self._wait_left_s:
                 self._wait_left_s = 0.0
                 self._leg_seen_ns = newest

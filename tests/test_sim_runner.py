@@ -170,11 +170,33 @@ class _SlowController:
 
 def test_after_a_stall_that_outlasts_the_wait_the_sync_comes_back(world: SimWorld) -> None:
     """A service that answers 6 ms after each state (later than a 4 ms tick) is silent for states 5-9, longer
-    than the 20 ms wait: those miss, and once it answers again every state is answered before the next step."""
+    than the 0.2 s wait: those miss, and once it answers again every state is answered before the next step
+    (the wait is long so that a loaded machine's scheduling cannot run it out on a normal tick)."""
     controller = _SlowController(0.006, range(5, 10))
-    runner = _run(world, controller, sync_wait_s=0.02)
+    runner = _run(world, controller, sync_wait_s=0.2)
     answered = controller.answered_before_next
     assert len(answered) >= TICKS - 1
     assert all(answered[2:5]) and not any(answered[5:10])  # the first two: before the loop knew a controller
     assert all(answered[13:])
     assert 5 <= runner.sync_misses <= 8
+
+
+def test_a_stop_ends_a_wait_at_once_and_counts_no_miss(world: SimWorld) -> None:
+    """A controller that stops answering while the wait is long (60 s): a stop during that wait ends the loop
+    at once (it does not sit out the wait), with no miss counted; the loop then holds the safe stand."""
+    controller = _Controller(answer_on=None)
+    stop = threading.Event()
+    runner = SimRunner(
+        world, controller.on_publish, controller.pull, _QuietLog(), mode="realtime",
+        leg_stamp_ns=lambda: controller.newest_ns, sync_wait_s=60.0,
+    )  # fmt: skip
+    thread = threading.Thread(target=runner.run, args=(stop,))
+    thread.start()
+    for _ in range(500):  # bounded: until the loop is in its wait (two states out: it answered the first only)
+        if len(controller.published) >= 2:
+            break
+        thread.join(0.01)
+    stop.set()
+    thread.join(JOIN_S)
+    assert not thread.is_alive()
+    assert len(controller.published) == 2 and runner.sync_misses == 0
