@@ -13,11 +13,14 @@ continuous.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 from mulebot.errors import ConfigError
 from robot.names import LEGS, LegName
 from services.gait.gaits import Gait, wrap_cycles
+
+BLENDED = tuple(f.name for f in fields(Gait) if f.name not in ("name", "offsets_cycles"))
+"""The gait parameters that blend linearly (duty, period, clearance, ...); the offsets go the short way round."""
 
 
 def smoothstep(x: float) -> float:
@@ -45,48 +48,19 @@ class GaitClock:
         a, b = self.source.offset(leg), self.target.offset(leg)
         return (a + self.weight * wrap_cycles(b - a)) % 1.0
 
-    def _mix(self, a: float, b: float) -> float:
-        return a + self.weight * (b - a)
-
-    @property
-    def duty(self) -> float:
-        """The blended duty factor."""
-        return self._mix(self.source.duty, self.target.duty)
+    def _mix(self, name: str) -> float:
+        a, b = getattr(self.source, name), getattr(self.target, name)
+        return float(a + self.weight * (b - a))
 
     @property
     def period_s(self) -> float:
         """The blended cycle period (s)."""
-        return self._mix(self.source.period_s, self.target.period_s)
+        return self._mix("period_s")
 
-    @property
-    def swing_height_m(self) -> float:
-        """The blended swing clearance (m)."""
-        return self._mix(self.source.swing_height_m, self.target.swing_height_m)
-
-    @property
-    def unload_m(self) -> float:
-        """The blended pre-lift unloading height (m)."""
-        return self._mix(self.source.unload_m, self.target.unload_m)
-
-    @property
-    def unload_s(self) -> float:
-        """The blended pre-lift unloading time (s)."""
-        return self._mix(self.source.unload_s, self.target.unload_s)
-
-    @property
-    def level_kp(self) -> float:
-        """The blended proportional gain of the leveling."""
-        return self._mix(self.source.level_kp, self.target.level_kp)
-
-    @property
-    def keep_m(self) -> float:
-        """The blended contact-keeping extension limit (m)."""
-        return self._mix(self.source.keep_m, self.target.keep_m)
-
-    @property
-    def press_m(self) -> float:
-        """The blended press limit after an early touchdown (m)."""
-        return self._mix(self.source.press_m, self.target.press_m)
+    def mixed(self) -> Gait:
+        """The gait as blended now: the target's name, the blended offsets and every other parameter blended."""
+        offsets = tuple(self.offset(leg) for leg in LEGS)
+        return replace(self.target, offsets_cycles=offsets, **{name: self._mix(name) for name in BLENDED})  # type: ignore[arg-type]
 
     def leg_phase(self, leg: LegName) -> float:
         """The phase of ``leg`` in its own cycle (0 = touchdown), in [0, 1)."""
@@ -102,19 +76,7 @@ class GaitClock:
             return self
         if self.target.name == "stand" and self.blend >= 1.0:  # every foot is down: start the new gait at once
             return GaitClock(0.0, gait, gait)
-        frozen = Gait(
-            self.target.name,
-            tuple(self.offset(leg) for leg in LEGS),  # type: ignore[arg-type]
-            self.duty,
-            self.period_s,
-            self.swing_height_m,
-            self.unload_m,
-            self.unload_s,
-            self.level_kp,
-            self.keep_m,
-            self.press_m,
-        )
-        return replace(self, source=frozen, target=gait, blend=0.0)
+        return replace(self, source=self.mixed(), target=gait, blend=0.0)
 
     def step(self, dt_s: float) -> GaitClock:
         """The clock ``dt_s`` seconds later; the blend takes one (blended) cycle."""

@@ -135,6 +135,7 @@ def step(
     config = config or PlannerConfig()
     spec = config.spec
     clock = state.clock.switch_to(gait_named(command.gait)).step(dt_s)
+    blended = clock.mixed()
     walk = gait_named("walk")
     crawling = clock.target.name == "walk"
     # the sway fades in (and out) over 0.85 walk cycle: from a stand (phase 0) the first foot to lift is then
@@ -154,12 +155,12 @@ def step(
     neutral_target = config.com_x_m / (1.0 - 4.0 * com_x_per_foot_x(spec))
     neutral_x = _ramp(state.neutral_x_m, neutral_target, config.neutral_rate_m_s, dt_s)
     feedback, corr = step_feedback(
-        state.feedback, sensing.base, pitch, yaw_rate, vx, walking, dt_s, config.gains, clock.level_kp
+        state.feedback, sensing.base, pitch, yaw_rate, vx, walking, dt_s, config.gains, blended.level_kp
     )
     yaw_eff = yaw_rate + corr.yaw_rate_correction_rad_s if walking else 0.0
     v_plan = vx + corr.speed_trim_m_s if walking else 0.0
     v_meas = v_plan if corr.measured_speed_m_s is None else corr.measured_speed_m_s
-    duty, period = clock.duty, clock.period_s
+    duty, period = blended.duty, blended.period_s
     contacts = sensing.contacts
 
     legs: list[LegState] = []
@@ -176,15 +177,15 @@ def step(
             phase,
             duty,
             period,
-            clock.swing_height_m,
+            blended.swing_height_m,
             v_leg,
             x_td,
             contact,
             may_lift,
-            clock.unload_m,
-            clock.unload_s,
-            clock.keep_m,
-            clock.press_m,
+            blended.unload_m,
+            blended.unload_s,
+            blended.keep_m,
+            blended.press_m,
         )
         new = step_leg(ls, inputs, dt_s, config.legs)
         legs.append(new)
