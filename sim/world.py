@@ -8,11 +8,14 @@ picks a rough terrain's noise; the physics has no randomness). :meth:`SimWorld.r
 world, so a reset world replays exactly like a new one.
 
 Joints: every actuated joint (8 leg, 6 arm, 2 gripper) is under pybullet POSITION_CONTROL with force =
-its effort limit from the spec (legs 4 N·m, arms 3/2/1 N·m, grippers 30 N), ``positionGain`` 0.5 and
-``velocityGain`` 1.0 (pybullet's motor gains: the motor's velocity target grows with positionGain times
-the position error per time step, so the joint is a stiff servo up to its force limit). Measured: the
-stand holds within 0.02 mm; a 2 Hz, ±2 cm body bounce is tracked within 0.004 rad (pybullet's default
-gains 0.1 / 1.0 lag 0.03 rad on it). Constructor arguments ``position_gain`` and ``velocity_gain`` change them.
+its effort limit from the spec (legs 4 N·m, arms 3/2/1 N·m, grippers 30 N), ``velocityGain`` 1.0 and
+``positionGain`` 0.5 for the arms and grippers, 0.3 for the legs (pybullet's motor gains: the motor's velocity
+target grows with positionGain times the position error per time step, so the joint is a stiff servo up to
+its force limit). Measured: the stand holds within 0.02 mm; a 2 Hz, ±2 cm body bounce is tracked within
+0.0084 rad by the legs' gain, 0.0037 rad at 0.5 (pybullet's default gains 0.1 / 1.0 lag 0.03 rad on it).
+The legs are softer because at 0.5 a foot landing in the bound and the gallop bounced off the ground for
+30-80 ms; at 0.3 the bound steps its planned cycle (docs/walking.md), and every other gait keeps its
+results. Constructor arguments ``position_gain``, ``leg_position_gain`` and ``velocity_gain`` change them.
 
 Friction: lateral μ = 1.0 for the feet (:data:`sim.robot_body.FOOT_LATERAL_FRICTION`, with Bullet's
 friction anchors) and every terrain body (:data:`sim.terrain_bodies.GROUND_LATERAL_FRICTION`); Bullet
@@ -34,7 +37,7 @@ from types import ModuleType
 from typing import Final
 
 from mulebot.errors import ConfigError, JointLimitError, NonFiniteInputError, UnknownNameError
-from robot.names import ALL_JOINTS
+from robot.names import ALL_JOINTS, LEG_JOINTS
 from robot.rotations import Vec3
 from robot.spec import DEFAULT_SPEC, RobotSpec
 from sim.contacts import ContactReadout, foot_contacts
@@ -49,6 +52,9 @@ from sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
 GRAVITY_M_S2: Final = 9.81
 DEFAULT_PHYSICS_HZ: Final = 1000
 POSITION_GAIN: Final = 0.5
+"""pybullet's positionGain for the arm and gripper joints."""
+LEG_POSITION_GAIN: Final = 0.3
+"""pybullet's positionGain for the leg joints: softer than the arms', so a landing foot gives (see the module)."""
 VELOCITY_GAIN: Final = 1.0
 NS_PER_S: Final = 1_000_000_000
 HOLD_RAMP_NS: Final = 500_000_000
@@ -88,6 +94,7 @@ class SimWorld:
         physics_hz: int = DEFAULT_PHYSICS_HZ,
         spec: RobotSpec = DEFAULT_SPEC,
         position_gain: float = POSITION_GAIN,
+        leg_position_gain: float = LEG_POSITION_GAIN,
         velocity_gain: float = VELOCITY_GAIN,
         command_timeout_ns: int = COMMAND_TIMEOUT_NS,
         on_watchdog: WatchdogCallback | None = None,
@@ -100,7 +107,8 @@ class SimWorld:
         self.physics_hz = physics_hz
         self.dt_ns = NS_PER_S // physics_hz
         self.dt_s = self.dt_ns / NS_PER_S
-        self.gains = (position_gain, velocity_gain)
+        self.position_gains = {n: leg_position_gain if n in LEG_JOINTS else position_gain for n in ALL_JOINTS}
+        self.velocity_gain = velocity_gain
         self.on_watchdog = self._log_watchdog if on_watchdog is None else on_watchdog
         self._watchdog = CommandWatchdog(command_timeout_ns)
         self._p: ModuleType = import_pybullet()
@@ -240,15 +248,14 @@ class SimWorld:
 
     def _send_targets(self) -> None:
         names = list(self._targets)
-        kp, kd = self.gains
         self._p.setJointMotorControlArray(
             self.robot.body_id,
             [self.robot.joint_index[n] for n in names],
             self._p.POSITION_CONTROL,
             targetPositions=[self._targets[n] for n in names],
             forces=[self.robot.max_force[n] for n in names],
-            positionGains=[kp] * len(names),
-            velocityGains=[kd] * len(names),
+            positionGains=[self.position_gains[n] for n in names],
+            velocityGains=[self.velocity_gain] * len(names),
             physicsClientId=self._client,
         )
 

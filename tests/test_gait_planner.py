@@ -105,8 +105,8 @@ def test_report_gait_definitions() -> None:
     gallop = gait_named("gallop")
     beats = sorted(LEGS, key=lambda leg: (gallop.offset(leg) - gallop.offset("right_rear")) % 1.0)
     assert beats == ["right_rear", "left_rear", "right_front", "left_front"]
-    # duty 0.5 at 0.3 m/s: no suspension (with duty 0.35's the body bounced off the ground mid-stance)
-    assert min(gallop.stance_count(k / 200) for k in range(200)) == 1
+    # duty 0.6: no suspension, two feet down at least (a pair, or LF + RR as the lead hands over)
+    assert min(gallop.stance_count(k / 200) for k in range(200)) == 2
 
 
 def test_unknown_gait_and_bad_dt_raise_typed_errors() -> None:

@@ -13,8 +13,9 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   (``keep_m``, ``legs.py``) and lifts 1.5 cm: without keeping its hops grew until it fell in 3 s; with it
   2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
   8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4; after the sim's contact fix (``sim.world``) and
-  the start at phase 0 it passes 2 of 3 start times, and 1.0-1.3 cm of clearance range from 0 to 3 of 3:
-  the bound stays sensitive to its parameters (docs/walking.md);
+  the start at phase 0 it passed 2 of 3 start times, and 1.0-1.3 cm of clearance ranged from 0 to 3 of 3;
+  with the sim's softer leg servos (``sim.world``) and faster keeping (``legs.py``) it steps its cycle at
+  5 of 6 start times, but it stays sensitive (docs/walking.md);
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
   left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
   at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
@@ -22,10 +23,12 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   phases shrink to 0.05 cycle, and keeping holds down the tripod's third foot, which otherwise rocks off
   during a single-leg swing;
 * gallop (four-beat, transverse): right rear, left rear a split later, right front, then the left front
-  lead. Duty 0.5 at a 0.5 s cycle, with contact keeping: at 0.3 m/s there is no suspension (duty 0.35 gave
-  0.15 cycle of it, and the body bounced off the ground in the middle of stances). The report's gallop has
-  that suspension: duty 0.4 keeps 0.1 cycle of it, but passed 4 of 6 start times (offsets up to 0.112 off).
-  Its measured cycle is 0.4 s, not 0.5: the right front touches down twice a cycle (docs/walking.md).
+  lead. Duty 0.6 at a 0.5 s cycle, with 20 mm of contact keeping: there is no suspension, which the report's
+  gallop has (duty 0.35 gave 0.15 cycle of it, and the body bounced off the ground in the middle of stances;
+  duty 0.4 kept 0.1 cycle of it, but missed its offsets at 2 of 6 start times). At duty 0.5 every landing
+  bounced off the ground for 30-80 ms and the right front touched down twice a cycle (measured cycle
+  0.35-0.40 s); at 0.6, with the sim's softer leg servos and keeping 20 mm at 0.3 m/s, the measured cycle is
+  0.500 s at 6 of 6 start times, with the right front landing 0.08-0.09 cycle early (docs/walking.md).
 
 ``keep_m`` (contact keeping) is on only where it was measured to help: the pace went slower with it, and
 the crawl and the trot keep the behaviour they were tuned with. ``press_m`` (the press after an early
@@ -103,7 +106,7 @@ GAITS: Final[dict[GaitName, Gait]] = {
     "pace": Gait("pace", _offsets(0.0, 0.5, 0.5, 0.0), 0.6, 0.2, 0.02),
     "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.015, keep_m=0.01),
     "canter": Gait("canter", _offsets(0.0, 0.75, 0.5, 0.75), 0.7, 0.3, 0.02, keep_m=0.01),
-    "gallop": Gait("gallop", _offsets(0.0, 0.9, 0.5, 0.6), 0.5, 0.5, 0.03, keep_m=0.01),
+    "gallop": Gait("gallop", _offsets(0.0, 0.9, 0.5, 0.6), 0.6, 0.5, 0.03, keep_m=0.02),
 }
 """The built-in gaits by name; ``stand`` keeps every foot down."""
 

@@ -41,8 +41,9 @@ class LegParams:
 
     Contact keeping: ``keep_after_s`` (3 ticks at 250 Hz) is longer than the chatter of a standing stiff leg
     (a sample or two) and short enough to follow the ground before the analysis' 60 ms counts a gap as a
-    lift; ``keep_rate_m_s`` follows a corner rising ~3-8 mm in ~45 ms; ``keep_relax_s`` gives the extension
-    back once the foot is loaded again, within a stance of the fast gaits.
+    lift; ``keep_rate_m_s`` follows a corner rising ~3-8 mm in ~45 ms (0.3 m/s: at 0.15 the gallop's right
+    front, lifted by the body's roll after the left front's landing, touched down twice a cycle);
+    ``keep_relax_s`` gives the extension back once the foot is loaded again, within a stance of the fast gaits.
     """
 
     step_limit_m: float = 0.085
@@ -55,7 +56,7 @@ class LegParams:
     height_relax_s: float = 1.0
     unload_rate_m_s: float = 0.05
     keep_after_s: float = 0.012
-    keep_rate_m_s: float = 0.15
+    keep_rate_m_s: float = 0.3
     keep_relax_s: float = 0.15
     press_rate_m_s: float = 0.03
 
