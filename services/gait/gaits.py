@@ -14,8 +14,9 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
   8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4; after the sim's contact fix (``sim.world``) and
   the start at phase 0 it passed 2 of 3 start times, and 1.0-1.3 cm of clearance ranged from 0 to 3 of 3;
-  with the sim's softer leg servos (``sim.world``) and faster keeping (``legs.py``) it steps its cycle at
-  5 of 6 start times, but it stays sensitive (docs/walking.md);
+  with the sim's softer leg servos (``sim.world``) and faster keeping (``legs.py``) it stepped its cycle at
+  5 of 6 start times at duty 0.6; duty 0.55 (a 90 ms swing, longer than the analysis' 60 ms footfall filter)
+  passes 7 of 7 and 3 of 3 through the stack, at 0.11-0.12 m/s (docs/walking.md);
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
   left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
   at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
@@ -104,7 +105,7 @@ GAITS: Final[dict[GaitName, Gait]] = {
     "walk": Gait("walk", _offsets(0.0, 0.5, 0.25, 0.75), 0.9, 2.6, 0.02, 0.0015, 0.15, 0.1, press_m=0.002),
     "trot": Gait("trot", _offsets(0.0, 0.5, 0.0, 0.5), 0.65, 0.4, 0.03),
     "pace": Gait("pace", _offsets(0.0, 0.5, 0.5, 0.0), 0.6, 0.2, 0.02),
-    "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.6, 0.2, 0.015, keep_m=0.01),
+    "bound": Gait("bound", _offsets(0.0, 0.0, 0.5, 0.5), 0.55, 0.2, 0.015, keep_m=0.01),
     "canter": Gait("canter", _offsets(0.0, 0.75, 0.5, 0.75), 0.7, 0.3, 0.02, keep_m=0.01),
     "gallop": Gait("gallop", _offsets(0.0, 0.9, 0.5, 0.6), 0.6, 0.5, 0.03, keep_m=0.02),
 }
