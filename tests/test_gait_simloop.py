@@ -11,6 +11,7 @@ from schemas.state import FootContacts
 from services.analysis.plot import write_plots
 from services.analysis.summary import WalkAnalyzer
 from services.gait.com import stand_com_x_m
+from services.gait.gaits import gait_named
 from services.gait.planner import Command, PlannerConfig
 from services.gait.simloop import run_chain
 from sim.world import SimWorld
@@ -75,3 +76,16 @@ def test_the_crawls_first_cycle_keeps_three_feet_and_the_margin(start_s: float) 
     assert not summary.fell and summary.min_feet_down == 3
     assert summary.min_stability_margin_m is not None and summary.min_stability_margin_m >= 0.010
     assert sum(summary.touchdowns.values()) >= 4  # every foot stepped once at least
+
+
+@pytest.mark.parametrize("gait", ["bound", "gallop"])
+def test_the_dynamic_gaits_step_their_planned_cycle(gait: str) -> None:
+    """Bound and gallop: 8 sim seconds at 0.3 m/s give one footfall a foot per planned cycle, offsets within 0.1."""
+    planned = gait_named(gait)
+    with SimWorld("flat") as world:
+        chain = run_chain(world, lambda _t: Command(gait=gait, vx_m_s=0.3), 9.0, CONFIG)  # type: ignore[arg-type]
+        summary = WalkAnalyzer(start_s=1.0).feed_all(chain).summary()
+    assert not summary.fell
+    assert summary.distance_m > 0.3
+    assert summary.period_s is not None and abs(summary.period_s - planned.period_s) <= 0.1 * planned.period_s
+    assert max(summary.offset_errors_cycles.values()) <= 0.1
