@@ -31,10 +31,11 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   0.35-0.40 s); at 0.6, with the sim's softer leg servos and keeping 20 mm at 0.3 m/s, the measured cycle is
   0.500 s at 6 of 6 start times, with the right front landing 0.08-0.09 cycle early (docs/walking.md).
 
-``keep_m`` (contact keeping) is on only where it was measured to help: the pace went slower with it, and
-the crawl and the trot keep the behaviour they were tuned with. ``press_m`` (the press after an early
-touchdown) is the crawl's: it took the crawl's margin from 2 of 6 start times to 6 of 6, and with it the
-gallop's offsets went from 0.084-0.095 to 0.117-0.133 cycle off.
+``keep_m`` (contact keeping) is on only where it was measured to help: on the stiff legs the pace went slower
+with it, and on the soft ones three times faster but veering (up to 1.5 rad of heading in 30 s); the crawl
+and the trot keep the behaviour they were tuned with. ``press_m`` (the press after an early touchdown) is
+the crawl's: it took the crawl's margin from 2 of 6 start times to 6 of 6, and with it the gallop's offsets
+(duty 0.5, stiff legs) went from 0.084-0.095 to 0.117-0.133 cycle off.
 """
 
 from __future__ import annotations
