@@ -29,7 +29,9 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   duty 0.4 kept 0.1 cycle of it, but missed its offsets at 2 of 6 start times). At duty 0.5 every landing
   bounced off the ground for 30-80 ms and the right front touched down twice a cycle (measured cycle
   0.35-0.40 s); at 0.6, with the sim's softer leg servos and keeping 20 mm at 0.3 m/s, the measured cycle is
-  0.500 s at 6 of 6 start times, with the right front landing 0.08-0.09 cycle early (docs/walking.md).
+  0.500 s at 7 of 7 start times. The feet land 0.09-0.12 cycle early (the body sinks ~13 mm on two feet),
+  except the right front. Against the left front, it lands 0.08-0.09 cycle late, so the front split nearly
+  closes: 5-9 ms where the plan has 50 (docs/walking.md).
 
 ``keep_m`` (contact keeping) is on only where it was measured to help: on the stiff legs the pace went slower
 with it, and on the soft ones three times faster but veering (up to 1.5 rad of heading in 30 s); the crawl
