@@ -40,3 +40,12 @@ def test_a_turn_the_robot_follows_is_not_clipped() -> None:
     errors, corrections = _turn(0.5, 0.5, 20.0)
     assert max(abs(e) for e in errors) <= 0.5 * DT_S + 1e-9
     assert max(abs(c) for c in corrections) < 0.01
+
+
+def test_a_straight_walk_integrates_a_heading_error_beyond_the_band() -> None:
+    """Commanded straight but yawing at 0.3 rad/s (a bound's steady disturbance), the integral keeps growing
+    past the band's 0.2 rad error up to its limit, so the correction saturates against the yaw."""
+    errors, corrections = _turn(0.0, 0.3, 10.0)
+    assert min(errors) <= -GAINS.heading_integral_band_rad
+    wanted = GAINS.heading_kp_per_s * GAINS.heading_error_limit_rad + GAINS.heading_integral_limit_rad_s
+    assert corrections[-1] <= -min(GAINS.yaw_correction_limit_rad_s, wanted) + 1e-6

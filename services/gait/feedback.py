@@ -8,8 +8,10 @@
 * Heading: the yaw reference integrates the commanded yaw rate; a PI on the heading error is added to the
   yaw rate that the stride differences between the left and right sides produce. The integral (bounded)
   takes out a steady yaw disturbance, which a P term alone leaves as a steady heading error: over a straight
-  walk that error is lateral drift (a 0.06 rad mean error is 6 % of the distance). It integrates only while
-  the error is under 0.2 rad: a commanded turn faster than the robot can follow is not a steady disturbance.
+  walk that error is lateral drift (a 0.06 rad mean error is 6 % of the distance). In a commanded turn it
+  integrates only while the error is under 0.2 rad: a turn faster than the robot can follow is not a steady
+  disturbance. Walking straight it always integrates, up to 0.6 rad/s: the bound's steady yaw needs that
+  much (with the band and 0.3 rad/s it veered 0.4-0.6 rad and drifted 1.8-2.5 m in 30 s).
   The reference stays within ``heading_error_limit_rad`` of the measured heading: in such a turn it ran
   away, and once the error wrapped past π the correction turned against the command (-1 rad/s for seconds
   at a time).
@@ -51,7 +53,7 @@ class FeedbackGains:
     level_limit_rad: float = 0.35
     heading_kp_per_s: float = 1.0
     heading_ki_per_s2: float = 1.0
-    heading_integral_limit_rad_s: float = 0.3
+    heading_integral_limit_rad_s: float = 0.6
     heading_integral_band_rad: float = 0.2
     heading_error_limit_rad: float = 0.5
     yaw_correction_limit_rad_s: float = 1.0
@@ -109,7 +111,8 @@ def step_feedback(
     ref = base.yaw_rad if state.heading_ref_rad is None or not walking else state.heading_ref_rad
     e_yaw = wrap_rad(ref - base.yaw_rad)
     yaw_i = state.heading_integral_rad_s if walking else 0.0
-    if walking and abs(e_yaw) < gains.heading_integral_band_rad:  # a turn the robot lags is no steady error
+    straight = yaw_rate_cmd_rad_s == 0.0
+    if walking and (straight or abs(e_yaw) < gains.heading_integral_band_rad):  # a lagged turn: no steady error
         yaw_i = clamp(yaw_i + gains.heading_ki_per_s2 * e_yaw * dt_s, gains.heading_integral_limit_rad_s)
     yaw_corr = clamp(gains.heading_kp_per_s * e_yaw + yaw_i, gains.yaw_correction_limit_rad_s)
     ahead = clamp(wrap_rad(ref + yaw_rate_cmd_rad_s * dt_s - base.yaw_rad), gains.heading_error_limit_rad)
