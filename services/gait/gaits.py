@@ -16,7 +16,7 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   the start at phase 0 it passed 2 of 3 start times, and 1.0-1.3 cm of clearance ranged from 0 to 3 of 3;
   with the sim's softer leg servos (``sim.world``) and faster keeping (``legs.py``) it stepped its cycle at
   5 of 6 start times at duty 0.6; duty 0.55 (a 90 ms swing, longer than the analysis' 60 ms footfall filter)
-  passes 7 of 7 and 3 of 3 through the stack, at 0.11-0.12 m/s (docs/walking.md);
+  passes 7 of 7 and 5 of 5 through the stack, at 0.11-0.14 m/s (docs/walking.md);
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
   left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
   at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
