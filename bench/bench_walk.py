@@ -104,7 +104,8 @@ def _offsets(s: dict[str, Any]) -> list[str]:
     if measured_s is None:
         fails.append("no cycle measured")
     elif abs(measured_s - planned_s) > PERIOD_TOLERANCE * planned_s:
-        fails.append(f"measured cycle {measured_s:.3f} s is not within 10 % of the gait's {planned_s} s")
+        tolerance = f"{PERIOD_TOLERANCE * 100:g} %"
+        fails.append(f"measured cycle {measured_s:.3f} s is not within {tolerance} of the gait's {planned_s} s")
     return fails
 
 

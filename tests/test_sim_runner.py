@@ -32,11 +32,9 @@ class _QuietLog:
 @dataclass
 class _Controller:
     """Answers the first state on the first pull after it (so the loop knows a controller is there), then each
-    later state only on the ``answer_on``-th pull after it (``None``: never again), except the states whose
-    index is in ``silent`` (a stalled service): those it never answers."""
+    later state only on the ``answer_on``-th pull after it (``None``: never again)."""
 
     answer_on: int | None
-    silent: range = range(0)
     published: list[int] = field(default_factory=list)
     answered_before_next: list[bool] = field(default_factory=list)
     pulls_per_tick: list[int] = field(default_factory=list)
@@ -55,8 +53,6 @@ class _Controller:
             return []
         self.pulls += 1
         first = self.newest_ns is None
-        if len(self.published) - 1 in self.silent:
-            return []
         if first or (self.answer_on is not None and self.pulls == self.answer_on):
             self.newest_ns = self.published[-1]
             return [stand_leg_targets()]
