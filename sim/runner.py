@@ -66,7 +66,11 @@ class Logger(Protocol):
 
 
 class SimRunner:
-    """Runs a :class:`SimWorld` in one of the three modes; :meth:`run` is the loop, the rest is thread-safe."""
+    """Runs a :class:`SimWorld` in one of the three modes; :meth:`run` is the loop, the rest is thread-safe.
+
+    ``clock_ns`` and ``sleep_s`` are the wall clock that paces real time and bounds the sync wait; a test
+    passes a clock that moves only when slept on, so the loop's timing does not depend on the machine's load.
+    """
 
     def __init__(
         self,
@@ -78,6 +82,8 @@ class SimRunner:
         publish_every: int = 4,
         leg_stamp_ns: LegStamp | None = None,
         sync_wait_s: float = 0.0,
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        sleep_s: Callable[[float], None] = time.sleep,
     ) -> None:
         if publish_every < 1:
             raise MulebotError(f"publish_every must be at least 1, got {publish_every}")
@@ -93,7 +99,9 @@ class SimRunner:
         self.sync_misses = 0
         self._wait_left_s = sync_wait_s
         self._leg_seen_ns: int | None = None
-        self.rate = RateLimiter(publish_every * world.dt_ns)
+        self._clock_ns = clock_ns
+        self._sleep_s = sleep_s
+        self.rate = RateLimiter(publish_every * world.dt_ns, clock_ns, sleep_s)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
         self._closed = threading.Event()
@@ -181,11 +189,11 @@ class SimRunner:
             return  # no controller in the loop: nothing to wait for
         if newest != self._leg_seen_ns:  # a new command since the last tick: the controller is answering
             self._wait_left_s = self.sync_wait_s
-        started = time.monotonic()
+        started_ns = self._clock_ns()
         while newest < published_ns:
             if stop.is_set():  # shutting down: the controller may already be gone, and nothing is missed
                 return
-            if time.monotonic() - started >= self._wait_left_s:
+            if (self._clock_ns() - started_ns) * 1e-9 >= self._wait_left_s:
                 self._wait_left_s = 0.0
                 self._leg_seen_ns = newest
                 self.sync_misses += 1
@@ -193,7 +201,7 @@ class SimRunner:
                     self.log.warning("real time: no leg command within --sync-wait-ms of waiting; running on",
                                      misses=self.sync_misses, behind_ms=(published_ns - newest) / 1e6)  # fmt: skip
                 return
-            time.sleep(SYNC_POLL_S)
+            self._sleep_s(SYNC_POLL_S)
             self._apply_targets()
             newest = max(newest, self.leg_stamp_ns() or 0)
         self._wait_left_s = self.sync_wait_s  # it answered: a later stall gets the whole wait again
@@ -212,7 +220,7 @@ class SimRunner:
             self._publish()
 
     def _publish(self) -> None:
-        factor = self.rtf.update(time.monotonic_ns(), self.world.time_ns)
+        factor = self.rtf.update(self._clock_ns(), self.world.time_ns)
         self.publish(self.world.state(), factor)
 
     def _execute(self, request: SimControlRequest) -> SimControlReply:

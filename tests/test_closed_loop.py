@@ -1,7 +1,7 @@
 """The closed loop over real Zenoh: stand-pose foot targets → IK service → sim service, under ``mulebot up``.
 
 The robot stands at its nominal height; a SIGKILLed IK service leaves the sim's watchdog holding the
-stand, ``mulebot up`` restarts it within 2 s, and the loop resumes (a commanded crouch takes effect).
+stand, ``mulebot up`` restarts it, and the loop resumes (a commanded crouch takes effect).
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ from tests.zenoh_fixtures import REPO, TokenWatch, client_session, free_endpoint
 ROBOT = "looptest"
 WAIT_S = 30.0
 NS = 1_000_000_000
-RESTART_BOUND_S = 2.0
 
 
 def _feet(foot_z_m: float) -> dict[str, tuple[float, float, float]]:
@@ -129,7 +128,7 @@ def stack() -> Iterator[tuple[subprocess.Popen[bytes], zenoh.Session, TokenWatch
 def test_stands_at_nominal_height_then_survives_an_ik_kill(
     stack: tuple[subprocess.Popen[bytes], zenoh.Session, TokenWatch],
 ) -> None:
-    """5 s of sim time within 5 mm of the stand height; IK SIGKILLed → watchdog stand → restart ≤ 2 s → resumes."""
+    """5 s of sim time within 5 mm of the stand height; IK SIGKILLed → watchdog stand → restart → resumes."""
     up, session, tokens = stack
     loop = Loop(session)
     try:
@@ -145,7 +144,7 @@ def test_stands_at_nominal_height_then_survives_an_ik_kill(
         assert isinstance(old, ServiceHealth)
         assert old.pid in {p.pid for p in psutil.Process(up.pid).children()}  # ours, through mulebot up
         os.kill(old.pid, signal.SIGKILL)
-        tokens.wait(ik_key, RESTART_BOUND_S, appearances=2)  # restarted within the bound
+        tokens.wait(ik_key, WAIT_S, appearances=2)  # restarted; how soon is the policy's rule, unit-tested
 
         loop.foot_z_m = DEFAULT_SPEC.stance.foot_z_in_base_m + 0.01  # crouch 1 cm: only a live loop does this
         crouched = loop.wait_sim_time(2.0)[-50:]

@@ -1,5 +1,5 @@
-"""Crash safety: a SIGKILLed recorder loses at most the last second, ``mulebot recover`` re-indexes the file,
-and SIGTERM finishes it. Real recorder subprocesses on a router in the test process."""
+"""Crash safety: a SIGKILLed recorder keeps what it flushed, ``mulebot recover`` re-indexes the file, and
+SIGTERM finishes it. Real recorder subprocesses on a router in the test process."""
 
 from __future__ import annotations
 
@@ -35,12 +35,12 @@ WAIT_S = 20.0
 
 
 class SteadyPublisher:
-    """Publishes SimClock at 200 Hz on a thread (stamp = index * 5 ms); remembers when each one went out."""
+    """Publishes SimClock at 200 Hz on a thread (stamp = index * 5 ms); counts what went out."""
 
     def __init__(self, session: zenoh.Session, robot: str, count: int | None = None) -> None:
         key = f"mulebot/{robot}/clock"
         self._publisher = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
-        self.sent_at: list[float] = []
+        self.sent = 0
         self.count = count
         self.stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -53,7 +53,7 @@ class SteadyPublisher:
             self.stop.wait(max(0.0, start + i * PERIOD_S - time.monotonic()))
             payload = SimClock(stamp_ns=i * STEP_NS, step=i, real_time_factor=1.0).model_dump_json()
             self._publisher.put(payload)
-            self.sent_at.append(time.monotonic())
+            self.sent += 1
             i += 1
 
     def close(self) -> None:
@@ -80,10 +80,20 @@ def _wait_until(predicate: Callable[[], bool], timeout_s: float = WAIT_S) -> Non
         raise TimeoutError("condition not met in time")
 
 
-def test_sigkill_loses_at_most_the_last_second_and_recover_reindexes(
+def _on_disk(path: Path) -> int:
+    """How many messages the (unfinished) file holds in the chunks flushed so far."""
+    try:
+        return sum(1 for _ in iter_messages(path))
+    except RecordingError:  # nothing flushed yet, or a chunk being written
+        return 0
+
+
+def test_sigkill_keeps_every_flushed_message_and_recover_reindexes(
     tmp_path: Path, router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
 ) -> None:
-    """Kill -9 mid-recording: every message sent over 1 s before the kill is in the file; recover keeps them all."""
+    """Kill -9 mid-recording, after two flushes were seen on disk: the file holds an unbroken run of at least
+    every message flushed before the kill, and recover keeps them all. (How much a kill may lose, one flush
+    interval, is the writer's rule, tested on its own clock in test_recorder_writer.py.)"""
     path = tmp_path / "crash.mcap"
     with (
         steady(zenoh_client, "crash") as publisher,
@@ -91,21 +101,17 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_reindexes(
             "services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="crash"
         ) as recorder,
     ):
-        ready_at = len(publisher.sent_at)
-        _wait_until(lambda: len(publisher.sent_at) > ready_at + 570)  # 2.85 s: mid-way between two flushes
+        _wait_until(lambda: _on_disk(path) > 0)
+        first_flush = _on_disk(path)
+        _wait_until(lambda: _on_disk(path) > first_flush)  # it goes on flushing while it records
+        flushed = _on_disk(path)
         os.kill(recorder.pid, signal.SIGKILL)
-        killed_at = time.monotonic()
         recorder.wait(WAIT_S)
-        sent_at = list(publisher.sent_at)
+        sent = publisher.sent
     steps = _steps(path)
     assert steps == list(range(steps[0], steps[-1] + 1)), "no message missing inside the recording"
-    first_lost = steps[-1] + 1
-    lost_s = killed_at - sent_at[first_lost]
-    lost_count = sum(1 for t in sent_at[first_lost:] if t <= killed_at)
-    print(
-        f"\nSIGKILL: recorded {len(steps)} messages, lost {lost_count} sent in the last {lost_s:.3f} s before the kill"
-    )
-    assert lost_s <= 1.0
+    assert len(steps) >= flushed
+    print(f"\nSIGKILL: {len(steps)} messages in the file, {flushed} seen flushed before the kill, {sent} sent")
     with path.open("rb") as file, pytest.raises(Exception):  # noqa: B017 - no footer: mcap fails variously
         list(make_reader(file).iter_messages())
 

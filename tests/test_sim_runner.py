@@ -1,11 +1,13 @@
 """The sim loop's command sync in real time, on a real pybullet world: it waits for the leg command that
 answers the state it last published, gives up once ``sync_wait_s`` is spent without a new command (and
-then waits no more until one comes), and never waits without a controller."""
+then waits no more until one comes), and never waits without a controller.
+
+The loop runs on a :class:`FakeClock` that moves only when the loop sleeps, and the controllers answer by
+that clock, so every outcome here is the same on an idle machine and on a loaded one."""
 
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -16,6 +18,7 @@ from sim.pose import stand_leg_targets
 from sim.readouts import SimState
 from sim.runner import SimRunner
 from sim.world import SimWorld
+from tests.fake_clock import FakeClock
 
 TICKS = 25
 JOIN_S = 30.0
@@ -73,7 +76,10 @@ class _Answerer(Protocol):
     def pull(self) -> list[dict[str, float]]: ...
 
 
-def _run(world: SimWorld, controller: _Answerer, sync_wait_s: float, *, stamps: bool = True) -> SimRunner:
+def _run(
+    world: SimWorld, controller: _Answerer, sync_wait_s: float, *, stamps: bool = True, clock: FakeClock | None = None
+) -> SimRunner:
+    clock = clock or FakeClock()
     stop = threading.Event()
 
     def publish(state: SimState, factor: float) -> None:
@@ -89,6 +95,8 @@ def _run(world: SimWorld, controller: _Answerer, sync_wait_s: float, *, stamps: 
         mode="realtime",
         leg_stamp_ns=(lambda: controller.newest_ns) if stamps else None,
         sync_wait_s=sync_wait_s,
+        clock_ns=clock.clock_ns,
+        sleep_s=clock.sleep,
     )
     thread = threading.Thread(target=runner.run, args=(stop,))
     thread.start()
@@ -141,9 +149,10 @@ def test_a_stopped_controller_costs_the_wait_once_then_the_loop_runs_on(world: S
 
 @dataclass
 class _SlowController:
-    """Answers each state ``delay_s`` of wall time after it was published, as a service would (the newest state
-    that old, if it is newer than the last answer), except the states whose index is in ``silent``."""
+    """Answers each state ``delay_s`` of (fake) wall time after it was published, as a service would (the newest
+    state that old, if it is newer than the last answer), except the states whose index is in ``silent``."""
 
+    clock: FakeClock
     delay_s: float
     silent: range
     published: list[tuple[int, float]] = field(default_factory=list)
@@ -153,10 +162,10 @@ class _SlowController:
     def on_publish(self, state: SimState, _factor: float) -> None:
         if self.published:
             self.answered_before_next.append(self.newest_ns == self.published[-1][0])
-        self.published.append((state.clock.stamp_ns, time.monotonic()))
+        self.published.append((state.clock.stamp_ns, self.clock.now_ns * 1e-9))
 
     def pull(self) -> list[dict[str, float]]:
-        now = time.monotonic()
+        now = self.clock.now_ns * 1e-9
         due = [i for i, (_, t) in enumerate(self.published) if now - t >= self.delay_s and i not in self.silent]
         if not due or (self.newest_ns is not None and self.published[due[-1]][0] <= self.newest_ns):
             return []
@@ -166,10 +175,10 @@ class _SlowController:
 
 def test_after_a_stall_that_outlasts_the_wait_the_sync_comes_back(world: SimWorld) -> None:
     """A service that answers 6 ms after each state (later than a 4 ms tick) is silent for states 5-9, longer
-    than the 0.2 s wait: those miss, and once it answers again every state is answered before the next step
-    (the wait is long so that a loaded machine's scheduling cannot run it out on a normal tick)."""
-    controller = _SlowController(0.006, range(5, 10))
-    runner = _run(world, controller, sync_wait_s=0.2)
+    than the 0.2 s wait: those miss, and once it answers again every state is answered before the next step."""
+    clock = FakeClock()
+    controller = _SlowController(clock, 0.006, range(5, 10))
+    runner = _run(world, controller, sync_wait_s=0.2, clock=clock)
     answered = controller.answered_before_next
     assert len(answered) >= TICKS - 1
     assert all(answered[2:5]) and not any(answered[5:10])  # the first two: before the loop knew a controller
@@ -179,7 +188,8 @@ def test_after_a_stall_that_outlasts_the_wait_the_sync_comes_back(world: SimWorl
 
 def test_a_stop_ends_a_wait_at_once_and_counts_no_miss(world: SimWorld) -> None:
     """A controller that stops answering while the wait is long (60 s): a stop during that wait ends the loop
-    at once (it does not sit out the wait), with no miss counted; the loop then holds the safe stand."""
+    at once (it does not sit out the wait), with no miss counted; the loop then holds the safe stand. This one
+    runs on the real clock: the stop comes from this thread while the loop waits."""
     controller = _Controller(answer_on=None)
     stop = threading.Event()
     runner = SimRunner(

@@ -18,6 +18,7 @@ from sim.pose import STOWED_ARM_RAD, initial_targets, safe_stand_targets, stand_
 from sim.rate import RateLimiter, RealTimeFactor
 from sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
 from sim.world import GRAVITY_M_S2, HOLD_RAMP_NS, SimWorld
+from tests.fake_clock import FakeClock
 
 pytestmark = pytest.mark.sim
 
@@ -276,22 +277,10 @@ def test_foot_contacts_count_only_feet_on_terrain() -> None:
     assert contacts.total_normal_force_n == 3.5
 
 
-class FakeClock:
-    """A monotonic clock that advances only when slept on or moved by hand."""
-
-    def __init__(self) -> None:
-        self.now_ns = 0
-        self.slept_s: list[float] = []
-
-    def sleep(self, seconds: float) -> None:
-        self.slept_s.append(seconds)
-        self.now_ns += round(seconds * 1e9)
-
-
 def test_rate_limiter_keeps_an_absolute_schedule_and_reports_lateness() -> None:
     """Work time is subtracted from each sleep (no drift); a tick over a period late re-anchors and counts."""
     clock = FakeClock()
-    rate = RateLimiter(4_000_000, clock_ns=lambda: clock.now_ns, sleep_s=clock.sleep)
+    rate = RateLimiter(4_000_000, clock_ns=clock.clock_ns, sleep_s=clock.sleep)
     for work_ns in (1_000_000, 3_000_000, 0):
         clock.now_ns += work_ns
         rate.sleep()
