@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint typecheck unit bench clean install
+.PHONY: demo test check lint typecheck unit bench clean install
 
 install: $(STAMP)
 
@@ -20,12 +20,17 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports --no-cache
 
 typecheck: $(STAMP)
-	$(BIN)/mypy robot schemas sim services bench mulebot
+	$(BIN)/mypy mulebot bench
 
 unit: $(STAMP)
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n auto
+
+# The pure unit layer (no Zenoh session, no pybullet, no wheel build): the quick loop while editing.
+check: $(STAMP)
+	$(BIN)/pytest -q -n auto -m "not integration and not sim and not slow"
 
 test: lint typecheck unit
 

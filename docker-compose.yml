@@ -2,7 +2,7 @@
 #
 #   docker compose up -d                        # router, sim, fk, ik, gait, arms
 #   docker compose --profile record up -d       # ... and the MCAP recorder (volume `recordings`)
-#   docker compose --profile replay run --rm replay python -m services.replay recordings/<file>.mcap
+#   docker compose --profile replay run --rm replay python -m mulebot.services.replay recordings/<file>.mcap
 #   docker compose -f docker-compose.yml -f deploy/compose.secured.yml up -d   # TLS, passwords, ACL
 #
 # Every service is a Zenoh client of `router` (deploy/zenoh/service.json5, via ZENOH_CONFIG in the image):
@@ -39,7 +39,7 @@ services:
 
   sim:
     <<: *mulebot
-    command: ["python", "-m", "sim", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    command: ["python", "-m", "mulebot.services.sim", "--robot", "${MULEBOT_ROBOT:-mule1}"]
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "sim"]
       interval: 10s
@@ -49,7 +49,7 @@ services:
 
   fk:
     <<: *mulebot
-    command: ["python", "-m", "services.fk", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    command: ["python", "-m", "mulebot.services.fk", "--robot", "${MULEBOT_ROBOT:-mule1}"]
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "fk"]
       interval: 10s
@@ -59,7 +59,7 @@ services:
 
   ik:
     <<: *mulebot
-    command: ["python", "-m", "services.ik", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    command: ["python", "-m", "mulebot.services.ik", "--robot", "${MULEBOT_ROBOT:-mule1}"]
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "ik"]
       interval: 10s
@@ -69,7 +69,7 @@ services:
 
   gait:
     <<: *mulebot
-    command: ["python", "-m", "services.gait", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    command: ["python", "-m", "mulebot.services.gait", "--robot", "${MULEBOT_ROBOT:-mule1}"]
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "gait"]
       interval: 10s
@@ -79,7 +79,7 @@ services:
 
   arms:
     <<: *mulebot
-    command: ["python", "-m", "services.arms", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    command: ["python", "-m", "mulebot.services.arms", "--robot", "${MULEBOT_ROBOT:-mule1}"]
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "arms"]
       interval: 10s
@@ -90,7 +90,7 @@ services:
   recorder:
     <<: *mulebot
     profiles: ["record"]
-    command: ["python", "-m", "services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
+    command: ["python", "-m", "mulebot.services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
     volumes:
       - recordings:/data/recordings
     healthcheck:
@@ -104,7 +104,7 @@ services:
     <<: *mulebot
     profiles: ["replay"]
     restart: "no"
-    command: ["python", "-m", "services.replay", "--robot", "${MULEBOT_ROBOT:-mule1}", "recordings/replay.mcap"]
+    command: ["python", "-m", "mulebot.services.replay", "--robot", "${MULEBOT_ROBOT:-mule1}", "recordings/replay.mcap"]
     volumes:
       - recordings:/data/recordings:ro
 

@@ -18,7 +18,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from services.mission.deliver import configure, deliver
+from mulebot.apps.delivery.command import configure, deliver
 
 
 def _stage(summary: dict[str, Any], name: str) -> dict[str, Any]:

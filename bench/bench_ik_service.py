@@ -8,7 +8,7 @@
 2. Batch IK through Zenoh (``mulebot/ik/leg/batch``): leg solutions per second, end to end (client JSON
    encoding with ``pydantic_core.to_json`` and reply validation included) and on the wire (request sent →
    reply bytes back). Aim: ≥ 500k/s.
-3. Local IK (``robot.kinematics``, per call and batch) against ``pybullet.calculateInverseKinematics`` on the
+3. Local IK (``mulebot.robot.kinematics``, per call and batch) against ``pybullet.calculateInverseKinematics`` on the
    same URDF (jointDamping 1e-3), with each one's position error (pybullet's via its double-precision COM
    position, the foot link's COM being its frame origin).
 
@@ -34,13 +34,13 @@ import numpy as np
 import pydantic_core
 import zenoh
 
-from robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
-from robot.names import LegName, foot_frame
-from robot.spec import DEFAULT_SPEC
-from schemas.kinematics import IkLegBatchReply, IkLegRequest
-from schemas.registry import IK_LEG, IK_LEG_BATCH
-from services.common import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
-from services.common.context import JSON
+from mulebot.bus import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
+from mulebot.bus.context import JSON
+from mulebot.robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
+from mulebot.robot.names import LegName, foot_frame
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.kinematics import IkLegBatchReply, IkLegRequest
+from mulebot.schemas.registry import IK_LEG, IK_LEG_BATCH
 
 ECHO_KEY = "bench/echo"
 ECHO_TOKEN = "bench/echo/alive"
@@ -180,7 +180,7 @@ def _median_call_s(call: Callable[[int], object], n: int) -> float:
 
 def bench_local_vs_pybullet(calls: int) -> list[tuple[str, str]]:
     """Per-call and batch local IK against pybullet's IK on the same URDF, with position errors."""
-    from sim.fk_check import PybulletKinematics  # pybullet only for this part
+    from mulebot.sim.fk_check import PybulletKinematics  # pybullet only for this part
 
     feet = _reachable_feet(calls, seed=7)
     targets: list[tuple[float, float, float]] = [(x, y, z) for x, y, z in feet.tolist()]
@@ -239,7 +239,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         zenoh.open(router_config([endpoint])),
         zenoh.open(zenoh_config(parser.parse_args(["--connect", endpoint]))) as s,
     ):
-        ik_cmd = [sys.executable, "-m", "services.ik", "--connect", endpoint, "--robot", ROBOT, "--log-level", "error"]
+        ik_cmd = [
+            sys.executable,
+            "-m",
+            "mulebot.services.ik",
+            "--connect",
+            endpoint,
+            "--robot",
+            ROBOT,
+            "--log-level",
+            "error",
+        ]
         echo_cmd = [sys.executable, "-m", "bench.bench_ik_service", "--serve-echo", "--connect", endpoint]
         with (
             child(s, ik_cmd, f"mulebot/{ROBOT}/alive/ik"),

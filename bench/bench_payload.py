@@ -1,9 +1,9 @@
-"""Payload ride: a parcel on the platform through 5 m of trot, measured in the sim.
+"""Payload ride: a parcel on the platform through 5 m of trot, measured in the mulebot.sim.
 
 The parcel (default: the mission's 0.10 x 0.20 x 0.12 m, 0.5 kg box) is placed on the platform tray of the
 standing robot; after 1 s of stand the robot trots at ``--speed`` on the in-process chain (planner → IK
-stream → :class:`sim.world.SimWorld`, as ``python -m bench walk``) with the gait's CoM set for the
-payload (:func:`services.arms.payload.payload_com_shift`), until its base has covered ``--distance``
+stream → :class:`mulebot.sim.world.SimWorld`, as ``python -m bench walk``) with the gait's CoM set for the
+payload (:func:`mulebot.services.arms.payload.payload_com_shift`), until its base has covered ``--distance``
 along x. Printed: the distance, the parcel's largest slide on the tray (in the base frame), whether it
 stayed on the tray, and whether the robot fell.
 
@@ -17,18 +17,18 @@ import math
 import sys
 from collections.abc import Sequence
 
-from robot.rotations import quat_conjugate, rotate
-from robot.spec import DEFAULT_SPEC
-from schemas.state import BaseState
-from services.analysis.summary import WalkAnalyzer
-from services.arms.payload import payload_com_shift
-from services.gait.com import com_in_base_m, stand_com_x_m
-from services.gait.planner import Command, PlannerConfig
-from services.gait.simloop import run_chain
-from services.mission.scenario import DEFAULT_PARCEL
-from sim.pose import safe_stand_targets
-from sim.scene import add_parcel, parcel_pose
-from sim.world import SimWorld
+from mulebot.apps.simloop import run_chain
+from mulebot.robot.pose import safe_stand_targets
+from mulebot.robot.rotations import quat_conjugate, rotate
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.state import BaseState
+from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.arms.payload import payload_com_shift
+from mulebot.services.gait.com import com_in_base_m, stand_com_x_m
+from mulebot.services.gait.planner import Command, PlannerConfig
+from mulebot.services.mission.scenario import DEFAULT_PARCEL
+from mulebot.sim.scene import add_parcel, parcel_pose
+from mulebot.sim.world import SimWorld
 
 STAND_S = 1.0
 SAFETY_S = 40.0

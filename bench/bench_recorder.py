@@ -9,7 +9,7 @@
    frames at 250 Hz, leg commands ~250 Hz); aim: ≥ 20× that.
 
 The messages are the stack's real payloads (JointState of every joint, BaseState, FootContacts, SimClock,
-FrameStates of every frame, leg JointCommand), built with the schemas.
+FrameStates of every frame, leg JointCommand), built with the mulebot.schemas.
 
 ``python -m bench recorder [--runs N] [--messages N] [--rates 1500,15000,30000,45000] [--seconds S]``
 """
@@ -29,17 +29,17 @@ from pathlib import Path
 import zenoh
 from mcap.writer import CompressionType, Writer
 
-from robot.names import ALL_JOINTS, GROUP_JOINTS, LEGS
-from schemas.base import KINEMATIC_FRAMES, Pose
-from schemas.commands import JointCommand
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.state import BaseState, FootContact, FootContacts, FrameStates, JointState, SimClock
-from services.common import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
-from services.recorder.channels import MESSAGE_ENCODING, schema_for_key
-from services.recorder.provenance import provenance
-from services.recorder.reader import iter_messages
-from services.recorder.session import RecorderSession
-from services.recorder.writer import CHUNK_SIZE_BYTES, SplitPolicy
+from mulebot.bus import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
+from mulebot.robot.names import ALL_JOINTS, GROUP_JOINTS, LEGS
+from mulebot.schemas.base import KINEMATIC_FRAMES, Pose
+from mulebot.schemas.commands import JointCommand
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.state import BaseState, FootContact, FootContacts, FrameStates, JointState, SimClock
+from mulebot.services.recorder.channels import MESSAGE_ENCODING, schema_for_key
+from mulebot.services.recorder.provenance import provenance
+from mulebot.services.recorder.reader import iter_messages
+from mulebot.services.recorder.session import RecorderSession
+from mulebot.services.recorder.writer import CHUNK_SIZE_BYTES, SplitPolicy
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT = "bench"
@@ -152,7 +152,7 @@ class Recorder:
         ready = threading.Event()
         token = f"mulebot/{ROBOT}/alive/recorder"
         listener = session.liveliness().declare_subscriber(token, lambda s: ready.set(), history=True)
-        command = [sys.executable, "-m", "services.recorder", "--connect", endpoint, "--robot", ROBOT,
+        command = [sys.executable, "-m", "mulebot.services.recorder", "--connect", endpoint, "--robot", ROBOT,
                    "--out", str(directory / "warmup.mcap"), "--log-level", "warning"]  # fmt: skip
         self.process = subprocess.Popen(command, cwd=ROOT)
         if not ready.wait(READY_S):

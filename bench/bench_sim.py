@@ -1,10 +1,11 @@
 """Sim benchmark: the sim service's free-running physics rate beside bare pybullet stepping the same scene.
 
-1. Anchor, bare pybullet: the scene a :class:`sim.world.SimWorld` builds (flat ground, the generated URDF,
+1. Anchor, bare pybullet: the scene a :class:`mulebot.sim.world.SimWorld` builds (flat ground, the generated URDF,
    the stand under position control, 1 kHz), advanced by ``pybullet.stepSimulation`` alone, in this process.
 2. The core, in this process, no Zenoh: ``SimWorld.step(4)`` then every readout and its four messages
    (what the node does per publish at 250 Hz).
-3. The service: ``python -m sim --sim-mode lockstep`` as a child process on a router in this process, with
+3. The service: ``python -m mulebot.services.sim --sim-mode lockstep`` as a child process on a router in this
+   process, with
    subscribers here on its four output keys; switched to ``free`` for ``--seconds``, its rate taken from
    the step counts of two ``status`` replies.
 
@@ -25,11 +26,11 @@ from collections.abc import Sequence
 import zenoh
 
 from bench.bench_ik_service import child
-from schemas.registry import CLOCK, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
-from schemas.sim import SimControlReply
-from services.common import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
-from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message
-from sim.world import SimWorld
+from mulebot.bus import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
+from mulebot.schemas.registry import CLOCK, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from mulebot.schemas.sim import SimControlReply
+from mulebot.sim.messages import base_state_message, clock_message, contacts_message, joint_state_message
+from mulebot.sim.world import SimWorld
 
 ROBOT = "bench"
 PUBLISH_EVERY = 4
@@ -88,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         subscribers = [
             session.declare_subscriber(key_for(p, robot=ROBOT), zenoh.handlers.RingChannel(1)) for p in patterns
         ]
-        command = [sys.executable, "-m", "sim", "--connect", endpoint, "--robot", ROBOT]
+        command = [sys.executable, "-m", "mulebot.services.sim", "--connect", endpoint, "--robot", ROBOT]
         command += ["--sim-mode", "lockstep", "--log-level", "error"]
         bare, core, service = [], [], []
         with child(session, command, f"mulebot/{ROBOT}/alive/sim"):

@@ -1,8 +1,8 @@
 """Walk acceptance: every gait target of the brief, measured in the sim, as a table (and JSON with ``--out``).
 
-Each scenario runs the planner → IK stream → :class:`sim.world.SimWorld` chain in this process (the same
+Each scenario runs the planner → IK stream → :class:`mulebot.sim.world.SimWorld` chain in this process (the same
 cores the services run, at the same 250 Hz control rate; 60 s of sim time take ~12 s here), feeds the
-messages into :mod:`services.analysis.summary`, and checks the targets:
+messages into :mod:`mulebot.services.analysis.summary`, and checks the targets:
 
 * trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;
   the same at the aim of 1.5 body lengths per second (≥ 0.381 m/s, commanded 0.45 m/s);
@@ -37,13 +37,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from schemas.commands import GaitName
-from services.analysis.summary import WalkAnalyzer
-from services.gait.com import stand_com_x_m
-from services.gait.gaits import GAITS
-from services.gait.planner import Command, PlannerConfig
-from services.gait.simloop import run_chain
-from sim.world import SimWorld
+from mulebot.apps.simloop import run_chain
+from mulebot.schemas.commands import GaitName
+from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.gait.com import stand_com_x_m
+from mulebot.services.gait.gaits import GAITS
+from mulebot.services.gait.planner import Command, PlannerConfig
+from mulebot.sim.world import SimWorld
 
 Check = Callable[[dict[str, Any]], list[str]]
 TEN_DEG = math.radians(10.0)
@@ -115,7 +115,7 @@ def _turn(s: dict[str, Any]) -> list[str]:
 
 
 def _past(distance_m: float) -> Check:
-    """No fall and at least ``distance_m`` forward: past the terrain feature (sim.terrain: it starts at 0.4 m)."""
+    """No fall and at least ``distance_m`` forward: past the terrain feature (mulebot.terrain: it starts at 0.4 m)."""
 
     def check(s: dict[str, Any]) -> list[str]:
         short = [] if s["distance_m"] >= distance_m else [f"distance {s['distance_m']:.2f} < {distance_m} m"]

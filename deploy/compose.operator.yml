@@ -39,7 +39,7 @@ services:
     depends_on:
       router:
         condition: service_healthy
-    command: ["python", "-m", "services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
+    command: ["python", "-m", "mulebot.services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
     volumes:
       - recordings:/data/recordings
     healthcheck:

@@ -1,6 +1,6 @@
 """docs/robot.md, rendered from the spec: the report's dimensions, our choices and their reasons.
 
-Regenerate with ``python -m robot.docs > docs/robot.md``; a test keeps the committed file in sync.
+Regenerate with ``python -m mulebot.robot.docs > docs/robot.md``; a test keeps the committed file in sync.
 """
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 import sys
 
-from robot.names import ARMS, LEGS, arm_joints, foot_frame, gripper_joint, leg_joints, tool_frame
-from robot.spec import CHOICES, DEFAULT_SPEC, RobotSpec
+from mulebot.robot.names import ARMS, LEGS, arm_joints, foot_frame, gripper_joint, leg_joints, tool_frame
+from mulebot.robot.spec import CHOICES, DEFAULT_SPEC, RobotSpec
 
 
 def render(spec: RobotSpec = DEFAULT_SPEC) -> str:
@@ -18,7 +18,7 @@ def render(spec: RobotSpec = DEFAULT_SPEC) -> str:
     lines = [
         "# The robot",
         "",
-        "Generated from `robot/spec.py` by `python -m robot.docs > docs/robot.md`. SI units, REP-103 frames",
+        "Generated from `robot/spec.py` by `python -m mulebot.robot.docs > docs/robot.md`. SI units, REP-103 frames",
         "(x forward, y left, z up); `base_link` at the body's centre. Every joint is a pitch joint about +y.",
         "",
         "## From the report (inches converted at 0.0254 m)",

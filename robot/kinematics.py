@@ -31,7 +31,7 @@ from mulebot.errors import (
     UnknownNameError,
     UnreachableTargetError,
 )
-from robot.limb import (
+from mulebot.robot.limb import (
     PLANE_TOLERANCE_M,
     FloatArray,
     PlanarLimb,
@@ -41,7 +41,7 @@ from robot.limb import (
     wrap_angle_rad,
     wrap_angle_rad_batch,
 )
-from robot.names import (
+from mulebot.robot.names import (
     ALL_JOINTS,
     ARMS,
     LEGS,
@@ -52,7 +52,7 @@ from robot.names import (
     leg_joints,
     tool_frame,
 )
-from robot.spec import DEFAULT_SPEC, JointLimit, RobotSpec
+from mulebot.robot.spec import DEFAULT_SPEC, JointLimit, RobotSpec
 
 KneeBranch = Literal["forward", "backward"]
 ElbowBranch = Literal["up", "down"]

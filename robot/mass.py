@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from robot.model import RobotModel, build_model
-from robot.rotations import Vec3, rotate
-from robot.tree import link_poses_in_base
+from mulebot.robot.model import RobotModel, build_model
+from mulebot.robot.rotations import Vec3, rotate
+from mulebot.robot.tree import link_poses_in_base
 
 
 def com_in_base_m(joints: Mapping[str, float], model: RobotModel | None = None) -> Vec3:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
 
-from robot.names import ARMS, LEGS, arm_joints, foot_frame, gripper_joint, leg_joints, tool_frame
-from robot.spec import DEFAULT_SPEC, TOOL_MASS_KG, JointLimit, RobotSpec, Vec3
+from mulebot.robot.names import ARMS, LEGS, arm_joints, foot_frame, gripper_joint, leg_joints, tool_frame
+from mulebot.robot.spec import DEFAULT_SPEC, TOOL_MASS_KG, JointLimit, RobotSpec, Vec3
 
 ShapeKind = Literal["box", "sphere"]
 

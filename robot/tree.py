@@ -1,6 +1,6 @@
-"""Pure: every link's pose from joint positions, by walking the kinematic tree of :mod:`robot.model`.
+"""Pure: every link's pose from joint positions, by walking the kinematic tree of :mod:`mulebot.robot.model`.
 
-The analytic limb kinematics (:mod:`robot.kinematics`) answer for feet and tools; this answers for
+The analytic limb kinematics (:mod:`mulebot.robot.kinematics`) answer for feet and tools; this answers for
 every link (for the CoM and for visualisation). A test checks the two agree.
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from mulebot.errors import KinematicsError
-from robot.model import Joint, RobotModel, build_model
-from robot.rotations import IDENTITY, Quat, Vec3, axis_angle, compose
+from mulebot.robot.model import Joint, RobotModel, build_model
+from mulebot.robot.rotations import IDENTITY, Quat, Vec3, axis_angle, compose
 
 Pose = tuple[Vec3, Quat]
 

@@ -10,8 +10,8 @@ from importlib import resources
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from robot.model import Joint, Link, Shape, build_model
-from robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.robot.model import Joint, Link, Shape, build_model
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 
 COMMITTED_URDF_NAME = "mulebot.urdf"
 
@@ -96,4 +96,4 @@ def urdf_text(spec: RobotSpec = DEFAULT_SPEC) -> str:
 
 def committed_urdf_path() -> Path:
     """Path of the committed copy inside the installed ``robot`` package."""
-    return Path(str(resources.files("robot") / COMMITTED_URDF_NAME))
+    return Path(str(resources.files("mulebot.robot") / COMMITTED_URDF_NAME))

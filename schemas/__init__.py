@@ -1,13 +1,13 @@
 """Every message mulebot exchanges, as strict pydantic models, and the key-expression registry.
 
-Models are importable from here; the registry is :mod:`schemas.registry` (key patterns, ``key_for``,
-``spec_for_key``), the JSON-schema export :mod:`schemas.export`, Foxglove's messages
-:mod:`schemas.foxglove`. Conventions are in :mod:`schemas.base`: SI units, radians, integer nanoseconds,
+Models are importable from here; the registry is :mod:`mulebot.schemas.registry` (key patterns, ``key_for``,
+``spec_for_key``), the JSON-schema export :mod:`mulebot.schemas.export`, Foxglove's messages
+:mod:`mulebot.schemas.foxglove`. Conventions are in :mod:`mulebot.schemas.base`: SI units, radians, integer nanoseconds,
 REP-103 frames, frame and unit in every field name.
 """
 
-from schemas.base import FramePoses, JointPositions, Pose, Quat, RobotId, StampNs, StrictModel, Vec3
-from schemas.commands import (
+from mulebot.schemas.base import FramePoses, JointPositions, Pose, Quat, RobotId, StampNs, StrictModel, Vec3
+from mulebot.schemas.commands import (
     BodyPoseCommand,
     FootTargets,
     GaitCommand,
@@ -16,10 +16,10 @@ from schemas.commands import (
     LegBranch,
     VelocityCommand,
 )
-from schemas.error_reply import ErrorReply, parse_request
-from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.health import SERVICES, ServiceHealth, ServiceName
-from schemas.kinematics import (
+from mulebot.schemas.error_reply import ErrorReply, parse_request
+from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
+from mulebot.schemas.health import SERVICES, ServiceHealth, ServiceName
+from mulebot.schemas.kinematics import (
     ArmBranch,
     BatchFailure,
     FkReply,
@@ -33,10 +33,10 @@ from schemas.kinematics import (
     IkLegReply,
     IkLegRequest,
 )
-from schemas.mission import MissionStage
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.sim import SimControlReply, SimControlRequest, SimMode
-from schemas.state import BaseState, FootContact, FootContacts, FrameStates, JointState, SimClock
+from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimMode
+from mulebot.schemas.state import BaseState, FootContact, FootContacts, FrameStates, JointState, SimClock
 
 __all__ = [
     "SERVICES",

@@ -6,8 +6,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from robot.names import ArmName
-from schemas.base import StampNs, StrictModel, Vec3
+from mulebot.robot.names import ArmName
+from mulebot.schemas.base import StampNs, StrictModel, Vec3
 
 PathKind = Literal["joint", "line"]
 GoalState = Literal["moving", "done", "failed"]

@@ -19,7 +19,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, GetJsonSchema
 from pydantic.json_schema import JsonSchemaValue
 from pydantic_core import PydanticCustomError, core_schema
 
-from robot.names import ALL_JOINTS, FOOT_FRAMES, TOOL_FRAMES
+from mulebot.robot.names import ALL_JOINTS, FOOT_FRAMES, TOOL_FRAMES
 
 QUATERNION_NORM_TOLERANCE = 1e-6
 """How far from 1 the norm of a quaternion may be."""
@@ -102,7 +102,7 @@ RobotId = Annotated[str, Field(pattern=f"^{ROBOT_ID_PATTERN}$")]
 """A robot id as used in key expressions: lower-case letters, digits, ``_`` and ``-``."""
 
 JointPositions = Annotated[dict[str, float], _names_checker("joint", ALL_JOINTS), _PropertyNames(ALL_JOINTS)]
-"""Joint name -> value; every key must be in ``robot.names.ALL_JOINTS``."""
+"""Joint name -> value; every key must be in ``mulebot.robot.names.ALL_JOINTS``."""
 
 
 class Pose(StrictModel):
@@ -113,4 +113,4 @@ class Pose(StrictModel):
 
 
 FramePoses = Annotated[dict[str, Pose], _names_checker("frame", KINEMATIC_FRAMES), _PropertyNames(KINEMATIC_FRAMES)]
-"""Frame name -> pose; every key must be a foot frame or a tool frame of ``robot.names``."""
+"""Frame name -> pose; every key must be a foot frame or a tool frame of ``mulebot.robot.names``."""

@@ -7,8 +7,8 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from robot.names import GROUP_JOINTS, JointGroup, LegName
-from schemas.base import JointPositions, StampNs, StrictModel, Vec3
+from mulebot.robot.names import GROUP_JOINTS, JointGroup, LegName
+from mulebot.schemas.base import JointPositions, StampNs, StrictModel, Vec3
 
 LegBranch = Literal["forward", "backward"]
 """Knee branch of a two-link leg: the knee points forward (+x) or backward (-x)."""

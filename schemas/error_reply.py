@@ -7,7 +7,7 @@ from typing import Any, TypeVar
 from pydantic import ConfigDict, Field, ValidationError
 
 from mulebot.errors import MulebotError
-from schemas.base import StrictModel
+from mulebot.schemas.base import StrictModel
 
 M = TypeVar("M", bound=StrictModel)
 

@@ -1,6 +1,6 @@
 """JSON schemas of every registered message, as the MCAP recorder registers them (encoding "jsonschema").
 
-``python -m schemas.export OUT_DIR`` writes one ``<Model>.json`` per registered model.
+``python -m mulebot.schemas.export OUT_DIR`` writes one ``<Model>.json`` per registered model.
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import json
 import sys
 from pathlib import Path
 
-from schemas.base import StrictModel
-from schemas.foxglove import FoxgloveMessage
-from schemas.registry import all_models
+from mulebot.schemas.base import StrictModel
+from mulebot.schemas.foxglove import FoxgloveMessage
+from mulebot.schemas.registry import all_models
 
 SCHEMA_ENCODING = "jsonschema"
 """The MCAP schema encoding of every schema here; messages are encoded as "json"."""
@@ -39,6 +39,6 @@ def export_json_schemas(out_dir: Path) -> list[Path]:
 
 if __name__ == "__main__":
     if len(sys.argv) != 2:
-        sys.exit("usage: python -m schemas.export OUT_DIR")
+        sys.exit("usage: python -m mulebot.schemas.export OUT_DIR")
     for written in export_json_schemas(Path(sys.argv[1])):
         print(written)

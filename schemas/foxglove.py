@@ -1,4 +1,4 @@
-"""Foxglove's ``FrameTransforms`` and ``SceneUpdate`` messages, field for field as their official schemas.
+"""Foxglove's ``FrameTransforms`` and ``SceneUpdate`` messages, field for field as their official mulebot.schemas.
 
 The JSON-schema text that recordings register for them is Foxglove's own, shipped verbatim in
 ``schemas/foxglove_jsonschema/`` (see the SOURCE.md there). Every field of the official schemas is
@@ -15,7 +15,7 @@ from typing import Annotated, ClassVar, Final, Literal
 
 from pydantic import Field, Strict
 
-from schemas.base import StrictModel
+from mulebot.schemas.base import StrictModel
 
 NS_PER_S = 1_000_000_000
 LINE_STRIP: Final = 0
@@ -37,7 +37,7 @@ Unused = Annotated[tuple[()], Strict(False)]
 def official_schema_text(schema_name: str) -> str:
     """The verbatim official JSON schema of ``schema_name`` (e.g. ``"foxglove.SceneUpdate"``)."""
     short = schema_name.removeprefix("foxglove.")
-    return resources.files("schemas").joinpath("foxglove_jsonschema", f"{short}.json").read_text("utf-8")
+    return resources.files("mulebot.schemas").joinpath("foxglove_jsonschema", f"{short}.json").read_text("utf-8")
 
 
 class Time(StrictModel):

@@ -6,10 +6,10 @@ from typing import Final, Literal, get_args
 
 from pydantic import Field
 
-from schemas.base import RobotId, StampNs, StrictModel
+from mulebot.schemas.base import RobotId, StampNs, StrictModel
 
 ServiceName = Literal["sim", "ik", "fk", "gait", "arms", "recorder", "replay", "viz", "mission", "client"]
-"""Every party on the bus; ``client`` is any tool or script outside the deployed services."""
+"""Every party on the bus; ``client`` is any tool or script outside the deployed mulebot.services."""
 
 SERVICES: Final[tuple[ServiceName, ...]] = get_args(ServiceName)
 

@@ -1,7 +1,7 @@
 """The public IK/FK query API: requests and replies of ``mulebot/ik/*`` and ``mulebot/fk``.
 
 Every position is in the base frame (REP-103: x forward, y left, z up), in metres; every angle in
-radians. A failed query answers :class:`~schemas.error_reply.ErrorReply` instead of its reply model.
+radians. A failed query answers :class:`~mulebot.schemas.error_reply.ErrorReply` instead of its reply model.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ from typing import Annotated, Literal
 from pydantic import Field, Strict, model_validator
 from pydantic_core import PydanticCustomError
 
-from robot.names import ArmName, LegName, arm_joints, leg_joints
-from schemas.base import FramePoses, JointPositions, StrictModel, Vec3
-from schemas.commands import LegBranch
-from schemas.error_reply import ErrorReply as ErrorReply  # re-exported: every query may answer it
+from mulebot.robot.names import ArmName, LegName, arm_joints, leg_joints
+from mulebot.schemas.base import FramePoses, JointPositions, StrictModel, Vec3
+from mulebot.schemas.commands import LegBranch
+from mulebot.schemas.error_reply import ErrorReply as ErrorReply  # re-exported: every query may answer it
 
 MAX_BATCH = 1_000_000
 """The most targets one batch request may hold."""

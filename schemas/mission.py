@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import StampNs, StrictModel
+from mulebot.schemas.base import StampNs, StrictModel
 
 MissionStageName = Literal["spawn", "pick_up", "place_on_platform", "walk", "take_off", "set_down", "safe_stance"]
 StageOutcome = Literal["ok", "failed", "skipped"]

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from schemas.base import StrictModel
+from mulebot.schemas.base import StrictModel
 
 RecorderOp = Literal["status", "start", "stop", "split"]
 

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from schemas.base import StampNs, StrictModel, Vec3
+from mulebot.schemas.base import StampNs, StrictModel, Vec3
 
 SimOp = Literal["status", "reset", "pause", "resume", "step", "set_mode", "spawn_parcel"]
 SimMode = Literal["realtime", "free", "lockstep"]

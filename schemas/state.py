@@ -7,8 +7,8 @@ import math
 from pydantic import Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from robot.names import LEGS, LegName
-from schemas.base import FramePoses, JointPositions, Quat, StampNs, StrictModel, Vec3
+from mulebot.robot.names import LEGS, LegName
+from mulebot.schemas.base import FramePoses, JointPositions, Quat, StampNs, StrictModel, Vec3
 
 RPY_TOLERANCE_RAD = 1e-6
 """How far (as a rotation angle) roll/pitch/yaw may disagree with the quaternion of a BaseState."""

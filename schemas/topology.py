@@ -1,6 +1,6 @@
 """The one topology of mulebot: each key-expression pattern with its messages, publishers and subscribers.
 
-This module is data; lookups and the generated table are in :mod:`schemas.registry`.
+This module is data; lookups and the generated table are in :mod:`mulebot.schemas.registry`.
 """
 
 from __future__ import annotations
@@ -10,14 +10,14 @@ from dataclasses import dataclass, field
 from typing import Final, Literal
 
 from mulebot.errors import ConfigError
-from robot.names import JointGroup
-from schemas.arms import ArmGoal, ArmStatus
-from schemas.base import StrictModel
-from schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, JointCommand, VelocityCommand
-from schemas.error_reply import ErrorReply
-from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.health import SERVICES, ServiceHealth, ServiceName
-from schemas.kinematics import (
+from mulebot.robot.names import JointGroup
+from mulebot.schemas.arms import ArmGoal, ArmStatus
+from mulebot.schemas.base import StrictModel
+from mulebot.schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, JointCommand, VelocityCommand
+from mulebot.schemas.error_reply import ErrorReply
+from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
+from mulebot.schemas.health import SERVICES, ServiceHealth, ServiceName
+from mulebot.schemas.kinematics import (
     FkReply,
     FkRequest,
     IkArmBatchReply,
@@ -29,10 +29,10 @@ from schemas.kinematics import (
     IkLegReply,
     IkLegRequest,
 )
-from schemas.mission import MissionStage
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.sim import SimControlReply, SimControlRequest
-from schemas.state import BaseState, FootContacts, FrameStates, JointState, ObjectStates, SimClock
+from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.sim import SimControlReply, SimControlRequest
+from mulebot.schemas.state import BaseState, FootContacts, FrameStates, JointState, ObjectStates, SimClock
 
 Kind = Literal["pub", "query", "liveliness"]
 PLACEHOLDERS: Final[tuple[str, ...]] = ("<robot>", "<service>")

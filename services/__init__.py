@@ -1,1 +1,2 @@
-"""The Zenoh services of mulebot: one package per service, plus ``services.common``, the frame they share."""
+"""The Zenoh services of mulebot: one package per service, each a pure core and a thin node on
+:mod:`mulebot.bus`, the frame they share."""

@@ -10,7 +10,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
-from robot.names import LEGS, LegName
+from mulebot.robot.names import LEGS, LegName
 
 # Fields of a pybullet contact point tuple (``getContactPoints``).
 _BODY_B: Final = 2

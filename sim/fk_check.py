@@ -14,9 +14,9 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from robot.names import ALL_JOINTS
+from mulebot.robot.names import ALL_JOINTS
+from mulebot.sim.pybullet_quiet import import_pybullet
 from robot.urdf import urdf_text
-from sim.pybullet_quiet import import_pybullet
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

@@ -1,10 +1,10 @@
-"""World readouts as the bus's message models (``schemas/state.py``); validated, so NaN never leaves the sim."""
+"""World readouts as the bus's message models (``schemas/state.py``); validated, so NaN never leaves the mulebot.sim."""
 
 from __future__ import annotations
 
-from schemas.state import BaseState, FootContact, FootContacts, JointState, ObjectPose, ObjectStates, SimClock
-from sim.contacts import ContactReadout
-from sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout
+from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState, ObjectPose, ObjectStates, SimClock
+from mulebot.sim.contacts import ContactReadout
+from mulebot.sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout
 
 
 def joint_state_message(readout: JointReadout) -> JointState:

@@ -1,4 +1,4 @@
-"""What :class:`sim.world.SimWorld` reports: plain frozen dataclasses whose fields match ``schemas/state.py``.
+"""What :class:`.world.SimWorld` reports: plain frozen dataclasses whose fields match ``schemas/state.py``.
 
 Field names equal those of the message models (``JointState``, ``BaseState``, ``SimClock`` without
 its wall-clock factor), so the node builds a message with ``Model(**dataclasses.asdict(readout))``.
@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from robot.rotations import Quat, Vec3, quat_conjugate, rotate
-from schemas.state import rpy_from_xyzw
-from sim.contacts import ContactReadout
+from mulebot.robot.rotations import Quat, Vec3, quat_conjugate, rotate
+from mulebot.schemas.state import rpy_from_xyzw
+from mulebot.sim.contacts import ContactReadout
 
 __all__ = ["BaseReadout", "ClockReadout", "JointReadout", "Quat", "SimState", "Vec3", "base_readout"]
 

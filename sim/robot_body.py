@@ -9,9 +9,9 @@ from types import ModuleType
 from typing import Final
 
 from mulebot.errors import ConfigError
-from robot.names import ALL_JOINTS, LEGS, LegName, foot_frame
-from robot.rotations import Quat, Vec3
-from robot.spec import RobotSpec
+from mulebot.robot.names import ALL_JOINTS, LEGS, LegName, foot_frame
+from mulebot.robot.rotations import Quat, Vec3
+from mulebot.robot.spec import RobotSpec
 from robot.urdf import urdf_text
 
 FOOT_LATERAL_FRICTION: Final = 1.0

@@ -1,7 +1,7 @@
 """The sim loop: one thread owns the world; it pulls joint commands and takes control requests from a queue.
 
-Modes (``schemas.sim.SimMode``): ``realtime`` steps to the next publish boundary (4 physics steps at the
-defaults), publishes, and sleeps on a :class:`sim.rate.RateLimiter` to the wall clock; ``free`` does the
+Modes (``mulebot.schemas.sim.SimMode``): ``realtime`` steps to the next publish boundary (4 physics steps at the
+defaults), publishes, and sleeps on a :class:`.rate.RateLimiter` to the wall clock; ``free`` does the
 same without sleeping; ``lockstep`` advances only on ``step`` requests. ``pause`` stops the physics in
 any mode; ``step`` requests run while paused or in lock-step and are refused (``ok=False``) otherwise.
 
@@ -21,7 +21,7 @@ body; and a controller that is gone costs that much wall time once, after which 
 wall clock's pace (the watchdog's window is sim time). A wait that runs out counts in ``sync_misses``, and
 the loop goes on without the command; a stop ends a wait at once (at shutdown the services often exit
 before the sim).
-``spawn_parcel`` drops a box parcel into the world (:func:`sim.scene.add_parcel`); tracked parcels go out on
+``spawn_parcel`` drops a box parcel into the world (:func:`.scene.add_parcel`); tracked parcels go out on
 ``state/objects`` with the state, until the next reset removes them.
 """
 
@@ -35,11 +35,11 @@ from concurrent.futures import Future
 from typing import Any, Final, Protocol
 
 from mulebot.errors import MulebotError, ServiceError
-from schemas.sim import SimControlReply, SimControlRequest, SimMode
-from sim.rate import RateLimiter, RealTimeFactor
-from sim.readouts import SimState
-from sim.scene import add_parcel
-from sim.world import SimWorld
+from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimMode
+from mulebot.sim.rate import RateLimiter, RealTimeFactor
+from mulebot.sim.readouts import SimState
+from mulebot.sim.scene import add_parcel
+from mulebot.sim.world import SimWorld
 
 MAX_STEPS_PER_REQUEST: Final = 10_000
 """The most physics steps one ``step`` request may ask for (10 s of sim time at 1 kHz)."""
@@ -59,7 +59,7 @@ SYNC_POLL_S: Final = 0.0002
 
 
 class Logger(Protocol):
-    """The part of a logger the runner uses (``services.common.log.ServiceLogger`` fits)."""
+    """The part of a logger the runner uses (``mulebot.bus.log.ServiceLogger`` fits)."""
 
     def info(self, msg: str, **fields: Any) -> None: ...
     def warning(self, msg: str, **fields: Any) -> None: ...

@@ -1,4 +1,4 @@
-"""Props added to a running :class:`sim.world.SimWorld`: parcels, a doorstep, waypoint markers, and a grip fallback.
+"""Props added to a running :class:`.world.SimWorld`: parcels, a doorstep, waypoint markers, and a grip fallback.
 
 These functions add bodies to the world's pybullet client; :meth:`SimWorld.reset` removes them all (it
 rebuilds the simulation), so add them again after a reset.
@@ -21,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final, Literal
 
-from robot.names import ArmName, gripper_joint
-from sim.readouts import Quat, Vec3
-from sim.world import SimWorld
+from mulebot.robot.names import ArmName, gripper_joint
+from mulebot.sim.readouts import Quat, Vec3
+from mulebot.sim.world import SimWorld
 
 GripMode = Literal["friction", "constraint"]
 GRIP_MODES: Final[tuple[GripMode, ...]] = ("friction", "constraint")

@@ -1,12 +1,12 @@
-"""The pybullet bodies of a :class:`sim.terrain.Terrain`: static, with the ground's friction."""
+"""The pybullet bodies of a :class:`mulebot.terrain.Terrain`: static, with the ground's friction."""
 
 from __future__ import annotations
 
 from types import ModuleType
 from typing import Final
 
-from robot.kinematics import pitch_quaternion_xyzw
-from sim.terrain import (
+from mulebot.robot.kinematics import pitch_quaternion_xyzw
+from mulebot.terrain import (
     ROUGH_SPACING_M,
     ROUGH_X_RANGE_M,
     ROUGH_Y_RANGE_M,

@@ -17,15 +17,15 @@ The legs are softer because at 0.5 a foot landing in the bound and the gallop bo
 30-80 ms; at 0.3 the bound steps its planned cycle (docs/walking.md), and every other gait keeps its
 results. Constructor arguments ``position_gain``, ``leg_position_gain`` and ``velocity_gain`` change them.
 
-Friction: lateral μ = 1.0 for the feet (:data:`sim.robot_body.FOOT_LATERAL_FRICTION`, with Bullet's
-friction anchors) and every terrain body (:data:`sim.terrain_bodies.GROUND_LATERAL_FRICTION`); Bullet
+Friction: lateral μ = 1.0 for the feet (:data:`.robot_body.FOOT_LATERAL_FRICTION`, with Bullet's
+friction anchors) and every terrain body (:data:`.terrain_bodies.GROUND_LATERAL_FRICTION`); Bullet
 multiplies the two: μ = 1.0 foot on ground. Other links keep pybullet's 0.5.
 
 Watchdog: once commanded, if no :meth:`SimWorld.set_joint_targets` call comes for 0.25 s of sim time,
 the legs go to the stand and the arms to the stow pose (grippers keep their target), blended from the last
 targets over :data:`HOLD_RAMP_NS` with a smoothstep (a jump would make the robot hop); ``on_watchdog`` is
 called with ``(True, stamp_ns)`` then and ``(False, stamp_ns)`` when commands resume (default: a line
-on the ``sim.world`` logger).
+on the ``mulebot.sim.world`` logger).
 """
 
 from __future__ import annotations
@@ -37,17 +37,17 @@ from types import ModuleType
 from typing import Final
 
 from mulebot.errors import ConfigError, JointLimitError, NonFiniteInputError, UnknownNameError
-from robot.names import ALL_JOINTS, LEG_JOINTS
-from robot.rotations import Vec3
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from sim.contacts import ContactReadout, foot_contacts
-from sim.pose import initial_targets, safe_stand_targets
-from sim.pybullet_quiet import import_pybullet
-from sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout, SimState, base_readout
-from sim.robot_body import RobotBody, load_robot
-from sim.terrain import Terrain, parse_terrain
-from sim.terrain_bodies import build_terrain
-from sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
+from mulebot.robot.names import ALL_JOINTS, LEG_JOINTS
+from mulebot.robot.pose import initial_targets, safe_stand_targets
+from mulebot.robot.rotations import Vec3
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.sim.contacts import ContactReadout, foot_contacts
+from mulebot.sim.pybullet_quiet import import_pybullet
+from mulebot.sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout, SimState, base_readout
+from mulebot.sim.robot_body import RobotBody, load_robot
+from mulebot.sim.terrain_bodies import build_terrain
+from mulebot.sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
+from mulebot.terrain import Terrain, parse_terrain
 
 GRAVITY_M_S2: Final = 9.81
 DEFAULT_PHYSICS_HZ: Final = 1000
@@ -64,13 +64,13 @@ HOLD_RAMP_EVERY_STEPS: Final = 10
 RAY_TOP_M: Final = 100.0
 CONTACT_BREAKING_THRESHOLD_M: Final = 0.2
 """Bullet drops a contact point whose two ends drift further apart than this (its default is 0.02 m). With
-the feet's friction anchors (``sim.robot_body``) the anchored ends stay where the foot first touched, and a
+the feet's friction anchors (``mulebot.sim.robot_body``) the anchored ends stay where the foot first touched, and a
 stance foot rolls and creeps about that far in a long stance: Bullet then dropped the point for one physics
 step, although the foot still sank 0.3-0.9 mm into the ground, and the foot carried no load in that step.
 Measured in the first 6 s of a crawl: 56 such foot-steps at the default (at 1 kHz), so that a foot read "not
 in contact" at some 250 Hz samples and the total foot force dipped to 9.5 N of the 20.7 N weight; 5 at
 0.05 m; none at 0.2 m, with the dips at 17.2 N. A lifted foot's point then lives on at a positive distance
-and carries no load; the contact flags need a distance <= 0 or a force (``sim.contacts``)."""
+and carries no load; the contact flags need a distance <= 0 or a force (``mulebot.sim.contacts``)."""
 STATIC_COLLISION_GROUP: Final = 2
 """Bullet's StaticFilter: pybullet puts every mass-0 body (all terrain) in it, and the robot's links not."""
 
@@ -82,7 +82,7 @@ _log = logging.getLogger(__name__)
 class SimWorld:
     """One simulated robot on a terrain; see the module docstring for physics, gains, friction and watchdog.
 
-    ``terrain`` is a :class:`sim.terrain.Terrain` or a ``--terrain`` string (``"flat"``, ``"slope:10"``,
+    ``terrain`` is a :class:`mulebot.terrain.Terrain` or a ``--terrain`` string (``"flat"``, ``"slope:10"``,
     ...). ``physics_hz`` must divide 1e9 so that sim time is an exact integer of nanoseconds.
     """
 
@@ -177,7 +177,7 @@ class SimWorld:
     def set_joint_targets(self, targets_rad: Mapping[str, float]) -> None:
         """Set position targets (rad; grippers m) for any subset of joints; the others keep theirs.
 
-        Raises :class:`UnknownNameError` for a name outside ``robot.names.ALL_JOINTS``,
+        Raises :class:`UnknownNameError` for a name outside ``mulebot.robot.names.ALL_JOINTS``,
         :class:`NonFiniteInputError` for NaN or infinity, :class:`JointLimitError` for a target outside the
         joint's limits; nothing is applied then. A valid call also feeds the watchdog.
         """
@@ -349,7 +349,7 @@ class SimWorld:
         return float(hit[2])
 
     def track_object(self, name: str, body_id: int, size_m: Vec3) -> None:
-        """Report a free body (e.g. a parcel from :mod:`sim.scene`) in :meth:`state` under ``name``."""
+        """Report a free body (e.g. a parcel from :mod:`.scene`) in :meth:`state` under ``name``."""
         if name in self._objects:
             raise ConfigError(f"an object named {name!r} is already tracked", name=name)
         self._objects[name] = (body_id, size_m)

@@ -1,16 +1,25 @@
-"""Shared fixtures: a Zenoh router in the test process on a free loopback port, and a client session on it.
+"""Shared fixtures: a Zenoh router in the test process on a free loopback port, and a client session on it;
+and the markers' guard.
 
 More helpers (services in-process or as child processes, liveliness waits) are in ``tests/zenoh_fixtures.py``.
+
+The guard: a test that opens a Zenoh session (or takes the router fixtures) carries ``integration``, and
+one that connects pybullet carries ``sim``. It counts the real calls (``zenoh.open``, ``pybullet.connect``)
+made in this process during the test, so ``pytest -m "not integration and not sim"`` (``make check``) is
+the pure layer, and stays so. A test whose child process opens them is marked by hand.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections import Counter
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 import zenoh
 from hypothesis import settings
 
+from mulebot.sim.pybullet_quiet import import_pybullet
 from tests.zenoh_fixtures import TokenWatch, client_session, free_endpoint, router_session
 
 settings.register_profile("mulebot", derandomize=True, deadline=None)
@@ -38,3 +47,37 @@ def tokens(zenoh_client: zenoh.Session) -> Iterator[TokenWatch]:
     watch = TokenWatch(zenoh_client)
     yield watch
     watch.close()
+
+
+OPENED: Counter[str] = Counter()
+"""How many Zenoh sessions and pybullet connections this test process has opened."""
+
+
+def _counting(kind: str, call: Callable[..., Any]) -> Callable[..., Any]:
+    def counted(*args: Any, **kwargs: Any) -> Any:
+        OPENED[kind] += 1
+        return call(*args, **kwargs)
+
+    return counted
+
+
+zenoh.open = _counting("zenoh", zenoh.open)
+pybullet = import_pybullet()
+pybullet.connect = _counting("pybullet", pybullet.connect)
+
+ZENOH_FIXTURES = {"router", "zenoh_client", "tokens"}
+NEEDS: dict[str, set[str]] = {"zenoh": {"integration"}, "pybullet": {"sim"}}
+
+
+@pytest.fixture(autouse=True)
+def _markers_match_what_the_test_opens(request: pytest.FixtureRequest) -> Iterator[None]:
+    before = OPENED.copy()
+    yield
+    marks = {mark.name for mark in request.node.iter_markers()}
+    opened = {kind for kind in NEEDS if OPENED[kind] > before[kind]}
+    if ZENOH_FIXTURES & set(request.fixturenames):  # module-scoped: opened before this test's count began
+        opened.add("zenoh")
+    missing = [kind for kind in sorted(opened) if not marks & NEEDS[kind]]
+    if missing:
+        wanted = sorted(mark for kind in missing for mark in NEEDS[kind])
+        pytest.fail(f"this test opens {' and '.join(missing)} but is not marked {' and '.join(wanted)}")

@@ -9,16 +9,16 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from robot.names import LEGS, LegName
-from robot.spec import DEFAULT_SPEC
-from schemas.commands import GaitCommand, GaitName, VelocityCommand
-from schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
-from schemas.state import BaseState, FootContact, FootContacts, JointState, xyzw_from_rpy
-from services.analysis.footfalls import DEFAULT_HOLD_S, FootfallTracker, offset_error_cycles
-from services.analysis.summary import WalkAnalyzer
-from services.gait.com import com_in_base_m
-from services.gait.gaits import GAITS, gait_named
-from sim.pose import safe_stand_targets
+from mulebot.robot.names import LEGS, LegName
+from mulebot.robot.pose import safe_stand_targets
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
+from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState, xyzw_from_rpy
+from mulebot.services.analysis.footfalls import DEFAULT_HOLD_S, FootfallTracker, offset_error_cycles
+from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.gait.com import com_in_base_m
+from mulebot.services.gait.gaits import GAITS, gait_named
 
 ROBOT = "antest"
 RATE_HZ = 250

@@ -7,15 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from services.analysis.plot import configure, run
-from services.analysis.summary import WalkAnalyzer
-from services.gait.com import stand_com_x_m
-from services.gait.planner import Command, PlannerConfig
-from services.gait.simloop import run_chain
-from services.recorder.provenance import provenance
-from services.recorder.reader import iter_messages
-from services.recorder.writer import RecordingWriter
-from sim.world import SimWorld
+from mulebot.apps.simloop import run_chain
+from mulebot.services.analysis.plot import configure, run
+from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.gait.com import stand_com_x_m
+from mulebot.services.gait.planner import Command, PlannerConfig
+from mulebot.services.recorder.provenance import provenance
+from mulebot.services.recorder.reader import iter_messages
+from mulebot.services.recorder.writer import RecordingWriter
+from mulebot.sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
 

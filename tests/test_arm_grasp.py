@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from mulebot.errors import ConfigError
-from robot.kinematics import leg_ik, tool_in_base_batch
-from robot.names import LEGS, arm_joints
-from robot.spec import DEFAULT_SPEC
-from services.arms.clearance import (
+from mulebot.robot.kinematics import leg_ik, tool_in_base_batch
+from mulebot.robot.names import LEGS, arm_joints
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.services.arms.clearance import (
     ARM_MARGIN_M,
     MARGIN_M,
     Box,
@@ -22,8 +22,8 @@ from services.arms.clearance import (
     rectangle_gaps_m,
     standing_scene,
 )
-from services.arms.errors import GraspError
-from services.arms.grasp import (
+from mulebot.services.arms.errors import GraspError
+from mulebot.services.arms.grasp import (
     Parcel,
     centring_limit_m,
     centring_openings_m,
@@ -33,10 +33,10 @@ from services.arms.grasp import (
     required_squeeze_n,
     tool_for_pad_centre,
 )
-from services.arms.parcel_gaps import carry_gaps_m, parcel_outline_m
-from services.arms.payload import payload_com_shift, payload_mass_from_torques_kg
-from services.arms.transfer import TransferPlan, plan_transfer
-from services.mission.scenario import DEFAULT_PARCEL
+from mulebot.services.arms.parcel_gaps import carry_gaps_m, parcel_outline_m
+from mulebot.services.arms.payload import payload_com_shift, payload_mass_from_torques_kg
+from mulebot.services.arms.transfer import TransferPlan, plan_transfer
+from mulebot.services.mission.scenario import DEFAULT_PARCEL
 
 GROUND_Z = -DEFAULT_SPEC.stand_height_m
 PLATFORM_Z = DEFAULT_SPEC.platform_top_z_m

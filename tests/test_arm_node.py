@@ -9,14 +9,14 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from robot.kinematics import arm_ik
-from robot.names import ARM_JOINTS, GRIPPER_JOINTS
-from schemas.arms import ArmGoal, ArmStatus, ToolTarget
-from schemas.commands import JointCommand
-from schemas.registry import CMD_ARM_GOAL, STATE_ARM_STATUS, key_for
-from schemas.state import JointState
-from services.arms.node import NAME, setup_with
-from services.common import ServiceContext, started_service
+from mulebot.bus import ServiceContext, started_service
+from mulebot.robot.kinematics import arm_ik
+from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS
+from mulebot.schemas.arms import ArmGoal, ArmStatus, ToolTarget
+from mulebot.schemas.commands import JointCommand
+from mulebot.schemas.registry import CMD_ARM_GOAL, STATE_ARM_STATUS, key_for
+from mulebot.schemas.state import JointState
+from mulebot.services.arms.node import NAME, setup_with
 from tests.zenoh_fixtures import TokenWatch, service_args, service_process
 
 pytestmark = pytest.mark.integration
@@ -116,7 +116,7 @@ def test_slipping_clamp_fails_with_grasp_slipped(arms: ServiceContext, zenoh_cli
 
 
 def test_documented_command_starts_the_node(router: str, tokens: TokenWatch) -> None:
-    """``python -m services.arms`` comes up with its liveliness token and stops cleanly on SIGTERM."""
-    with service_process("services.arms", router, tokens, NAME, robot="armcli") as process:
+    """``python -m mulebot.services.arms`` comes up with its liveliness token and stops cleanly on SIGTERM."""
+    with service_process("mulebot.services.arms", router, tokens, NAME, robot="armcli") as process:
         assert process.poll() is None
     tokens.wait_gone("mulebot/armcli/alive/arms")

@@ -6,18 +6,18 @@ from collections.abc import Iterator
 
 import pytest
 
-from robot.names import ARM_JOINTS
-from services.arms.clearance import standing_scene
-from services.arms.errors import GraspError
-from services.arms.grasp import contact_opening_m
-from services.arms.limits import arm_joint_bounds
-from services.arms.trajectory import joint_move
-from services.arms.transfer import TransferPlan, plan_transfer
-from services.mission.frames import tilt_rad, to_base
-from services.mission.scenario import DEFAULT_PARCEL, make_scenario
-from services.mission.sim_arms import SimArms
-from sim.scene import GRIP_MODES, GripMode, add_parcel, pad_forces_n, parcel_pose
-from sim.world import SimWorld
+from mulebot.apps.delivery.sim_arms import SimArms
+from mulebot.robot.names import ARM_JOINTS
+from mulebot.services.arms.clearance import standing_scene
+from mulebot.services.arms.errors import GraspError
+from mulebot.services.arms.grasp import contact_opening_m
+from mulebot.services.arms.limits import arm_joint_bounds
+from mulebot.services.arms.trajectory import joint_move
+from mulebot.services.arms.transfer import TransferPlan, plan_transfer
+from mulebot.services.mission.frames import tilt_rad, to_base
+from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
+from mulebot.sim.scene import GRIP_MODES, GripMode, add_parcel, pad_forces_n, parcel_pose
+from mulebot.sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
 

@@ -10,11 +10,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mulebot.errors import ConfigError
-from robot.kinematics import arm_ik, tool_in_base
-from robot.names import ARM_JOINTS, ArmName, arm_joints
-from services.arms.errors import TrajectoryError
-from services.arms.limits import JointBounds, arm_joint_bounds, inertia_and_gravity
-from services.arms.trajectory import PEAK_ACCELERATION, PEAK_SPEED, ToolGoal, Trajectory, joint_move, line_move, quintic
+from mulebot.robot.kinematics import arm_ik, tool_in_base
+from mulebot.robot.names import ARM_JOINTS, ArmName, arm_joints
+from mulebot.services.arms.errors import TrajectoryError
+from mulebot.services.arms.limits import JointBounds, arm_joint_bounds, inertia_and_gravity
+from mulebot.services.arms.trajectory import (
+    PEAK_ACCELERATION,
+    PEAK_SPEED,
+    ToolGoal,
+    Trajectory,
+    joint_move,
+    line_move,
+    quintic,
+)
 
 SAMPLES = 2001
 SLACK = 1.0 + 1e-9

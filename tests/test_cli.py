@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from mulebot.cli import COMMANDS
 
 
@@ -31,6 +33,7 @@ def test_every_command_module_exists() -> None:
         assert callable(module.configure) and callable(module.run), name
 
 
+@pytest.mark.sim
 def test_validate_json_meets_tolerance() -> None:
     """`mulebot validate --json` reports FK and IK errors below 1e-9 m and exits 0."""
     result = _mulebot("validate", "--random", "200", "--json")
@@ -41,6 +44,7 @@ def test_validate_json_meets_tolerance() -> None:
     assert len(summary["report_cases"]) == 8 * 4 + 2
 
 
+@pytest.mark.sim
 def test_validate_table_shows_largest_errors() -> None:
     """`mulebot validate` prints a table per limb and the largest errors."""
     result = _mulebot("validate", "--random", "20")

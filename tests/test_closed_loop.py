@@ -18,14 +18,14 @@ import psutil
 import pytest
 import zenoh
 
-from robot.names import LEGS
-from robot.spec import DEFAULT_SPEC
-from schemas.commands import FootTargets
-from schemas.health import ServiceHealth
-from schemas.registry import CMD_FEET, SIM_CONTROL, STATE_BASE, key_for
-from schemas.sim import SimControlReply, SimControlRequest
-from schemas.state import BaseState
-from services.common import query_json
+from mulebot.bus import query_json
+from mulebot.robot.names import LEGS
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import FootTargets
+from mulebot.schemas.health import ServiceHealth
+from mulebot.schemas.registry import CMD_FEET, SIM_CONTROL, STATE_BASE, key_for
+from mulebot.schemas.sim import SimControlReply, SimControlRequest
+from mulebot.schemas.state import BaseState
 from tests.zenoh_fixtures import REPO, TokenWatch, client_session, free_endpoint, python_env, stop_process
 
 ROBOT = "looptest"

@@ -21,15 +21,15 @@ import pytest
 import yaml
 import zenoh
 
+from mulebot.bus import open_session, query_json, router_config
 from mulebot.errors import ConfigError
-from robot.names import LEGS
-from robot.spec import DEFAULT_SPEC
-from schemas.commands import FootTargets, JointCommand, VelocityCommand
-from schemas.kinematics import IkLegReply
-from schemas.registry import ALIVE, CMD_FEET, CMD_JOINTS, CMD_VELOCITY, SIM_CONTROL, STATE_JOINTS, key_for
-from schemas.sim import SimControlReply
-from schemas.state import JointState
-from services.common import open_session, query_json, router_config
+from mulebot.robot.names import LEGS
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import FootTargets, JointCommand, VelocityCommand
+from mulebot.schemas.kinematics import IkLegReply
+from mulebot.schemas.registry import ALIVE, CMD_FEET, CMD_JOINTS, CMD_VELOCITY, SIM_CONTROL, STATE_JOINTS, key_for
+from mulebot.schemas.sim import SimControlReply
+from mulebot.schemas.state import JointState
 from tests.zenoh_fixtures import TokenWatch, free_endpoint, python_env, service_process
 
 pytestmark = pytest.mark.integration
@@ -268,8 +268,8 @@ def chain(secured: Secured, tokens: TokenWatch) -> Iterator[None]:
     sim_extra = ["--config", str(secured.config("sim")), "--sim-mode", "lockstep", "--log-level", "warning"]
     ik_extra = ["--config", str(secured.config("ik")), "--log-level", "warning"]
     with (
-        service_process("sim", secured.endpoint, tokens, "sim", sim_extra, robot=ROBOT),
-        service_process("services.ik", secured.endpoint, tokens, "ik", ik_extra, robot=ROBOT),
+        service_process("mulebot.services.sim", secured.endpoint, tokens, "sim", sim_extra, robot=ROBOT),
+        service_process("mulebot.services.ik", secured.endpoint, tokens, "ik", ik_extra, robot=ROBOT),
     ):
         yield
 

@@ -20,10 +20,10 @@ import zenoh
 
 import mulebot
 from mulebot.cli import COMMANDS
-from schemas.health import SERVICES
-from schemas.registry import RECORDER_CONTROL, SIM_CONTROL, STATE_JOINTS, all_specs, key_for, match_key
-from services.recorder.node import DEFAULT_DIR
-from services.supervisor.catalog import ServiceEntry, runnable
+from mulebot.schemas.health import SERVICES
+from mulebot.schemas.registry import RECORDER_CONTROL, SIM_CONTROL, STATE_JOINTS, all_specs, key_for, match_key
+from mulebot.services.recorder.node import DEFAULT_DIR
+from mulebot.services.supervisor.catalog import ServiceEntry, runnable
 
 ROOT = Path(__file__).resolve().parent.parent
 COMPOSE = ROOT / "docker-compose.yml"

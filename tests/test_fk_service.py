@@ -10,15 +10,17 @@ import numpy as np
 import pytest
 import zenoh
 
+from mulebot.bus import ServiceContext, query_json, started_service
 from mulebot.errors import ServiceError
-from robot.kinematics import frames_in_base
-from robot.names import ARM_JOINTS, GRIPPER_JOINTS, LEG_JOINTS
-from schemas.kinematics import FkReply
-from schemas.registry import FK
-from schemas.state import FrameStates, JointState
-from services.common import ServiceContext, query_json, started_service
-from services.fk.node import setup
+from mulebot.robot.kinematics import frames_in_base
+from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, LEG_JOINTS
+from mulebot.schemas.kinematics import FkReply
+from mulebot.schemas.registry import FK
+from mulebot.schemas.state import FrameStates, JointState
+from mulebot.services.fk.node import setup
 from tests.zenoh_fixtures import TokenWatch, service_args
+
+pytestmark = pytest.mark.integration
 
 ROBOT = "fktest"
 EXACT = 1e-12

@@ -7,8 +7,8 @@ import itertools
 import pytest
 
 from mulebot.errors import ConfigError
-from services.gait.gaits import GAITS, Gait
-from services.gait.legs import LegInputs, LegParams, LegState, step_leg
+from mulebot.services.gait.gaits import GAITS, Gait
+from mulebot.services.gait.legs import LegInputs, LegParams, LegState, step_leg
 
 DT_S = 0.004
 PARAMS = LegParams()

@@ -3,7 +3,7 @@ with neither winds the reference up nor turns the correction against the command
 
 from __future__ import annotations
 
-from services.gait.feedback import BaseEstimate, FeedbackGains, FeedbackState, step_feedback, wrap_rad
+from mulebot.services.gait.feedback import BaseEstimate, FeedbackGains, FeedbackState, step_feedback, wrap_rad
 
 DT_S = 0.004
 GAINS = FeedbackGains()

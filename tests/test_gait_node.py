@@ -13,15 +13,15 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from robot.names import LEGS
-from robot.spec import DEFAULT_SPEC
-from schemas.commands import FootTargets, GaitCommand, VelocityCommand
-from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, key_for
-from schemas.state import BaseState, FootContact, FootContacts
-from services.common import ServiceContext, started_service
-from services.gait.com import stand_com_x_m
-from services.gait.node import GaitNode, build_setup, configure
-from services.gait.planner import PlannerConfig
+from mulebot.bus import ServiceContext, started_service
+from mulebot.robot.names import LEGS
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import FootTargets, GaitCommand, VelocityCommand
+from mulebot.schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, key_for
+from mulebot.schemas.state import BaseState, FootContact, FootContacts
+from mulebot.services.gait.com import stand_com_x_m
+from mulebot.services.gait.node import GaitNode, build_setup, configure
+from mulebot.services.gait.planner import PlannerConfig
 from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args
 
 ROBOT = "gaittest"
@@ -57,6 +57,7 @@ def _put(session: zenoh.Session, pattern: str, message: object) -> None:
     session.put(key_for(pattern, robot=ROBOT), message.model_dump_json())  # type: ignore[attr-defined]
 
 
+@pytest.mark.integration
 def test_targets_follow_sim_time_and_commands(
     gait: tuple[ServiceContext, GaitNode], zenoh_client: zenoh.Session
 ) -> None:
@@ -92,6 +93,7 @@ def test_targets_follow_sim_time_and_commands(
     assert node.command.gait == "trot"
 
 
+@pytest.mark.integration
 def test_velocity_dead_mans_switch(gait: tuple[ServiceContext, GaitNode], zenoh_client: zenoh.Session) -> None:
     """A velocity command not repeated for more than the timeout (sim time) ramps the planned speed to zero."""
     _ctx, node = gait

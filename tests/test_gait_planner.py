@@ -9,17 +9,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mulebot.errors import ConfigError
-from robot.kinematics import leg_ik
-from robot.names import LEGS
-from robot.spec import DEFAULT_SPEC
-from schemas.commands import GaitName
-from services.gait.com import com_in_base_m, stand_com_x_m
-from services.gait.crawl import plan_sway
-from services.gait.feedback import BaseEstimate
-from services.gait.gaits import GAITS, gait_named
-from services.gait.planner import Command, PlannerConfig, Sensing, initial_state, step
-from services.gait.stability import stability_margin_m
-from sim.pose import stowed_arm_targets
+from mulebot.robot.kinematics import leg_ik
+from mulebot.robot.names import LEGS
+from mulebot.robot.pose import stowed_arm_targets
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import GaitName
+from mulebot.services.gait.com import com_in_base_m, stand_com_x_m
+from mulebot.services.gait.crawl import plan_sway
+from mulebot.services.gait.feedback import BaseEstimate
+from mulebot.services.gait.gaits import GAITS, gait_named
+from mulebot.services.gait.planner import Command, PlannerConfig, Sensing, initial_state, step
+from mulebot.services.gait.stability import stability_margin_m
 
 DT_S = 0.005
 FINE_DT_S = 0.001

@@ -6,15 +6,15 @@ from pathlib import Path
 
 import pytest
 
-from schemas.commands import FootTargets
-from schemas.state import FootContacts
-from services.analysis.plot import write_plots
-from services.analysis.summary import WalkAnalyzer
-from services.gait.com import stand_com_x_m
-from services.gait.gaits import gait_named
-from services.gait.planner import Command, PlannerConfig
-from services.gait.simloop import run_chain
-from sim.world import SimWorld
+from mulebot.apps.simloop import run_chain
+from mulebot.schemas.commands import FootTargets
+from mulebot.schemas.state import FootContacts
+from mulebot.services.analysis.plot import write_plots
+from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.gait.com import stand_com_x_m
+from mulebot.services.gait.gaits import gait_named
+from mulebot.services.gait.planner import Command, PlannerConfig
+from mulebot.sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
 CONFIG = PlannerConfig(com_x_m=stand_com_x_m())

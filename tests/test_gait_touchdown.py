@@ -7,9 +7,9 @@ import itertools
 import pytest
 
 from mulebot.errors import ConfigError
-from services.gait.gaits import GAITS, Gait, gait_named
-from services.gait.legs import LegInputs, LegParams, LegState, step_leg
-from services.gait.phase import GaitClock
+from mulebot.services.gait.gaits import GAITS, Gait, gait_named
+from mulebot.services.gait.legs import LegInputs, LegParams, LegState, step_leg
+from mulebot.services.gait.phase import GaitClock
 
 DT_S = 0.004
 PARAMS = LegParams()

@@ -9,16 +9,19 @@ from collections import Counter
 from typing import Any
 
 import psutil
+import pytest
 import zenoh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from robot.names import ARMS, LEGS
-from robot.spec import DEFAULT_SPEC
-from schemas.error_reply import ErrorReply
-from schemas.kinematics import IkArmReply, IkLegReply
-from schemas.registry import IK_ARM, IK_ARM_BATCH, IK_LEG, IK_LEG_BATCH
+from mulebot.robot.names import ARMS, LEGS
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.error_reply import ErrorReply
+from mulebot.schemas.kinematics import IkArmReply, IkLegReply
+from mulebot.schemas.registry import IK_ARM, IK_ARM_BATCH, IK_LEG, IK_LEG_BATCH
 from tests.zenoh_fixtures import TokenWatch, service_process
+
+pytestmark = pytest.mark.integration
 
 ROBOT = "fuzz"
 EXAMPLES = 10_000
@@ -93,7 +96,9 @@ def _answer(session: zenoh.Session, key: str, payload: bytes) -> str:
 def test_ik_survives_ten_thousand_fuzzed_payloads(router: str, tokens: TokenWatch, zenoh_client: zenoh.Session) -> None:
     """10,000 random, JSON and near-valid payloads each get one reply or error reply; the service lives on."""
     codes: Counter[str] = Counter()
-    with service_process("services.ik", router, tokens, "ik", extra=("--log-level", "error"), robot=ROBOT) as ik:
+    with service_process(
+        "mulebot.services.ik", router, tokens, "ik", extra=("--log-level", "error"), robot=ROBOT
+    ) as ik:
         process = psutil.Process(ik.pid)
         rss_before = process.memory_info().rss
 

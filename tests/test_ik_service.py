@@ -1,4 +1,4 @@
-"""The IK service over real Zenoh: queries agree with robot.kinematics, bad requests get typed errors,
+"""The IK service over real Zenoh: queries agree with mulebot.robot.kinematics, bad requests get typed errors,
 and foot targets stream into leg joint commands."""
 
 from __future__ import annotations
@@ -11,16 +11,16 @@ import numpy as np
 import pytest
 import zenoh
 
+from mulebot.bus import ServiceContext, query_json, started_service
 from mulebot.errors import ServiceError
-from robot.kinematics import arm_ik, arm_ik_batch, foot_in_base_m, leg_ik, leg_ik_batch, tool_in_base
-from robot.names import ARMS, LEGS
-from robot.spec import DEFAULT_SPEC
-from schemas.commands import FootTargets, JointCommand
-from schemas.kinematics import IkArmBatchReply, IkArmReply, IkLegBatchReply, IkLegReply
-from schemas.registry import IK_ARM, IK_ARM_BATCH, IK_LEG, IK_LEG_BATCH
-from services.common import ServiceContext, query_json, started_service
-from services.ik.node import setup
-from services.ik.stream import FootStream
+from mulebot.robot.kinematics import arm_ik, arm_ik_batch, foot_in_base_m, leg_ik, leg_ik_batch, tool_in_base
+from mulebot.robot.names import ARMS, LEGS
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import FootTargets, JointCommand
+from mulebot.schemas.kinematics import IkArmBatchReply, IkArmReply, IkLegBatchReply, IkLegReply
+from mulebot.schemas.registry import IK_ARM, IK_ARM_BATCH, IK_LEG, IK_LEG_BATCH
+from mulebot.services.ik.node import setup
+from mulebot.services.ik.stream import FootStream
 from tests.zenoh_fixtures import TokenWatch, service_args, service_process
 
 ROBOT = "iktest"
@@ -53,6 +53,7 @@ def _arm_targets(rng: np.random.Generator, arm: str, n: int) -> list[tuple[tuple
     return out
 
 
+@pytest.mark.integration
 def test_leg_query_from_the_docs(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """The documented request gets hip and knee by URDF joint name and a residual below 1e-12 m."""
     reply = query_json(zenoh_client, IK_LEG, {"leg": "left_front", "foot": [0.1016, 0.1038, -0.16]})
@@ -61,6 +62,7 @@ def test_leg_query_from_the_docs(ik: ServiceContext, zenoh_client: zenoh.Session
     assert reply.residual_m < EXACT
 
 
+@pytest.mark.integration
 def test_leg_queries_agree_with_local_ik(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """For seeded random reachable feet of every leg, the service's angles equal leg_ik's within 1e-12."""
     rng = np.random.default_rng(1)
@@ -73,6 +75,7 @@ def test_leg_queries_agree_with_local_ik(ik: ServiceContext, zenoh_client: zenoh
             assert reply.residual_m < 1e-9
 
 
+@pytest.mark.integration
 def test_leg_query_honours_branch_and_current(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """An explicit branch, or the current angles, pick the knee branch as leg_ik does."""
     foot = foot_in_base_m("right_rear", 0.2, -0.6)
@@ -84,6 +87,7 @@ def test_leg_query_honours_branch_and_current(ik: ServiceContext, zenoh_client: 
     assert near.branch == leg_ik("right_rear", foot, current_rad=current).branch == "backward"
 
 
+@pytest.mark.integration
 def test_arm_queries_agree_with_local_ik(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """For seeded random reachable tool poses of both arms, the service's angles equal arm_ik's."""
     rng = np.random.default_rng(2)
@@ -96,6 +100,7 @@ def test_arm_queries_agree_with_local_ik(ik: ServiceContext, zenoh_client: zenoh
             assert reply.branch == local.branch and reply.residual_m < 1e-9
 
 
+@pytest.mark.integration
 def test_leg_batch_agrees_and_reports_failures(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """Batch leg IK equals leg_ik_batch; unreachable and out-of-plane items are null with a failure entry."""
     feet = _feet(np.random.default_rng(3), "left_rear", 200)
@@ -110,6 +115,7 @@ def test_leg_batch_agrees_and_reports_failures(ik: ServiceContext, zenoh_client:
     assert reply.failures[0].distance_m == pytest.approx(local.distance_m[5], abs=EXACT)
 
 
+@pytest.mark.integration
 def test_arm_batch_agrees_with_local_batch(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """Batch arm IK with one pitch per tool equals arm_ik_batch."""
     targets = _arm_targets(np.random.default_rng(4), "right", 100)
@@ -136,6 +142,7 @@ BAD_LEG_REQUESTS = [
 ]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(("payload", "code", "loc"), BAD_LEG_REQUESTS)
 def test_bad_leg_requests_get_typed_error_replies(
     ik: ServiceContext, zenoh_client: zenoh.Session, payload: bytes, code: str, loc: str | None
@@ -151,6 +158,7 @@ def test_bad_leg_requests_get_typed_error_replies(
         assert reply["leg"] == "left_front" and reply["distance_m"] > 0
 
 
+@pytest.mark.integration
 def test_unreachable_arm_target_names_the_arm(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """An arm target beyond reach answers 'unreachable' with the arm and the distance."""
     with pytest.raises(ServiceError) as caught:
@@ -159,6 +167,7 @@ def test_unreachable_arm_target_names_the_arm(ik: ServiceContext, zenoh_client: 
     assert (reply["error"], reply["arm"]) == ("unreachable", "left") and reply["distance_m"] > 1.0
 
 
+@pytest.mark.integration
 def test_foot_targets_stream_into_leg_commands(ik: ServiceContext, zenoh_client: zenoh.Session) -> None:
     """FootTargets on cmd/feet give a JointCommand on cmd/joints/legs; an unsolvable foot keeps its last angles."""
     commands: queue.Queue[JointCommand] = queue.Queue()
@@ -186,11 +195,12 @@ def test_foot_targets_stream_into_leg_commands(ik: ServiceContext, zenoh_client:
         subscriber.undeclare()
 
 
+@pytest.mark.integration
 def test_ik_module_runs_as_a_process(
     ik: ServiceContext, router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
 ) -> None:
-    """python -m services.ik becomes ready (liveliness) and answers a leg query."""
-    with service_process("services.ik", router, tokens, "ik", robot="ikproc"):
+    """python -m mulebot.services.ik becomes ready (liveliness) and answers a leg query."""
+    with service_process("mulebot.services.ik", router, tokens, "ik", robot="ikproc"):
         tokens.wait("mulebot/ikproc/alive/ik")
         request = json.dumps({"leg": "left_rear", "foot": [-0.1, 0.1038, -0.15]})
         no_merge = zenoh.ConsolidationMode.NONE

@@ -17,7 +17,7 @@ from mulebot.errors import (
     UnknownNameError,
     UnreachableTargetError,
 )
-from robot.kinematics import (
+from mulebot.robot.kinematics import (
     IkStatus,
     arm_ik,
     arm_ik_batch,
@@ -29,8 +29,8 @@ from robot.kinematics import (
     tool_in_base,
     tool_in_base_batch,
 )
-from robot.names import ARMS, LEGS, arm_joints, leg_joints
-from robot.spec import DEFAULT_SPEC
+from mulebot.robot.names import ARMS, LEGS, arm_joints, leg_joints
+from mulebot.robot.spec import DEFAULT_SPEC
 
 LEG = DEFAULT_SPEC.leg
 ARM = DEFAULT_SPEC.arm

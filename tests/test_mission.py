@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from mulebot.errors import ConfigError
-from services.mission.machine import ORDER, DeliveryMachine, StageResult
-from services.mission.scenario import DEFAULT_PARCEL, STAND_OFF_M, STEP_EDGE_AHEAD_M, make_scenario
+from mulebot.services.mission.machine import ORDER, DeliveryMachine, StageResult
+from mulebot.services.mission.scenario import DEFAULT_PARCEL, STAND_OFF_M, STEP_EDGE_AHEAD_M, make_scenario
 
 
 def run_machine(outcomes: dict[str, str]) -> DeliveryMachine:

@@ -12,9 +12,9 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from schemas.registry import model_for_key
-from services.mission.walker import walk_waypoints
-from sim.world import SimWorld
+from mulebot.apps.delivery.walker import walk_waypoints
+from mulebot.schemas.registry import model_for_key
+from mulebot.sim.world import SimWorld
 from tests.zenoh_fixtures import REPO, python_env
 
 pytestmark = pytest.mark.sim
@@ -26,7 +26,7 @@ ROBOT = "mulebot/mule1/"
 def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     """One in-place mission (seed 0, no walk) recorded to a file; its path and the JSON summary."""
     path = tmp_path_factory.mktemp("deliver") / "mission.mcap"
-    command = [sys.executable, "-m", "services.mission", "--seed", "0", "--gait", "none", "--json"]
+    command = [sys.executable, "-m", "mulebot.cli", "deliver", "--seed", "0", "--gait", "none", "--json"]
     done = subprocess.run(
         [*command, "--record", str(path)], cwd=REPO, env=python_env(), capture_output=True, timeout=300, check=False
     )

@@ -1,4 +1,4 @@
-"""``python -m services.mission`` (``mulebot deliver``) end to end in real pybullet, in place (no walking)."""
+"""``mulebot deliver`` end to end in real pybullet, in place (no walking)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ pytestmark = pytest.mark.sim
 
 def test_in_place_delivery_command_reports_every_stage() -> None:
     """Seed 0 in place: every manipulation stage succeeds within 3 cm, upright; the walk is skipped, so exit 1."""
-    command = [sys.executable, "-m", "services.mission", "--seed", "0", "--gait", "none", "--json"]
+    command = [sys.executable, "-m", "mulebot.cli", "deliver", "--seed", "0", "--gait", "none", "--json"]
     done = subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, timeout=300, check=False)
     summary = json.loads(done.stdout)
     stages = {s["stage"]: s for s in summary["stages"]}

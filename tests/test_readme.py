@@ -18,11 +18,11 @@ from pathlib import Path
 
 import pytest
 
+from mulebot.bus import query_json
 from mulebot.errors import ServiceError
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.registry import RECORDER_CONTROL, key_for
-from services.common import query_json
-from services.supervisor.catalog import default_services
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.registry import RECORDER_CONTROL, key_for
+from mulebot.services.supervisor.catalog import default_services
 from tests.zenoh_fixtures import REPO, client_session, free_endpoint, python_env, router_session, stop_process
 
 README = REPO / "README.md"
@@ -82,6 +82,8 @@ def test_every_command_is_accounted_for() -> None:
             assert command.startswith(("mulebot ", "zenoh ")), command
 
 
+@pytest.mark.integration
+@pytest.mark.sim
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, stock-client IK query, record, info, replay, plot,
     recover, urdf, walk, deliver (recorded), info, validate."""

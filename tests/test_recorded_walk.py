@@ -20,11 +20,11 @@ import pytest
 import zenoh
 from mcap.reader import make_reader
 
-from schemas.export import schema_for
-from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.registry import STATE_FRAMES, STATE_JOINTS, key_for
-from schemas.state import FrameStates
-from services.recorder.reader import iter_messages
+from mulebot.schemas.export import schema_for
+from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
+from mulebot.schemas.registry import STATE_FRAMES, STATE_JOINTS, key_for
+from mulebot.schemas.state import FrameStates
+from mulebot.services.recorder.reader import iter_messages
 from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_process
 
 LIVE, REPLAYED = "mule1", "replayed"
@@ -42,7 +42,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 
 
 def test_every_message_validates_against_its_channel_schema(recording: Path) -> None:
-    """make_reader opens the file; every message validates; foxglove.* carry Foxglove's official schemas."""
+    """make_reader opens the file; every message validates; foxglove.* carry Foxglove's official mulebot.schemas."""
     validators: dict[int, jsonschema.Draft202012Validator] = {}
     counts: dict[str, int] = {}
     with recording.open("rb") as f:
@@ -62,6 +62,8 @@ def test_every_message_validates_against_its_channel_schema(recording: Path) -> 
     assert {"mulebot.JointState", "mulebot.BaseState", "mulebot.FootContacts", "mulebot.FrameStates"} <= set(counts)
 
 
+@pytest.mark.integration
+@pytest.mark.sim
 def test_replayed_joint_states_reproduce_the_live_fk_frames(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session, recording: Path
 ) -> None:
@@ -87,7 +89,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
 
     subscriber = zenoh_client.declare_subscriber(key_for(STATE_FRAMES, robot=REPLAYED), on_frames)
     try:
-        with service_process("services.fk", router, tokens, "fk", robot=REPLAYED):
+        with service_process("mulebot.services.fk", router, tokens, "fk", robot=REPLAYED):
             subprocess.run(
                 [
                     sys.executable,

@@ -14,12 +14,12 @@ import pytest
 import zenoh
 from mcap.reader import make_reader
 
+from mulebot.bus import query_json, started_service
 from mulebot.errors import ServiceError
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.state import SimClock
-from services.common import query_json, started_service
-from services.recorder.node import RecorderNode, configure
-from services.recorder.reader import extent, iter_messages
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.state import SimClock
+from mulebot.services.recorder.node import RecorderNode, configure
+from mulebot.services.recorder.reader import extent, iter_messages
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env
 
 pytestmark = pytest.mark.integration

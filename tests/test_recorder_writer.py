@@ -12,20 +12,20 @@ import pytest
 from mcap.reader import make_reader
 
 from mulebot.errors import ConfigError, RecordingError
-from robot.spec import DEFAULT_SPEC
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import VelocityCommand
+from mulebot.schemas.export import schema_for
+from mulebot.schemas.recorder import RecorderControlRequest
+from mulebot.schemas.state import SimClock
+from mulebot.services.recorder.channels import payload_stamp_ns, schema_for_key
+from mulebot.services.recorder.info import as_json, describe
+from mulebot.services.recorder.part import part_path
+from mulebot.services.recorder.provenance import provenance
+from mulebot.services.recorder.reader import extent, iter_messages
+from mulebot.services.recorder.session import RecorderSession, default_path
+from mulebot.services.recorder.stats import RecorderStats
+from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy
 from robot.urdf import urdf_text
-from schemas.commands import VelocityCommand
-from schemas.export import schema_for
-from schemas.recorder import RecorderControlRequest
-from schemas.state import SimClock
-from services.recorder.channels import payload_stamp_ns, schema_for_key
-from services.recorder.info import as_json, describe
-from services.recorder.part import part_path
-from services.recorder.provenance import provenance
-from services.recorder.reader import extent, iter_messages
-from services.recorder.session import RecorderSession, default_path
-from services.recorder.stats import RecorderStats
-from services.recorder.writer import RecordingWriter, SplitPolicy
 
 MS = 1_000_000
 CLOCK = "mulebot/mule1/clock"

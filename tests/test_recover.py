@@ -17,14 +17,14 @@ import pytest
 import zenoh
 from mcap.reader import make_reader
 
+from mulebot.bus import query_json
 from mulebot.errors import RecordingError
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.state import SimClock
-from services.common import query_json
-from services.recorder.provenance import provenance
-from services.recorder.reader import extent, iter_messages
-from services.recorder.recover import recover
-from services.recorder.writer import RecordingWriter
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.state import SimClock
+from mulebot.services.recorder.provenance import provenance
+from mulebot.services.recorder.reader import extent, iter_messages
+from mulebot.services.recorder.recover import recover
+from mulebot.services.recorder.writer import RecordingWriter
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_process
 
 pytestmark = pytest.mark.integration
@@ -98,7 +98,7 @@ def test_sigkill_keeps_every_flushed_message_and_recover_reindexes(
     with (
         steady(zenoh_client, "crash") as publisher,
         service_process(
-            "services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="crash"
+            "mulebot.services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="crash"
         ) as recorder,
     ):
         _wait_until(lambda: _on_disk(path) > 0)
@@ -136,7 +136,9 @@ def test_sigterm_finishes_the_file(
     """SIGTERM after 200 messages: exit code 0 and a finished, indexed file holding exactly those 200."""
     path = tmp_path / "term.mcap"
     status = RecorderControlRequest(op="status")
-    with service_process("services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="term") as rec:
+    with service_process(
+        "mulebot.services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="term"
+    ) as rec:
         with steady(zenoh_client, "term", count=200):
             control = "mulebot/term/recorder/control"
             _wait_until(lambda: query_json(zenoh_client, control, status, reply_model=RecorderStatus).messages == 200)

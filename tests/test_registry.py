@@ -12,16 +12,16 @@ import jsonschema
 import pytest
 
 from mulebot.errors import ConfigError, UnknownNameError
-from robot.names import JOINT_GROUPS
-from schemas import ErrorReply, FrameTransforms, JointCommand, JointState, SceneUpdate, SimControlRequest
-from schemas import registry as reg
-from schemas.export import export_json_schemas, schema_for
-from schemas.health import SERVICES
-from schemas.topology import KeySpec
+from mulebot.robot.names import JOINT_GROUPS
+from mulebot.schemas import ErrorReply, FrameTransforms, JointCommand, JointState, SceneUpdate, SimControlRequest
+from mulebot.schemas import registry as reg
+from mulebot.schemas.export import export_json_schemas, schema_for
+from mulebot.schemas.health import SERVICES
+from mulebot.schemas.topology import KeySpec
 
 ROOT = Path(__file__).parents[1]
 DOC = ROOT / "docs" / "keyexprs.md"
-REGENERATE = "python -m schemas.registry > docs/keyexprs.md"
+REGENERATE = "python -m mulebot.schemas.registry > docs/keyexprs.md"
 
 
 def _concrete(spec: KeySpec, robot: str = "mule7") -> str:
@@ -106,14 +106,14 @@ def test_key_for_rejects_bad_arguments() -> None:
 
 
 def test_liveliness_selector() -> None:
-    """The liveliness selector covers every service of one robot."""
+    """The liveliness selector covers every service of one mulebot.robot."""
     assert reg.liveliness_selector("mule7") == "mulebot/mule7/alive/*"
     with pytest.raises(ConfigError):
         reg.liveliness_selector("mule/7")
 
 
 def test_patterns_are_unique_and_services_known() -> None:
-    """Patterns are unique, and publishers and subscribers are known services."""
+    """Patterns are unique, and publishers and subscribers are known mulebot.services."""
     patterns = [s.pattern for s in reg.all_specs()]
     assert len(patterns) == len(set(patterns))
     for spec in reg.all_specs():
@@ -139,7 +139,7 @@ def test_queries_have_reply_and_error_models() -> None:
 
 
 def test_clock_goes_to_every_service() -> None:
-    """The sim clock is subscribed by every deployed service but the sim."""
+    """The sim clock is subscribed by every deployed service but the mulebot.sim."""
     spec = reg.spec_for_key("mulebot/mule1/clock")
     assert set(spec.subscribers) == set(SERVICES) - {"sim", "client"}
 
@@ -181,8 +181,8 @@ def test_every_registered_model_exports_a_schema(tmp_path: Path) -> None:
 
 
 def test_export_command_runs(tmp_path: Path) -> None:
-    """`python -m schemas.export OUT_DIR` writes the schemas and prints their paths."""
-    out = _run("-m", "schemas.export", str(tmp_path))
+    """`python -m mulebot.schemas.export OUT_DIR` writes the schemas and prints their paths."""
+    out = _run("-m", "mulebot.schemas.export", str(tmp_path))
     assert len(out.stdout.splitlines()) == len(reg.all_models())
 
 
@@ -199,6 +199,6 @@ def test_docs_keyexprs_up_to_date() -> None:
 
 
 def test_registry_command_prints_the_doc() -> None:
-    """`python -m schemas.registry` prints exactly the doc, with nothing on stderr."""
-    out = _run("-m", "schemas.registry")
+    """`python -m mulebot.schemas.registry` prints exactly the doc, with nothing on stderr."""
+    out = _run("-m", "mulebot.schemas.registry")
     assert out.stdout == reg.render_doc() and out.stderr == ""

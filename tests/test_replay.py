@@ -15,14 +15,14 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from mulebot.bus import query_json, started_service
 from mulebot.errors import ConfigError
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from services.common import query_json, started_service
-from services.recorder.keyfilter import KeyFilter, check_keyexpr, includes
-from services.recorder.node import RecorderNode
-from services.recorder.node import configure as configure_recorder
-from services.recorder.reader import RecordedMessage, iter_messages
-from services.replay.schedule import ReplayOptions, loop_period_ns, parse_remap, schedule
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.services.recorder.keyfilter import KeyFilter, check_keyexpr, includes
+from mulebot.services.recorder.node import RecorderNode
+from mulebot.services.recorder.node import configure as configure_recorder
+from mulebot.services.recorder.reader import RecordedMessage, iter_messages
+from mulebot.services.replay.schedule import ReplayOptions, loop_period_ns, parse_remap, schedule
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env
 
 MS = 1_000_000
@@ -172,7 +172,7 @@ def _record(
 
 
 def _replay(router: str, path: Path, *flags: str) -> None:
-    command = [sys.executable, "-m", "services.replay", str(path), "--connect", router, *flags]
+    command = [sys.executable, "-m", "mulebot.services.replay", str(path), "--connect", router, *flags]
     done = subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-3000:]
 

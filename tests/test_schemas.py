@@ -1,4 +1,4 @@
-"""Strict message models: round trips, rejections, and Foxglove messages against the official schemas."""
+"""Strict message models: round trips, rejections, and Foxglove messages against the official mulebot.schemas."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from mulebot.errors import UnreachableTargetError
-from robot.names import ALL_JOINTS, FOOT_FRAMES, LEGS, TOOL_FRAMES, arm_joints, leg_joints
-from schemas import (
+from mulebot.robot.names import ALL_JOINTS, FOOT_FRAMES, LEGS, TOOL_FRAMES, arm_joints, leg_joints
+from mulebot.schemas import (
     BaseState,
     BatchFailure,
     BodyPoseCommand,
@@ -51,12 +51,12 @@ from schemas import (
     VelocityCommand,
     parse_request,
 )
-from schemas import foxglove as fg
-from schemas.arms import ArmGoal, ArmStatus, ToolTarget
-from schemas.export import schema_for
-from schemas.mission import MissionStage
-from schemas.registry import all_models
-from schemas.state import ObjectPose, ObjectStates, rpy_from_xyzw, xyzw_from_rpy
+from mulebot.schemas import foxglove as fg
+from mulebot.schemas.arms import ArmGoal, ArmStatus, ToolTarget
+from mulebot.schemas.export import schema_for
+from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.registry import all_models
+from mulebot.schemas.state import ObjectPose, ObjectStates, rpy_from_xyzw, xyzw_from_rpy
 
 GOLDEN = Path(__file__).parent / "golden_foxglove"
 PACKAGE_COPY = Path(__file__).parents[1] / "schemas" / "foxglove_jsonschema"
@@ -554,7 +554,7 @@ def _official(name: str) -> dict[str, Any]:
 
 @pytest.mark.parametrize("sample", [_tf(), _scene(), SceneUpdate(), FrameTransforms(transforms=[])], ids=_id)
 def test_foxglove_samples_validate_against_official_schemas(sample: FrameTransforms | SceneUpdate) -> None:
-    """Our Foxglove messages, as JSON, validate against Foxglove's official JSON schemas."""
+    """Our Foxglove messages, as JSON, validate against Foxglove's official JSON mulebot.schemas."""
     schema = _official(type(sample).__name__)
     jsonschema.Draft202012Validator(schema).validate(json.loads(sample.model_dump_json()))
 

@@ -1,4 +1,4 @@
-"""services.common: flags and config precedence, the clock, the logger, and a context on a real router."""
+"""mulebot.bus: flags and config precedence, the clock, the logger, and a context on a real router."""
 
 from __future__ import annotations
 
@@ -13,15 +13,15 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from mulebot.bus import ServiceContext, ServiceLogger, declare_json_queryable, query_json, started_service
+from mulebot.bus.clock import ServiceClock
+from mulebot.bus.config import DEFAULT_ROUTER, router_config, zenoh_config
+from mulebot.bus.service import run_service
 from mulebot.errors import ConfigError, MulebotError, ServiceError, UnknownNameError
-from schemas.health import ServiceHealth
-from schemas.kinematics import FkReply, FkRequest
-from schemas.registry import CLOCK, CMD_FEET, STATE_JOINTS, VIZ_TF
-from schemas.state import JointState, SimClock
-from services.common import ServiceContext, ServiceLogger, declare_json_queryable, query_json, started_service
-from services.common.clock import ServiceClock
-from services.common.config import DEFAULT_ROUTER, router_config, zenoh_config
-from services.common.service import run_service
+from mulebot.schemas.health import ServiceHealth
+from mulebot.schemas.kinematics import FkReply, FkRequest
+from mulebot.schemas.registry import CLOCK, CMD_FEET, STATE_JOINTS, VIZ_TF
+from mulebot.schemas.state import JointState, SimClock
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args, stop_process
 
 WAIT_S = 10.0
@@ -101,6 +101,7 @@ def test_logger_writes_one_json_object_per_line(capsys: pytest.CaptureFixture[st
     }
 
 
+@pytest.mark.integration
 def test_publish_subscribe_validates_and_counts_invalid(
     router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
 ) -> None:
@@ -125,6 +126,7 @@ def test_publish_subscribe_validates_and_counts_invalid(
         assert ctx.counters["invalid:mulebot/frame1/state/joints"] == 1
 
 
+@pytest.mark.integration
 def test_publishers_block_on_command_and_state_keys(router: str) -> None:
     """cmd/ and state/ publishers use congestion control BLOCK, other keys DROP, all application/json."""
     with started_service("gait", service_args(router, "--robot", "frame2"), lambda ctx: None) as ctx:
@@ -137,6 +139,7 @@ def test_publishers_block_on_command_and_state_keys(router: str) -> None:
             ctx.key("mulebot/<robot>/nope")
 
 
+@pytest.mark.integration
 def test_now_ns_follows_the_published_sim_clock(router: str, zenoh_client: zenoh.Session, tokens: TokenWatch) -> None:
     """ctx.now_ns() is wall time until the sim clock is published, then the sim stamp."""
     with started_service("gait", service_args(router, "--robot", "frame3"), lambda ctx: None) as ctx:
@@ -148,6 +151,7 @@ def test_now_ns_follows_the_published_sim_clock(router: str, zenoh_client: zenoh
         assert ctx.now_ns() == 123_000
 
 
+@pytest.mark.integration
 def test_query_handler_errors_become_typed_error_replies(
     router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
 ) -> None:
@@ -177,12 +181,14 @@ def test_query_handler_errors_become_typed_error_replies(
         assert ctx.counters["query_error:mulebot/fk:internal"] == 1
 
 
+@pytest.mark.integration
 def test_query_json_without_a_service_raises_service_error(zenoh_client: zenoh.Session) -> None:
     """A query nobody answers raises ServiceError naming the key, after the timeout."""
     with pytest.raises(ServiceError, match="no reply"):
         query_json(zenoh_client, "mulebot/ik/arm", {"arm": "left", "tool": [0.3, 0.125, 0.0]}, timeout_s=0.2)
 
 
+@pytest.mark.integration
 def test_alive_key_answers_service_health(router: str, zenoh_client: zenoh.Session, tokens: TokenWatch) -> None:
     """A get on a service's liveliness key answers its ServiceHealth (name, robot, pid, version)."""
     with started_service("fk", service_args(router, "--robot", "frame5"), lambda ctx: None):
@@ -191,6 +197,7 @@ def test_alive_key_answers_service_health(router: str, zenoh_client: zenoh.Sessi
     assert (health.service, health.robot, health.pid) == ("fk", "frame5", os.getpid())
 
 
+@pytest.mark.integration
 def test_setup_failure_exits_non_zero(router: str, capsys: pytest.CaptureFixture[str]) -> None:
     """An exception in setup is logged and run_service returns 1 without declaring the token."""
 
@@ -202,9 +209,10 @@ def test_setup_failure_exits_non_zero(router: str, capsys: pytest.CaptureFixture
     assert logged[-1]["msg"] == "service failed" and "cannot start" in logged[-1]["traceback"]
 
 
+@pytest.mark.integration
 def test_sigint_stops_a_service_process_cleanly(router: str, tokens: TokenWatch) -> None:
-    """python -m services.fk exits 0 on SIGINT and its liveliness token disappears."""
-    command = [sys.executable, "-m", "services.fk", "--connect", router, "--robot", "frame7"]
+    """python -m mulebot.services.fk exits 0 on SIGINT and its liveliness token disappears."""
+    command = [sys.executable, "-m", "mulebot.services.fk", "--connect", router, "--robot", "frame7"]
     process = subprocess.Popen(command, cwd=REPO, env=python_env(), stderr=subprocess.DEVNULL)
     try:
         tokens.wait("mulebot/frame7/alive/fk")
@@ -215,6 +223,7 @@ def test_sigint_stops_a_service_process_cleanly(router: str, tokens: TokenWatch)
         stop_process(process)
 
 
+@pytest.mark.integration
 def test_a_closed_context_drops_publishes_and_declares_no_publisher(router: str) -> None:
     """After close (a callback still running at shutdown), publish drops and counts; publisher raises."""
     with started_service("gait", service_args(router, "--robot", "frame8"), lambda ctx: None) as ctx:

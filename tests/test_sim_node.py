@@ -1,4 +1,5 @@
-"""The sim node over real Zenoh: `python -m sim` as a child process behind a router started by the test."""
+"""The sim node over real Zenoh: `python -m mulebot.services.sim` as a child process behind a router started by
+the test."""
 
 from __future__ import annotations
 
@@ -12,10 +13,12 @@ from typing import Any
 import pytest
 import zenoh
 
+from mulebot.bus import query_json
 from mulebot.errors import ServiceError
-from robot.names import LEGS
-from schemas.commands import JointCommand
-from schemas.registry import (
+from mulebot.robot.names import LEGS
+from mulebot.robot.pose import stand_leg_targets
+from mulebot.schemas.commands import JointCommand
+from mulebot.schemas.registry import (
     CLOCK,
     CMD_JOINTS,
     SIM_CONTROL,
@@ -25,11 +28,9 @@ from schemas.registry import (
     STATE_OBJECTS,
     key_for,
 )
-from schemas.sim import SimControlReply
-from schemas.state import BaseState, FootContacts, JointState, ObjectStates, SimClock
-from services.common import query_json
-from sim.pose import stand_leg_targets
-from sim.world import SimWorld
+from mulebot.schemas.sim import SimControlReply
+from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates, SimClock
+from mulebot.sim.world import SimWorld
 from tests.zenoh_fixtures import TokenWatch, service_process, stop_process
 
 pytestmark = [pytest.mark.integration, pytest.mark.sim]
@@ -87,9 +88,9 @@ class Streams:
 
 @pytest.fixture(scope="module")
 def sim(router: str, tokens: TokenWatch) -> Iterator[subprocess.Popen[bytes]]:
-    """`python -m sim` in lock-step on the module's router, ready (its liveliness token is up)."""
+    """`python -m mulebot.services.sim` in lock-step on the module's router, ready (its liveliness token is up)."""
     extra = ["--sim-mode", "lockstep", "--log-level", "warning"]
-    with service_process("sim", router, tokens, "sim", extra, robot=ROBOT) as process:
+    with service_process("mulebot.services.sim", router, tokens, "sim", extra, robot=ROBOT) as process:
         yield process
 
 
@@ -216,7 +217,9 @@ def test_watchdog_holds_the_stand_when_commands_stop(streams: Streams, zenoh_cli
 
 def test_sigterm_stops_the_sim_cleanly(router: str, tokens: TokenWatch) -> None:
     """A second sim (own robot id) started in real-time mode exits with code 0 on SIGTERM and drops its token."""
-    with service_process("sim", router, tokens, "sim", ["--log-level", "warning"], robot="simterm") as process:
+    with service_process(
+        "mulebot.services.sim", router, tokens, "sim", ["--log-level", "warning"], robot="simterm"
+    ) as process:
         assert stop_process(process) == 0
     tokens.wait_gone("mulebot/simterm/alive/sim")
 

@@ -14,11 +14,13 @@ from typing import Any, Protocol
 
 import pytest
 
-from sim.pose import stand_leg_targets
-from sim.readouts import SimState
-from sim.runner import SimRunner
-from sim.world import SimWorld
+from mulebot.robot.pose import stand_leg_targets
+from mulebot.sim.readouts import SimState
+from mulebot.sim.runner import SimRunner
+from mulebot.sim.world import SimWorld
 from tests.fake_clock import FakeClock
+
+pytestmark = pytest.mark.sim
 
 TICKS = 25
 JOIN_S = 30.0

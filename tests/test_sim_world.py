@@ -9,15 +9,15 @@ from collections.abc import Iterator
 import pytest
 
 from mulebot.errors import ConfigError, JointLimitError, NonFiniteInputError, UnknownNameError
-from robot.kinematics import arm_limb
-from robot.limb import PlanarLimb
-from robot.names import ARMS, GRIPPER_JOINTS, LEG_JOINTS, LEGS, ArmName, LegName, arm_joints, gripper_joint
-from robot.spec import DEFAULT_SPEC
-from sim.contacts import FootReadout, foot_contacts
-from sim.pose import STOWED_ARM_RAD, initial_targets, safe_stand_targets, stand_leg_targets
-from sim.rate import RateLimiter, RealTimeFactor
-from sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
-from sim.world import GRAVITY_M_S2, HOLD_RAMP_NS, SimWorld
+from mulebot.robot.kinematics import arm_limb
+from mulebot.robot.limb import PlanarLimb
+from mulebot.robot.names import ARMS, GRIPPER_JOINTS, LEG_JOINTS, LEGS, ArmName, LegName, arm_joints, gripper_joint
+from mulebot.robot.pose import STOWED_ARM_RAD, initial_targets, safe_stand_targets, stand_leg_targets
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.sim.contacts import FootReadout, foot_contacts
+from mulebot.sim.rate import RateLimiter, RealTimeFactor
+from mulebot.sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
+from mulebot.sim.world import GRAVITY_M_S2, HOLD_RAMP_NS, SimWorld
 from tests.fake_clock import FakeClock
 
 pytestmark = pytest.mark.sim

@@ -12,12 +12,12 @@ import tempfile
 import psutil
 import pytest
 
+from mulebot.bus import query_json
 from mulebot.errors import ConfigError, UnknownNameError
-from schemas.health import ServiceHealth
-from services.common import query_json
-from services.supervisor.catalog import CATALOG, default_services, select
-from services.supervisor.policy import ChildState, ChildStatus, RestartPolicy, status_table
-from services.supervisor.up import connect_endpoint
+from mulebot.schemas.health import ServiceHealth
+from mulebot.services.supervisor.catalog import CATALOG, default_services, select
+from mulebot.services.supervisor.policy import ChildState, ChildStatus, RestartPolicy, status_table
+from mulebot.services.supervisor.up import connect_endpoint
 from tests.zenoh_fixtures import REPO, TokenWatch, client_session, free_endpoint, python_env, stop_process
 
 ROBOT = "suptest"
@@ -63,7 +63,7 @@ def test_status_table_lists_every_child() -> None:
 def test_catalog_selection_and_endpoints() -> None:
     """Installed services are found without importing them; unknown names and port 0 are typed errors."""
     assert {"ik", "fk"} <= set(default_services()) <= set(CATALOG)
-    assert [e.module for e in select(["fk", "ik"])] == ["services.ik", "services.fk"]
+    assert [e.module for e in select(["fk", "ik"])] == ["mulebot.services.ik", "mulebot.services.fk"]
     with pytest.raises(UnknownNameError):
         select(["teleport"])
     assert connect_endpoint("tcp/0.0.0.0:7447") == "tcp/127.0.0.1:7447"
@@ -75,6 +75,7 @@ def _mulebot(*args: str) -> list[str]:
     return [sys.executable, "-m", "mulebot.cli", *args]
 
 
+@pytest.mark.integration
 def test_health_without_services_exits_non_zero(router: str) -> None:
     """mulebot health on a router with no services says so and exits 1."""
     done = subprocess.run(
@@ -106,6 +107,7 @@ def test_up_fails_clearly_when_a_token_never_appears() -> None:
     assert "no liveliness token from ['ik']" in done.stderr
 
 
+@pytest.mark.integration
 def test_up_supervises_restarts_and_stops_everything() -> None:
     """mulebot up: every token appears, health lists them, a SIGKILLed IK comes back, SIGINT stops all."""
     endpoint = free_endpoint()

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from mulebot.errors import ConfigError
-from sim.terrain import (
+from mulebot.sim.world import SimWorld
+from mulebot.terrain import (
     FEATURE_START_X_M,
     ROUGH_FLAT_HALF_M,
     ROUGH_X_RANGE_M,
@@ -23,7 +24,6 @@ from sim.terrain import (
     slope_boxes,
     step_boxes,
 )
-from sim.world import SimWorld
 
 
 @pytest.mark.parametrize(

@@ -5,15 +5,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
-from robot.kinematics import frames_in_base
-from robot.mass import com_in_base_m
-from robot.model import build_model
-from robot.names import ALL_JOINTS
-from robot.rotations import axis_angle, quat_conjugate, quat_multiply, rotate
-from robot.spec import DEFAULT_SPEC
-from robot.tree import link_poses_in_base
-from sim.fk_check import PybulletKinematics
+from mulebot.robot.kinematics import frames_in_base
+from mulebot.robot.mass import com_in_base_m
+from mulebot.robot.model import build_model
+from mulebot.robot.names import ALL_JOINTS
+from mulebot.robot.rotations import axis_angle, quat_conjugate, quat_multiply, rotate
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.robot.tree import link_poses_in_base
+from mulebot.sim.fk_check import PybulletKinematics
 
 
 def _random_joints(rng: np.random.Generator) -> dict[str, float]:
@@ -31,6 +32,7 @@ def test_tree_matches_limb_kinematics() -> None:
             np.testing.assert_allclose(np.abs(np.dot(poses[frame][1], quat)), 1.0, atol=1e-12)
 
 
+@pytest.mark.sim
 def test_com_matches_pybullet() -> None:
     """The whole-robot CoM equals the mass-weighted pybullet link COMs; pybullet loaded the model's masses."""
     rng = np.random.default_rng(5)

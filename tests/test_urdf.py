@@ -9,10 +9,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from robot.kinematics import frames_in_base
-from robot.names import ALL_JOINTS, FOOT_FRAMES, TOOL_FRAMES
+from mulebot.robot.kinematics import frames_in_base
+from mulebot.robot.names import ALL_JOINTS, FOOT_FRAMES, TOOL_FRAMES
+from mulebot.sim.fk_check import PybulletKinematics, position_error_m, quaternion_error
 from robot.urdf import committed_urdf_path, urdf_text
-from sim.fk_check import PybulletKinematics, position_error_m, quaternion_error
 
 
 def test_committed_copy_in_sync() -> None:
@@ -37,6 +37,7 @@ def test_names_are_the_contract() -> None:
     assert set(FOOT_FRAMES) | set(TOOL_FRAMES) | {"base_link"} <= links
 
 
+@pytest.mark.sim
 def test_fk_matches_pybullet_on_10000_configurations() -> None:
     """Our FK equals pybullet's link world positions from the same URDF within 1e-9 m, 10,000 configurations."""
     rng = np.random.default_rng(2026)
@@ -70,9 +71,9 @@ def test_fk_matches_yourdfpy() -> None:
 
 
 def test_robot_doc_in_sync() -> None:
-    """docs/robot.md equals the page rendered from the spec (regenerate: python -m robot.docs > docs/robot.md)."""
+    """docs/robot.md equals the page rendered from the spec (python -m mulebot.robot.docs > docs/robot.md)."""
     from pathlib import Path
 
-    from robot.docs import render
+    from mulebot.robot.docs import render
 
     assert (Path(__file__).parent.parent / "docs" / "robot.md").read_text() == render()

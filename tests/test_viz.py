@@ -1,4 +1,4 @@
-"""The viz core: transforms for every URDF link and scene entities that validate against Foxglove's schemas."""
+"""The viz core: transforms for every URDF link and scene entities that validate against Foxglove's mulebot.schemas."""
 
 from __future__ import annotations
 
@@ -7,16 +7,16 @@ import json
 import jsonschema
 import numpy as np
 
-from robot.kinematics import frames_in_base
-from robot.model import build_model
-from robot.names import ALL_JOINTS, LEGS
-from robot.rotations import compose
-from schemas.export import schema_for
-from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.state import BaseState, FootContact, FootContacts, JointState
-from services.viz.core import VizCore
-from services.viz.scene import terrain_scene
-from sim.terrain import parse_terrain
+from mulebot.robot.kinematics import frames_in_base
+from mulebot.robot.model import build_model
+from mulebot.robot.names import ALL_JOINTS, LEGS
+from mulebot.robot.rotations import compose
+from mulebot.schemas.export import schema_for
+from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
+from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState
+from mulebot.services.viz.core import VizCore
+from mulebot.services.viz.scene import terrain_scene
+from mulebot.terrain import parse_terrain
 
 
 def _joint_state(stamp_ns: int, rng: np.random.Generator) -> JointState:
@@ -95,7 +95,7 @@ def test_terrain_scene_validates() -> None:
 
 def test_parcels_draw_as_cubes() -> None:
     """Tracked objects (parcels) become one cube each in a valid foxglove.SceneUpdate, at the scene rate."""
-    from schemas.state import ObjectPose, ObjectStates
+    from mulebot.schemas.state import ObjectPose, ObjectStates
 
     core = VizCore(scene_rate_hz=10.0)
     parcel = ObjectPose(size_m=(0.1, 0.2, 0.12), position_m=(0.5, 0.0, 0.06), orientation_xyzw=(0.0, 0.0, 0.0, 1.0))

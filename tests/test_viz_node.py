@@ -7,15 +7,18 @@ import json
 import threading
 
 import jsonschema
+import pytest
 import zenoh
 
-from robot.model import build_model
-from schemas.export import schema_for
-from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.registry import SIM_CONTROL, VIZ_SCENE, VIZ_TF, key_for
-from schemas.sim import SimControlReply, SimControlRequest
-from services.common import query_json
+from mulebot.bus import query_json
+from mulebot.robot.model import build_model
+from mulebot.schemas.export import schema_for
+from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
+from mulebot.schemas.registry import SIM_CONTROL, VIZ_SCENE, VIZ_TF, key_for
+from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from tests.zenoh_fixtures import TokenWatch, service_process
+
+pytestmark = pytest.mark.integration
 
 ROBOT = "viztest"
 WAIT_S = 30.0
@@ -46,8 +49,8 @@ def test_viz_draws_the_robot_terrain_support_and_parcels(
     sim_flags = ["--sim-mode", "lockstep", "--log-level", "warning"]
     try:
         with (
-            service_process("sim", router, tokens, "sim", sim_flags, robot=ROBOT),
-            service_process("services.viz", router, tokens, "viz", ["--log-level", "warning"], robot=ROBOT),
+            service_process("mulebot.services.sim", router, tokens, "sim", sim_flags, robot=ROBOT),
+            service_process("mulebot.services.viz", router, tokens, "viz", ["--log-level", "warning"], robot=ROBOT),
         ):
             control = key_for(SIM_CONTROL, robot=ROBOT)
             spawn = SimControlRequest(

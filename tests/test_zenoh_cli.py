@@ -11,11 +11,13 @@ from pathlib import Path
 
 import pytest
 
-from robot.kinematics import leg_ik
-from schemas.kinematics import IkLegReply
-from services.common import ServiceContext, started_service
-from services.ik.node import setup
+from mulebot.bus import ServiceContext, started_service
+from mulebot.robot.kinematics import leg_ik
+from mulebot.schemas.kinematics import IkLegReply
+from mulebot.services.ik.node import setup
 from tests.zenoh_fixtures import TokenWatch, service_args
+
+pytestmark = pytest.mark.integration
 
 ROBOT = "clitest"
 REQUEST = '{"leg": "left_front", "foot": [0.1016, 0.1038, -0.16]}'

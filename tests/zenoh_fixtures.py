@@ -17,7 +17,7 @@ from pathlib import Path
 
 import zenoh
 
-from services.common import add_service_flags, free_loopback_endpoint, router_config, zenoh_config
+from mulebot.bus import add_service_flags, free_loopback_endpoint, router_config, zenoh_config
 
 REPO = Path(__file__).resolve().parent.parent
 READY_TIMEOUT_S = 30.0

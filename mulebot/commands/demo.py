@@ -15,9 +15,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from mulebot.apps import walk
 from mulebot.commands.validate import collect_rows
-from services.gait import walk
-from services.recorder.info import describe
+from mulebot.services.recorder.info import describe
 
 DEMO_WALKS: tuple[tuple[str, float, float], ...] = (("walk", 0.06, 12.0), ("trot", 0.3, 12.0))
 """(gait, speed m/s, sim seconds) of each demo walk: the report's crawl, then the trot."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from schemas.export import export_json_schemas
+from mulebot.schemas.export import export_json_schemas
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -14,10 +14,10 @@ import random
 import sys
 from dataclasses import asdict, dataclass
 
-from robot.kinematics import arm_ik, foot_in_base_m, leg_ik, tool_in_base
-from robot.names import ARMS, LEGS, ArmName, LegName, arm_joints, foot_frame, leg_joints, tool_frame
-from robot.spec import DEFAULT_SPEC
-from sim.fk_check import PybulletKinematics, position_error_m
+from mulebot.robot.kinematics import arm_ik, foot_in_base_m, leg_ik, tool_in_base
+from mulebot.robot.names import ARMS, LEGS, ArmName, LegName, arm_joints, foot_frame, leg_joints, tool_frame
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.sim.fk_check import PybulletKinematics, position_error_m
 
 REPORT_LEG_CASES_DEG: tuple[tuple[str, float, float], ...] = (
     ("zero (§11.1)", 0.0, 0.0),

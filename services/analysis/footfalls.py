@@ -15,7 +15,7 @@ import math
 import statistics
 from dataclasses import dataclass, field
 
-from robot.names import LEGS, LegName
+from mulebot.robot.names import LEGS, LegName
 
 DEFAULT_HOLD_S = 0.06
 """Contact gaps shorter than this are chatter or a momentary unloading, not a swing (the shortest planned

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from robot.kinematics import foot_in_base_m
-from robot.names import LEGS, LegName, leg_joints
-from robot.rotations import rotate
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.gait.com import com_in_base_m
+from mulebot.robot.kinematics import foot_in_base_m
+from mulebot.robot.names import LEGS, LegName, leg_joints
+from mulebot.robot.rotations import rotate
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.gait.com import com_in_base_m
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

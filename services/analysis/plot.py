@@ -16,10 +16,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from robot.names import LEGS
-from services.analysis.geometry import feet_in_base
-from services.analysis.summary import WalkAnalyzer
-from services.gait.stability import convex_hull
+from mulebot.robot.names import LEGS
+from mulebot.services.analysis.geometry import feet_in_base
+from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.gait.stability import convex_hull
 
 WINDOW_S = 3.0
 """The gait diagram shows this much of the walk, ending at its last sample."""
@@ -124,7 +124,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the recording into the analysis core and write the PNGs; prints their paths."""
-    from services.recorder.reader import iter_messages
+    from mulebot.services.recorder.reader import iter_messages
 
     analyzer = WalkAnalyzer(start_s=args.start)
     for message in iter_messages(args.recording):

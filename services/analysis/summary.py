@@ -16,16 +16,16 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from robot.names import LEGS, LegName
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from schemas.commands import FootTargets, GaitCommand, VelocityCommand
-from schemas.registry import model_for_key
-from schemas.state import BaseState, FootContacts, JointState
-from services.analysis.footfalls import FootfallTracker, offset_error_cycles
-from services.analysis.geometry import feet_and_com_in_world
-from services.gait.feedback import wrap_rad
-from services.gait.gaits import GAITS
-from services.gait.stability import stability_margin_m
+from mulebot.robot.names import LEGS, LegName
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.schemas.commands import FootTargets, GaitCommand, VelocityCommand
+from mulebot.schemas.registry import model_for_key
+from mulebot.schemas.state import BaseState, FootContacts, JointState
+from mulebot.services.analysis.footfalls import FootfallTracker, offset_error_cycles
+from mulebot.services.analysis.geometry import feet_and_com_in_world
+from mulebot.services.gait.feedback import wrap_rad
+from mulebot.services.gait.gaits import GAITS
+from mulebot.services.gait.stability import stability_margin_m
 
 NS_PER_S = 1e9
 FALL_ATTITUDE_RAD = math.radians(45.0)

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.limb import FloatArray
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.arms.errors import GraspError
+from mulebot.robot.limb import FloatArray
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.arms.errors import GraspError
 
 GRID_STEP_RAD = 0.1
 CHECK_STEP_RAD = 0.02

@@ -18,11 +18,11 @@ from functools import lru_cache
 import numpy as np
 
 from mulebot.errors import ConfigError
-from robot.kinematics import arm_limb, leg_limb
-from robot.limb import FloatArray
-from robot.names import LEGS, ArmName, leg_joints
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from sim.pose import stand_leg_targets
+from mulebot.robot.kinematics import arm_limb, leg_limb
+from mulebot.robot.limb import FloatArray
+from mulebot.robot.names import LEGS, ArmName, leg_joints
+from mulebot.robot.pose import stand_leg_targets
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 
 MARGIN_M = 0.01
 """Clearance demanded between a carried parcel and every obstacle along a planned carry."""

@@ -1,7 +1,7 @@
 """The arm controller's pure core: goals in, timed joint targets and statuses out; the caller brings the clock.
 
 :meth:`ArmController.accept` plans a goal from the latest measured joints (IK with the nearest branch, then a
-joint move or straight tool lines, see :mod:`services.arms.trajectory`); a goal that cannot be planned fails at
+joint move or straight tool lines, see :mod:`.trajectory`); a goal that cannot be planned fails at
 once with the error's code. :meth:`ArmController.tick` samples the active trajectory at ``now_ns`` and, while a
 parcel is clamped (``clamp_width_m``), checks the measured pad separation for a slip.
 """
@@ -14,13 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from mulebot.errors import MulebotError
-from robot.kinematics import arm_ik
-from robot.names import ARMS, GRIPPER_JOINTS, arm_joints, gripper_joint
-from schemas.arms import ArmGoal, ArmStatus
-from services.arms.errors import GraspSlipError, TrajectoryError
-from services.arms.grasp import CONTACT_TOLERANCE_M, Parcel, contact_opening_m
-from services.arms.limits import arm_joint_bounds
-from services.arms.trajectory import Segment, ToolGoal, joint_move, line_move
+from mulebot.robot.kinematics import arm_ik
+from mulebot.robot.names import ARMS, GRIPPER_JOINTS, arm_joints, gripper_joint
+from mulebot.schemas.arms import ArmGoal, ArmStatus
+from mulebot.services.arms.errors import GraspSlipError, TrajectoryError
+from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, Parcel, contact_opening_m
+from mulebot.services.arms.limits import arm_joint_bounds
+from mulebot.services.arms.trajectory import Segment, ToolGoal, joint_move, line_move
 
 NS_PER_S = 1_000_000_000
 

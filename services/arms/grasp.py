@@ -11,7 +11,7 @@ Grip (friction, by force): the gripper's position target is its full stroke, bey
 pad's motor saturates at its effort limit (30 N) and the pad presses with that force. Holding needs
 ``2 μ F ≥ m g``; :func:`required_squeeze_n` adds a safety factor. In the sim, Bullet multiplies the two
 surfaces' lateral friction coefficients: pads keep pybullet's default 0.5, parcels get
-:data:`sim.scene.PARCEL_LATERAL_FRICTION` (0.8), so μ = 0.4.
+:data:`mulebot.sim.scene.PARCEL_LATERAL_FRICTION` (0.8), so μ = 0.4.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from robot.names import ArmName
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.arms.errors import GraspError
-from services.arms.limits import GRAVITY_M_S2
+from mulebot.robot.names import ArmName
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.arms.errors import GraspError
+from mulebot.services.arms.limits import GRAVITY_M_S2
 
 Vec3 = tuple[float, float, float]
 GRIP_SAFETY = 2.0

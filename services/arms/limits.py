@@ -23,9 +23,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 from mulebot.errors import ConfigError
-from robot.model import build_model
-from robot.names import ArmName, arm_joints, tool_frame
-from robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.robot.model import build_model
+from mulebot.robot.names import ArmName, arm_joints, tool_frame
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 
 GRAVITY_M_S2 = 9.81
 DEFAULT_SPEED_FRACTION = 0.5

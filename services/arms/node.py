@@ -1,7 +1,7 @@
 """The arm-control node: ``cmd/arms/goal`` in; ``cmd/joints/{arms,grippers}`` and ``state/arms/status`` out.
 
-It keeps the latest ``state/joints``, plans each goal with :class:`services.arms.controller.ArmController`
-from them (local closed-form IK, ``robot.kinematics``), and streams the trajectory's targets at
+It keeps the latest ``state/joints``, plans each goal with :class:`.controller.ArmController`
+from them (local closed-form IK, ``mulebot.robot.kinematics``), and streams the trajectory's targets at
 ``--control-hz`` in sim time (``ctx.now_ns``). Between goals it re-sends the last targets every
 ``--hold-every`` ticks, so the sim's command watchdog stays quiet while the arms hold still. A goal that cannot
 be planned, or a clamped parcel that slips, is reported as a ``failed`` status with the error's code.
@@ -12,13 +12,13 @@ from __future__ import annotations
 import argparse
 import threading
 
-from schemas.arms import ArmGoal
-from schemas.commands import JointCommand
-from schemas.registry import CMD_ARM_GOAL, CMD_JOINTS, STATE_ARM_STATUS, STATE_JOINTS
-from schemas.state import JointState
-from services.arms.controller import ArmController
-from services.common import ServiceContext, add_service_flags, run_service
-from services.common.service import Setup
+from mulebot.bus import ServiceContext, add_service_flags, run_service
+from mulebot.bus.service import Setup
+from mulebot.schemas.arms import ArmGoal
+from mulebot.schemas.commands import JointCommand
+from mulebot.schemas.registry import CMD_ARM_GOAL, CMD_JOINTS, STATE_ARM_STATUS, STATE_JOINTS
+from mulebot.schemas.state import JointState
+from mulebot.services.arms.controller import ArmController
 
 NAME = "arms"
 SOURCE = "arms"

@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.kinematics import tool_in_base_batch
-from robot.limb import FloatArray
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.arms.clearance import ARM_MARGIN_M, MARGIN_M, Scene, arm_gaps_m, rectangle_gaps_m
-from services.arms.grasp import Parcel
+from mulebot.robot.kinematics import tool_in_base_batch
+from mulebot.robot.limb import FloatArray
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.arms.clearance import ARM_MARGIN_M, MARGIN_M, Scene, arm_gaps_m, rectangle_gaps_m
+from mulebot.services.arms.grasp import Parcel
 
 OUTLINE_SPACING_M = 0.01
 LEG_SAMPLES = 50

@@ -1,8 +1,8 @@
 """Payload-aware balance: how a carried parcel moves the whole robot's centre of mass (pure).
 
-The gait planner centres the feet under the CoM through ``PlannerConfig.com_x_m`` (``services.gait``). With a
+The gait planner centres the feet under the CoM through ``PlannerConfig.com_x_m`` (``mulebot.services.gait``). With a
 parcel on the platform or in the clamp, add :func:`payload_com_shift` to the robot's own CoM (from
-``services.gait.com.com_in_base_m`` at the current joints) and hand the sum's x to the planner. The mission
+``mulebot.services.gait.com.com_in_base_m`` at the current joints) and hand the sum's x to the planner. The mission
 declares the parcel's mass; :func:`payload_mass_from_torques_kg` estimates it instead from the shoulder
 torques the arms need to hold the clamp still.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from mulebot.errors import ConfigError
-from services.arms.limits import GRAVITY_M_S2
+from mulebot.services.arms.limits import GRAVITY_M_S2
 
 Vec3 = tuple[float, float, float]
 

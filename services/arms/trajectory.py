@@ -24,11 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot.kinematics import IkStatus, arm_ik_batch, tool_in_base
-from robot.limb import FloatArray, Vec3, wrap_angle_rad
-from robot.names import ARMS, ArmName, arm_joints
-from services.arms.errors import TrajectoryError
-from services.arms.limits import JointBounds
+from mulebot.robot.kinematics import IkStatus, arm_ik_batch, tool_in_base
+from mulebot.robot.limb import FloatArray, Vec3, wrap_angle_rad
+from mulebot.robot.names import ARMS, ArmName, arm_joints
+from mulebot.services.arms.errors import TrajectoryError
+from mulebot.services.arms.limits import JointBounds
 
 PEAK_SPEED = 15.0 / 8.0
 PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)

@@ -18,7 +18,7 @@ outboard of the parcel, so a joint move can bring them beside it) → ``grasp`` 
 ``lift`` and ``above_place`` rise the highest of :data:`RISES_M` that the family reaches. Straight segments
 must solve on one branch, and the arms (joints, tool, pad corners) must clear the ground and extras by
 ``clearance.ARM_MARGIN_M``. The carry from ``lift`` to ``above_place`` is planned by
-:func:`services.arms.carry.plan_carry` (straight joint legs through ``via0``, ``via1``, ...) so that the
+:func:`.carry.plan_carry` (straight joint legs through ``via0``, ``via1``, ...) so that the
 parcel clears the robot, the ground and the extras by ``clearance.MARGIN_M``. After the release the caller
 moves the open arms away (e.g. to the stow pose).
 """
@@ -32,17 +32,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mulebot.errors import KinematicsError
-from robot.kinematics import arm_ik, tool_in_base_batch
-from robot.limb import FloatArray
-from robot.names import ARMS, ArmName, arm_joints
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.arms.carry import plan_carry
-from services.arms.clearance import ARM_MARGIN_M, MARGIN_M, Scene, arm_gaps_m, legs_only
-from services.arms.errors import GraspError, TrajectoryError
-from services.arms.grasp import Parcel, pad_centre_offset_m, tool_for_pad_centre
-from services.arms.limits import DEFAULT_SPEED_FRACTION, arm_joint_bounds
-from services.arms.parcel_gaps import Clamp, carry_clearance_m, carry_free, carry_gaps_m
-from services.arms.trajectory import Segment, ToolGoal, joint_move, line_move
+from mulebot.robot.kinematics import arm_ik, tool_in_base_batch
+from mulebot.robot.limb import FloatArray
+from mulebot.robot.names import ARMS, ArmName, arm_joints
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.arms.carry import plan_carry
+from mulebot.services.arms.clearance import ARM_MARGIN_M, MARGIN_M, Scene, arm_gaps_m, legs_only
+from mulebot.services.arms.errors import GraspError, TrajectoryError
+from mulebot.services.arms.grasp import Parcel, pad_centre_offset_m, tool_for_pad_centre
+from mulebot.services.arms.limits import DEFAULT_SPEED_FRACTION, arm_joint_bounds
+from mulebot.services.arms.parcel_gaps import Clamp, carry_clearance_m, carry_free, carry_gaps_m
+from mulebot.services.arms.trajectory import Segment, ToolGoal, joint_move, line_move
 
 Vec3 = tuple[float, float, float]
 XZ = tuple[float, float]
@@ -58,7 +58,7 @@ CLAMPED_LINES = (("grasp", "lift"), ("above_place", "place"))
 """The straight segments that move the clamped parcel: besides the arms, the parcel must clear the legs there
 (its support, which it leaves or reaches, is left out)."""
 CARRY_SPEED_FRACTION = 0.25
-"""Speed fraction (of the spec's joint speeds, see :mod:`services.arms.limits`) while a parcel is clamped: the
+"""Speed fraction (of the spec's joint speeds, see :mod:`.limits`) while a parcel is clamped: the
 friction grip must also hold the parcel against the carry's accelerations."""
 Joints = dict[str, float]
 

@@ -1,5 +1,5 @@
 """The FK service: the ``mulebot/fk`` query, and measured joint states to foot and tool frame states.
 
-Core: :mod:`services.fk.frames` on :func:`robot.kinematics.frames_in_base`; node: :mod:`services.fk.node`.
-Run with ``python -m services.fk`` or ``mulebot fk``.
+Core: :mod:`.frames` on :func:`mulebot.robot.kinematics.frames_in_base`; node: :mod:`.node`.
+Run with ``python -m mulebot.services.fk`` or ``mulebot fk``.
 """

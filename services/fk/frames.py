@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from robot.kinematics import frames_in_base
-from schemas.base import Pose
-from schemas.kinematics import FkReply, FkRequest
-from schemas.state import FrameStates, JointState
+from mulebot.robot.kinematics import frames_in_base
+from mulebot.schemas.base import Pose
+from mulebot.schemas.kinematics import FkReply, FkRequest
+from mulebot.schemas.state import FrameStates, JointState
 
 
 def poses_in_base(joints_rad: Mapping[str, float]) -> dict[str, Pose]:

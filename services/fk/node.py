@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 
+from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus.context import should_log
 from mulebot.errors import MulebotError
-from schemas.kinematics import FkRequest
-from schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
-from schemas.state import JointState
-from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
-from services.common.context import should_log
-from services.fk.frames import frame_states, solve_fk
+from mulebot.schemas.kinematics import FkRequest
+from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
+from mulebot.schemas.state import JointState
+from mulebot.services.fk.frames import frame_states, solve_fk
 
 NAME = "fk"
 

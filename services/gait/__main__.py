@@ -1,10 +1,10 @@
-"""``python -m services.gait``: run the gait scheduler service."""
+"""``python -m mulebot.services.gait``: run the gait scheduler service."""
 
 import argparse
 import sys
 
-from services.gait.node import configure, run
+from mulebot.services.gait.node import configure, run
 
-parser = argparse.ArgumentParser(prog="python -m services.gait", description="the gait scheduler service")
+parser = argparse.ArgumentParser(prog="python -m mulebot.services.gait", description="the gait scheduler service")
 configure(parser)
 sys.exit(run(parser.parse_args()))

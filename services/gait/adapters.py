@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 
-from robot.names import LEGS, LegName
-from schemas.commands import FootTargets
-from schemas.state import BaseState, FootContacts
-from services.gait.feedback import BaseEstimate
-from services.gait.planner import FootPlan
+from mulebot.robot.names import LEGS, LegName
+from mulebot.schemas.commands import FootTargets
+from mulebot.schemas.state import BaseState, FootContacts
+from mulebot.services.gait.feedback import BaseEstimate
+from mulebot.services.gait.planner import FootPlan
 
 
 def base_estimate(base: BaseState) -> BaseEstimate:

@@ -1,4 +1,4 @@
-"""The gait's view of the centre of mass: :func:`robot.mass.com_in_base_m` for partial joint sets, the stand's
+"""The gait's view of the centre of mass: :func:`mulebot.robot.mass.com_in_base_m` for partial joint sets, the stand's
 CoM x where the feet are centred, and how far the CoM moves per metre one foot moves."""
 
 from __future__ import annotations
@@ -8,12 +8,12 @@ from collections.abc import Mapping
 from functools import lru_cache
 
 from mulebot.errors import NonFiniteInputError, UnknownNameError
-from robot.kinematics import leg_ik
-from robot.mass import com_in_base_m as robot_com_in_base_m
-from robot.model import build_model
-from robot.names import ALL_JOINTS, LEGS
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from sim.pose import safe_stand_targets
+from mulebot.robot.kinematics import leg_ik
+from mulebot.robot.mass import com_in_base_m as robot_com_in_base_m
+from mulebot.robot.model import build_model
+from mulebot.robot.names import ALL_JOINTS, LEGS
+from mulebot.robot.pose import safe_stand_targets
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 
 Vec3 = tuple[float, float, float]
 

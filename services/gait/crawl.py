@@ -20,10 +20,10 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-from robot.names import LEGS, LegName
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.gait.gaits import Gait
-from services.gait.stability import Point, convex_hull, stability_margin_m
+from mulebot.robot.names import LEGS, LegName
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.gait.gaits import Gait
+from mulebot.services.gait.stability import Point, convex_hull, stability_margin_m
 
 SAMPLES_PER_SWING = 8
 

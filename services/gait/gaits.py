@@ -3,7 +3,7 @@
 Phase convention: a leg's phase is ``(global phase - its offset) mod 1``; the leg is in stance for
 phase in ``[0, duty)`` and swings for ``[duty, 1)``, so an offset is the leg's touchdown (footfall) time
 in cycles after the left front leg's. The patterns follow the report's section 9 (legs numbered
-1 left_front, 2 right_front, 3 right_rear, 4 left_rear, as ``robot.names.LEGS``):
+1 left_front, 2 right_front, 3 right_rear, 4 left_rear, as ``mulebot.robot.names.LEGS``):
 
 * walk: footfalls in the 1-3-2-4 order a quarter cycle apart, three or four feet always down
   (duty ≥ 0.75; 0.9 leaves the four-foot phases in which the body shifts, see ``crawl.py``);
@@ -12,9 +12,9 @@ in cycles after the left front leg's. The patterns follow the report's section 9
   CoM, so they only survive stepping fast (0.2 s cycle) with low clearance; the bound keeps contact
   (``keep_m``, ``legs.py``) and lifts 1.5 cm: without keeping its hops grew until it fell in 3 s; with it
   2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
-  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4; after the sim's contact fix (``sim.world``) and
+  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4; after the sim's contact fix (``mulebot.sim.world``) and
   the start at phase 0 it passed 2 of 3 start times, and 1.0-1.3 cm of clearance ranged from 0 to 3 of 3;
-  with the sim's softer leg servos (``sim.world``) and faster keeping (``legs.py``) it stepped its cycle at
+  with the sim's softer leg servos (``mulebot.sim.world``) and faster keeping (``legs.py``) it stepped its cycle at
   5 of 6 start times at duty 0.6; duty 0.55 (a 90 ms swing, longer than the analysis' 60 ms footfall filter)
   passes 7 of 7 and 5 of 5 through the stack, at 0.11-0.14 m/s (docs/walking.md);
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
@@ -47,8 +47,8 @@ from dataclasses import dataclass
 from typing import Final
 
 from mulebot.errors import ConfigError
-from robot.names import LEGS, LegName
-from schemas.commands import GaitName
+from mulebot.robot.names import LEGS, LegName
+from mulebot.schemas.commands import GaitName
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ class Gait:
     and how far (m) at most a foot that touched down early is pressed on towards the stance height (``legs.py``)."""
 
     name: GaitName
-    offsets_cycles: tuple[float, float, float, float]  # in robot.names.LEGS order
+    offsets_cycles: tuple[float, float, float, float]  # in mulebot.robot.names.LEGS order
     duty: float
     period_s: float
     swing_height_m: float

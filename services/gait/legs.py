@@ -29,8 +29,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from services.gait.feedback import clamp
-from services.gait.swing import min_jerk, swing_point
+from mulebot.services.gait.feedback import clamp
+from mulebot.services.gait.swing import min_jerk, swing_point
 
 Point2 = tuple[float, float]
 

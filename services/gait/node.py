@@ -23,13 +23,13 @@ import threading
 from collections.abc import Callable
 from dataclasses import replace
 
-from schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, VelocityCommand
-from schemas.registry import CMD_BODY, CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS
-from schemas.state import BaseState, FootContacts
-from services.common import ServiceContext, add_service_flags, run_service
-from services.gait.adapters import base_estimate, contact_flags, foot_targets
-from services.gait.com import stand_com_x_m
-from services.gait.planner import Command, PlannerConfig, PlannerState, Sensing, initial_state, step
+from mulebot.bus import ServiceContext, add_service_flags, run_service
+from mulebot.schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, VelocityCommand
+from mulebot.schemas.registry import CMD_BODY, CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS
+from mulebot.schemas.state import BaseState, FootContacts
+from mulebot.services.gait.adapters import base_estimate, contact_flags, foot_targets
+from mulebot.services.gait.com import stand_com_x_m
+from mulebot.services.gait.planner import Command, PlannerConfig, PlannerState, Sensing, initial_state, step
 
 NAME = "gait"
 NS_PER_S = 1_000_000_000

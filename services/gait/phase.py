@@ -16,8 +16,8 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from mulebot.errors import ConfigError
-from robot.names import LEGS, LegName
-from services.gait.gaits import Gait, wrap_cycles
+from mulebot.robot.names import LEGS, LegName
+from mulebot.services.gait.gaits import Gait, wrap_cycles
 
 BLENDED = tuple(f.name for f in fields(Gait) if f.name not in ("name", "offsets_cycles"))
 """The gait parameters that blend linearly (duty, period, clearance, ...); the offsets go the short way round."""

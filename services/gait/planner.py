@@ -1,11 +1,11 @@
 """The gait planner: one pure step from (state, command, sensing, dt) to (state, foot targets in the base frame).
 
-The clock (:mod:`services.gait.phase`) gives each leg its phase; each leg runs its own state machine
-(:mod:`services.gait.legs`). Touchdown follows a Raibert-style rule, ``x = v · T_stance / 2 + k_v (v_measured
+The clock (:mod:`.phase`) gives each leg its phase; each leg runs its own state machine
+(:mod:`.legs`). Touchdown follows a Raibert-style rule, ``x = v · T_stance / 2 + k_v (v_measured
 - v)`` from the neutral point. A stance foot moves back at its hip's planned ground speed ``v - ω y_hip``:
 turning comes from the left and right strides differing, since the feet stay in their legs' planes
 (y = hip y). The output adds the neutral shift (feet centred under the CoM), the crawl's body sway
-(:mod:`services.gait.sway`) and the leveling tilt (:mod:`services.gait.feedback`), and clamps every target
+(:mod:`.sway`) and the leveling tilt (:mod:`.feedback`), and clamps every target
 into its leg's reach.
 """
 
@@ -16,17 +16,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
 from mulebot.errors import ConfigError
-from robot.kinematics import leg_limb
-from robot.names import LEGS, LegName
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from schemas.commands import GaitName
-from services.gait.com import com_x_per_foot_x
-from services.gait.crawl import LegNow
-from services.gait.feedback import BaseEstimate, FeedbackGains, FeedbackState, clamp, step_feedback
-from services.gait.gaits import gait_named
-from services.gait.legs import LegInputs, LegParams, LegState, lands_in_s, lifts_in_s, step_leg
-from services.gait.phase import GaitClock
-from services.gait.sway import SwayState, step_sway
+from mulebot.robot.kinematics import leg_limb
+from mulebot.robot.names import LEGS, LegName
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.schemas.commands import GaitName
+from mulebot.services.gait.com import com_x_per_foot_x
+from mulebot.services.gait.crawl import LegNow
+from mulebot.services.gait.feedback import BaseEstimate, FeedbackGains, FeedbackState, clamp, step_feedback
+from mulebot.services.gait.gaits import gait_named
+from mulebot.services.gait.legs import LegInputs, LegParams, LegState, lands_in_s, lifts_in_s, step_leg
+from mulebot.services.gait.phase import GaitClock
+from mulebot.services.gait.sway import SwayState, step_sway
 
 Vec3 = tuple[float, float, float]
 

@@ -1,7 +1,7 @@
 """The crawl's body sway as it runs: held through each swing, shifted between swings while four feet stand.
 
 Before each swing the sway it needs is computed from where the feet will be during it (:func:`live_swing`
-in :mod:`services.gait.crawl`), so the start from a stand, speed changes and turning are covered, not only
+in :mod:`.crawl`), so the start from a stand, speed changes and turning are covered, not only
 the steady state. Between swings the sway moves to that value along a minimum-jerk curve timed to arrive
 exactly at lift-off; during the swing it is held (no acceleration, so the statics hold). The sway fades in
 over 0.85 walk cycle before the first foot lifts (see the planner), and fades out when the gait changes.
@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from robot.names import LEGS, LegName
-from robot.spec import RobotSpec
-from services.gait.crawl import LegNow, best_sway, live_swing
-from services.gait.swing import min_jerk
+from mulebot.robot.names import LEGS, LegName
+from mulebot.robot.spec import RobotSpec
+from mulebot.services.gait.crawl import LegNow, best_sway, live_swing
+from mulebot.services.gait.swing import min_jerk
 
 SWAY_LIMIT_M = 0.06
 """The largest body sway the crawl uses (m)."""

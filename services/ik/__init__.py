@@ -1,5 +1,6 @@
 """The IK service: ``mulebot/ik/leg``, ``mulebot/ik/arm`` (and ``/batch``) queries, and foot targets to leg joints.
 
-Core: :mod:`services.ik.solve` (queries) and :mod:`services.ik.stream` (the foot-target stream), both on
-:mod:`robot.kinematics`; node: :mod:`services.ik.node`. Run with ``python -m services.ik`` or ``mulebot ik``.
+Core: :mod:`.solve` (queries) and :mod:`.stream` (the foot-target stream), both on
+:mod:`mulebot.robot.kinematics`; node: :mod:`.node`. Run with ``python -m mulebot.services.ik`` or
+``mulebot ik``.
 """

@@ -1,10 +1,10 @@
-"""``python -m services.ik``: run the IK service."""
+"""``python -m mulebot.services.ik``: run the IK service."""
 
 import argparse
 import sys
 
-from services.ik.node import configure, run
+from mulebot.services.ik.node import configure, run
 
-parser = argparse.ArgumentParser(prog="python -m services.ik", description="The mulebot IK service.")
+parser = argparse.ArgumentParser(prog="python -m mulebot.services.ik", description="The mulebot IK service.")
 configure(parser)
 sys.exit(run(parser.parse_args()))

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 import threading
 
-from schemas.commands import FootTargets
-from schemas.kinematics import IkArmBatchRequest, IkArmRequest, IkLegBatchRequest, IkLegRequest
-from schemas.registry import CMD_FEET, CMD_JOINTS, IK_ARM, IK_ARM_BATCH, IK_LEG, IK_LEG_BATCH
-from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
-from services.common.context import should_log
-from services.ik.solve import solve_arm, solve_arm_batch, solve_leg, solve_leg_batch
-from services.ik.stream import FootStream
+from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus.context import should_log
+from mulebot.schemas.commands import FootTargets
+from mulebot.schemas.kinematics import IkArmBatchRequest, IkArmRequest, IkLegBatchRequest, IkLegRequest
+from mulebot.schemas.registry import CMD_FEET, CMD_JOINTS, IK_ARM, IK_ARM_BATCH, IK_LEG, IK_LEG_BATCH
+from mulebot.services.ik.solve import solve_arm, solve_arm_batch, solve_leg, solve_leg_batch
+from mulebot.services.ik.stream import FootStream
 
 NAME = "ik"
 

@@ -1,4 +1,4 @@
-"""The IK service's pure core: query models in, reply models out, all math from :mod:`robot.kinematics`.
+"""The IK service's pure core: query models in, reply models out, all math from :mod:`mulebot.robot.kinematics`.
 
 Scalar queries raise the solver's typed errors (the node turns them into error replies). Batch queries
 never raise for a bad item: it becomes a null position and a :class:`BatchFailure` with the same code.
@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from robot.kinematics import (
+from mulebot.robot.kinematics import (
     BatchSolution,
     IkStatus,
     arm_ik,
@@ -22,8 +22,8 @@ from robot.kinematics import (
     leg_ik_batch,
     tool_in_base,
 )
-from robot.limb import FloatArray, Vec3
-from schemas.kinematics import (
+from mulebot.robot.limb import FloatArray, Vec3
+from mulebot.schemas.kinematics import (
     BatchFailure,
     IkArmBatchReply,
     IkArmBatchRequest,

@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from mulebot.errors import KinematicsError
-from robot.kinematics import leg_ik
-from robot.names import LegName
-from schemas.commands import FootTargets, JointCommand
+from mulebot.robot.kinematics import leg_ik
+from mulebot.robot.names import LegName
+from mulebot.schemas.commands import FootTargets, JointCommand
 
 SOURCE = "ik"
 

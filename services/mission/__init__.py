@@ -1,2 +1,3 @@
-"""The delivery mission: a pure state machine (:mod:`services.mission.machine`), the seeded scenario, and the
-in-process sim runner behind ``mulebot deliver`` (:mod:`services.mission.deliver`). See ``docs/arms.md``."""
+"""The delivery mission's pure cores: the state machine (:mod:`.machine`), the seeded scenario
+(:mod:`.scenario`) and its frames (:mod:`.frames`). The run that drives them is
+:mod:`mulebot.apps.delivery` (``mulebot deliver``). See ``docs/arms.md``."""

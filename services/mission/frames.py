@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from robot.rotations import Quat, Vec3, quat_conjugate, rotate
+from mulebot.robot.rotations import Quat, Vec3, quat_conjugate, rotate
 
 
 def to_base(base_position_m: Vec3, base_orientation_xyzw: Quat, point_world_m: Vec3) -> Vec3:

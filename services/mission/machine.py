@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any, Final, Literal
 
 from mulebot.errors import ConfigError
-from schemas.mission import MissionStageName, StageOutcome
+from mulebot.schemas.mission import MissionStageName, StageOutcome
 
 Stage = MissionStageName
 Outcome = StageOutcome

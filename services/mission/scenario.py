@@ -20,8 +20,8 @@ import random
 from dataclasses import dataclass
 from typing import Final
 
-from robot.spec import DEFAULT_SPEC, RobotSpec
-from services.arms.grasp import Parcel
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.services.arms.grasp import Parcel
 
 Vec3 = tuple[float, float, float]
 

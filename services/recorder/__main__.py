@@ -1,10 +1,10 @@
-"""``python -m services.recorder``: the same as ``mulebot record``."""
+"""``python -m mulebot.services.recorder``: the same as ``mulebot record``."""
 
 import argparse
 import sys
 
-from services.recorder.node import configure, run
+from mulebot.services.recorder.node import configure, run
 
-parser = argparse.ArgumentParser(prog="python -m services.recorder", description="The mulebot MCAP recorder.")
+parser = argparse.ArgumentParser(prog="python -m mulebot.services.recorder", description="The mulebot MCAP recorder.")
 configure(parser)
 sys.exit(run(parser.parse_args()))

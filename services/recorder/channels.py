@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from typing import Final
 
 from mulebot.errors import RecordingError, UnknownNameError
-from schemas.base import StrictModel
-from schemas.export import SCHEMA_ENCODING, schema_for
-from schemas.registry import spec_for_key
+from mulebot.schemas.base import StrictModel
+from mulebot.schemas.export import SCHEMA_ENCODING, schema_for
+from mulebot.schemas.registry import spec_for_key
 
 MESSAGE_ENCODING: Final = "json"
 """The MCAP message encoding of every recorded channel."""

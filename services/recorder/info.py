@@ -1,6 +1,6 @@
 """``mulebot info FILE``: channels, schemas, counts, duration, rates, gaps, metadata and attachments.
 
-Reads the file in order with :mod:`services.recorder.reader`, so it also describes an unfinished file
+Reads the file in order with :mod:`.reader`, so it also describes an unfinished file
 (and says so). Per channel: the mean rate, the largest interval between consecutive messages (log time)
 and where it starts, the sequence gaps (a sequence number that skips ahead: the count of such jumps and
 of the numbers skipped) and the publish times that went backwards.
@@ -17,7 +17,7 @@ from typing import Any
 from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 
 from mulebot.errors import RecordingError
-from services.recorder.reader import extent, iter_records
+from mulebot.services.recorder.reader import extent, iter_records
 
 
 @dataclass

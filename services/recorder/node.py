@@ -20,14 +20,14 @@ from typing import Final
 
 import zenoh
 
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from schemas.registry import RECORDER_CONTROL
-from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
-from services.common.context import should_log
-from services.recorder.keyfilter import KeyFilter, check_keyexpr
-from services.recorder.provenance import provenance
-from services.recorder.session import RecorderSession, default_path
-from services.recorder.writer import SplitPolicy
+from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus.context import should_log
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.schemas.registry import RECORDER_CONTROL
+from mulebot.services.recorder.keyfilter import KeyFilter, check_keyexpr
+from mulebot.services.recorder.provenance import provenance
+from mulebot.services.recorder.session import RecorderSession, default_path
+from mulebot.services.recorder.writer import SplitPolicy
 
 DEFAULT_INCLUDE: Final = "mulebot/**"
 DEFAULT_DIR: Final = Path("recordings")

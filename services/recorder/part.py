@@ -13,8 +13,8 @@ from mcap.writer import CompressionType, Writer
 
 from mulebot import __version__
 from mulebot.errors import RecordingError
-from services.recorder.channels import MESSAGE_ENCODING, schema_for_key
-from services.recorder.provenance import Provenance
+from mulebot.services.recorder.channels import MESSAGE_ENCODING, schema_for_key
+from mulebot.services.recorder.provenance import Provenance
 
 
 def part_path(base: Path, index: int, numbered: bool) -> Path:

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 from importlib.metadata import PackageNotFoundError, version
 
 from mulebot import __version__
-from robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 from robot.urdf import COMMITTED_URDF_NAME, urdf_text
 
 URDF_MEDIA_TYPE = "application/xml"

@@ -1,6 +1,6 @@
 """``mulebot recover FILE``: rewrite a truncated recording into a valid, indexed MCAP file.
 
-Every complete record of the source (see :mod:`services.recorder.reader`) is kept: schemas, channels,
+Every complete record of the source (see :mod:`.reader`) is kept: schemas, channels,
 messages (with their log and publish times and sequence numbers), metadata and attachments, in file
 order. The output is a fresh file with chunks, indexes, statistics and a footer, which
 ``mcap.reader.make_reader`` (and Foxglove) read whole. A finished file can be rewritten too.
@@ -16,7 +16,7 @@ from mcap.records import Attachment, Channel, Header, McapRecord, Message, Metad
 from mcap.writer import CompressionType, Writer
 
 from mulebot.errors import RecordingError
-from services.recorder.reader import extent, iter_records
+from mulebot.services.recorder.reader import extent, iter_records
 
 
 @dataclass

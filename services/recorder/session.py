@@ -12,11 +12,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from mulebot.errors import RecordingError
-from schemas.recorder import RecorderControlRequest, RecorderStatus
-from services.recorder.channels import payload_stamp_ns
-from services.recorder.provenance import Provenance
-from services.recorder.stats import RecorderStats
-from services.recorder.writer import RecordingWriter, SplitPolicy
+from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
+from mulebot.services.recorder.channels import payload_stamp_ns
+from mulebot.services.recorder.provenance import Provenance
+from mulebot.services.recorder.stats import RecorderStats
+from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy
 
 
 def default_path(directory: Path, robot: str, now_ns: int) -> Path:

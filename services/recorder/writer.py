@@ -1,12 +1,12 @@
 """The MCAP writer of the recorder: channels on first message, zstd chunks, flushes, numbered split parts.
 
-File I/O only, no Zenoh. Each part is a :class:`~services.recorder.part.McapPart`; ``close`` finishes
+File I/O only, no Zenoh. Each part is a :class:`~.part.McapPart`; ``close`` finishes
 the open one (call it in ``finally``). Sequence numbers count per key from 1 and run on across parts.
 
 Durability: :meth:`RecordingWriter.tick` (and every write) closes the current chunk and flushes the file
 object (no fsync) once ``flush_interval_ns`` has passed since the last flush, so a process killed with
 SIGKILL leaves a file whose complete chunks hold all but the last interval of messages;
-:mod:`services.recorder.reader` reads such a file and ``mulebot recover`` re-indexes it.
+:mod:`.reader` reads such a file and ``mulebot recover`` re-indexes it.
 
 Parts: the first file is the path given, unless an automatic split is configured, in which case every
 part is numbered ``<stem>-000.mcap``, ``<stem>-001.mcap``, ...; a split without a path always opens the
@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Final
 
 from mulebot.errors import ConfigError, RecordingError
-from services.recorder.channels import schema_for_key
-from services.recorder.part import McapPart, part_path
-from services.recorder.provenance import Provenance
+from mulebot.services.recorder.channels import schema_for_key
+from mulebot.services.recorder.part import McapPart, part_path
+from mulebot.services.recorder.provenance import Provenance
 
 FLUSH_INTERVAL_NS: Final = 500_000_000
 """Longest time a received message waits in memory before its chunk is flushed to the file."""

@@ -1,10 +1,10 @@
-"""``python -m services.replay``: the same as ``mulebot replay``."""
+"""``python -m mulebot.services.replay``: the same as ``mulebot replay``."""
 
 import argparse
 import sys
 
-from services.replay.node import configure, run
+from mulebot.services.replay.node import configure, run
 
-parser = argparse.ArgumentParser(prog="python -m services.replay", description="Replay an MCAP recording.")
+parser = argparse.ArgumentParser(prog="python -m mulebot.services.replay", description="Replay an MCAP recording.")
 configure(parser)
 sys.exit(run(parser.parse_args()))

@@ -1,6 +1,6 @@
 """``mulebot replay FILE``: publish a recording back onto Zenoh with its original timing.
 
-The schedule (:mod:`services.replay.schedule`) gives each message a due time after the start; a player
+The schedule (:mod:`.schedule`) gives each message a due time after the start; a player
 thread sleeps until ``start + due`` on the monotonic clock (so sleeps never add up) and puts the
 recorded payload with congestion control BLOCK (a fast burst is slowed, never dropped). A progress line
 goes to stderr every couple of seconds. The service exits when the recording is played out (never with
@@ -17,11 +17,11 @@ from typing import Final
 
 import zenoh
 
+from mulebot.bus import JSON, ServiceContext, add_service_flags, run_service
 from mulebot.errors import RecordingError
-from services.common import JSON, ServiceContext, add_service_flags, run_service
-from services.recorder.keyfilter import KeyFilter
-from services.recorder.reader import RecordedMessage, iter_messages
-from services.replay.schedule import ReplayOptions, Scheduled, parse_remap, remap_key, schedule, select
+from mulebot.services.recorder.keyfilter import KeyFilter
+from mulebot.services.recorder.reader import RecordedMessage, iter_messages
+from mulebot.services.replay.schedule import ReplayOptions, Scheduled, parse_remap, remap_key, schedule, select
 
 PROGRESS_EVERY_S: Final = 2.0
 

@@ -15,8 +15,8 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 from mulebot.errors import ConfigError
-from services.recorder.keyfilter import KeyFilter, check_keyexpr
-from services.recorder.reader import RecordedMessage
+from mulebot.services.recorder.keyfilter import KeyFilter, check_keyexpr
+from mulebot.services.recorder.reader import RecordedMessage
 
 NS_PER_S = 1_000_000_000
 

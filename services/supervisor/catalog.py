@@ -21,12 +21,12 @@ class ServiceEntry:
 CATALOG: dict[str, ServiceEntry] = {
     entry.name: entry
     for entry in (
-        ServiceEntry("sim", "sim"),
-        ServiceEntry("ik", "services.ik"),
-        ServiceEntry("fk", "services.fk"),
-        ServiceEntry("gait", "services.gait"),
-        ServiceEntry("arms", "services.arms"),
-        ServiceEntry("viz", "services.viz"),
+        ServiceEntry("sim", "mulebot.services.sim"),
+        ServiceEntry("ik", "mulebot.services.ik"),
+        ServiceEntry("fk", "mulebot.services.fk"),
+        ServiceEntry("gait", "mulebot.services.gait"),
+        ServiceEntry("arms", "mulebot.services.arms"),
+        ServiceEntry("viz", "mulebot.services.viz"),
     )
 }
 """Every service ``mulebot up`` knows, in start order (the sim first: the others follow its clock)."""

@@ -9,8 +9,8 @@ import sys
 import time
 from pathlib import Path
 
-from services.supervisor.catalog import ServiceEntry
-from services.supervisor.policy import ChildState, ChildStatus
+from mulebot.services.supervisor.catalog import ServiceEntry
+from mulebot.services.supervisor.policy import ChildState, ChildStatus
 
 STOP_GRACE_S = 5.0
 """How long a child may take to exit after SIGTERM before it gets SIGKILL."""

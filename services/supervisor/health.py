@@ -9,9 +9,9 @@ import time
 import zenoh
 from pydantic import ValidationError
 
-from schemas.health import ServiceHealth
-from services.common import add_service_flags, open_session
-from services.common.context import JSON
+from mulebot.bus import add_service_flags, open_session
+from mulebot.bus.context import JSON
+from mulebot.schemas.health import ServiceHealth
 
 TIMEOUT_S = 3.0
 ALL_ALIVE = "mulebot/*/alive/**"

@@ -1,7 +1,7 @@
 """``mulebot up``: a Zenoh router in this process, then every service as a supervised child process.
 
 Readiness is each child's liveliness token ``mulebot/<robot>/alive/<service>``. A child that dies is
-restarted (see :mod:`services.supervisor.policy`); the status table is printed on stdout whenever a state
+restarted (see :mod:`.policy`); the status table is printed on stdout whenever a state
 changes. SIGINT or SIGTERM stops the children (SIGTERM, SIGKILL after a grace period, by pid) and the router.
 """
 
@@ -17,14 +17,14 @@ from types import FrameType
 
 import zenoh
 
+from mulebot.bus import DEFAULT_ROUTER, ServiceLogger, router_config
+from mulebot.bus.config import LOG_LEVELS
 from mulebot.errors import ConfigError, ServiceError
-from schemas.base import DEFAULT_ROBOT
-from schemas.registry import liveliness_selector
-from services.common import DEFAULT_ROUTER, ServiceLogger, router_config
-from services.common.config import LOG_LEVELS
-from services.supervisor.catalog import CATALOG, default_services, select
-from services.supervisor.children import Child, stop_all
-from services.supervisor.policy import ChildState, RestartPolicy, status_table
+from mulebot.schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.registry import liveliness_selector
+from mulebot.services.supervisor.catalog import CATALOG, default_services, select
+from mulebot.services.supervisor.children import Child, stop_all
+from mulebot.services.supervisor.policy import ChildState, RestartPolicy, status_table
 
 POLL_S = 0.1
 """How often the supervisor checks its children: a dead child is restarted well within 2 s."""

@@ -1,10 +1,10 @@
-"""``python -m services.viz``: the same as ``mulebot viz``."""
+"""``python -m mulebot.services.viz``: the same as ``mulebot viz``."""
 
 import argparse
 import sys
 
-from services.viz.node import configure, run
+from mulebot.services.viz.node import configure, run
 
-parser = argparse.ArgumentParser(prog="python -m services.viz", description="Foxglove transforms and scene.")
+parser = argparse.ArgumentParser(prog="python -m mulebot.services.viz", description="Foxglove transforms and scene.")
 configure(parser)
 sys.exit(run(parser.parse_args()))

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from robot.kinematics import frames_in_base
-from robot.mass import com_in_base_m
-from robot.names import LEGS, foot_frame
-from schemas.foxglove import FrameTransforms, SceneUpdate
-from schemas.state import BaseState, FootContacts, JointState, ObjectStates
-from services.viz.scene import objects_scene, support_scene
-from services.viz.transforms import frame_transforms
+from mulebot.robot.kinematics import frames_in_base
+from mulebot.robot.mass import com_in_base_m
+from mulebot.robot.names import LEGS, foot_frame
+from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
+from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates
+from mulebot.services.viz.scene import objects_scene, support_scene
+from mulebot.services.viz.transforms import frame_transforms
 
 NS_PER_S = 1_000_000_000
 

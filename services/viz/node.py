@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import threading
 
-from schemas.registry import STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, VIZ_SCENE, VIZ_TF
-from schemas.state import BaseState, FootContacts, JointState, ObjectStates
-from services.common import ServiceContext, add_service_flags, run_service
-from services.viz.core import VizCore
-from services.viz.scene import terrain_scene
-from sim.terrain import parse_terrain
+from mulebot.bus import ServiceContext, add_service_flags, run_service
+from mulebot.schemas.registry import STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, VIZ_SCENE, VIZ_TF
+from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates
+from mulebot.services.viz.core import VizCore
+from mulebot.services.viz.scene import terrain_scene
+from mulebot.terrain import parse_terrain
 
 TERRAIN_REPEAT_S = 2.0
 """The terrain entity is re-sent this often so that a late subscriber (or a recording's reader) has it."""

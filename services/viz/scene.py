@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from robot.names import LEGS, LegName
-from robot.rotations import Quat, Vec3, axis_angle, rotate
-from robot.spec import DEFAULT_SPEC
-from schemas.foxglove import (
+from mulebot.robot.names import LEGS, LegName
+from mulebot.robot.rotations import Quat, Vec3, axis_angle, rotate
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.foxglove import (
     LINE_LOOP,
     Color,
     CubePrimitive,
@@ -21,9 +21,9 @@ from schemas.foxglove import (
     Time,
     Vector3,
 )
-from schemas.state import ObjectStates
-from services.viz.transforms import WORLD_FRAME
-from sim.terrain import Terrain, feature_boxes
+from mulebot.schemas.state import ObjectStates
+from mulebot.services.viz.transforms import WORLD_FRAME
+from mulebot.terrain import Terrain, feature_boxes
 
 GROUND_SIZE_M = 8.0
 TERRAIN_COLOR = Color(r=0.55, g=0.55, b=0.5, a=1.0)

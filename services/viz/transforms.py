@@ -1,6 +1,6 @@
 """Pure: every URDF link's transform from joint positions and the base pose, as ``foxglove.FrameTransforms``.
 
-The tree comes from :func:`robot.model.build_model` (the URDF's own source), so a Foxglove URDF layer
+The tree comes from :func:`mulebot.robot.model.build_model` (the URDF's own source), so a Foxglove URDF layer
 and these transforms cannot disagree.
 """
 
@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from robot.model import RobotModel, build_model
-from robot.rotations import Quat, Vec3
-from robot.tree import joint_transform, require_joints
-from schemas.foxglove import FrameTransform, FrameTransforms, Quaternion, Time, Vector3
+from mulebot.robot.model import RobotModel, build_model
+from mulebot.robot.rotations import Quat, Vec3
+from mulebot.robot.tree import joint_transform, require_joints
+from mulebot.schemas.foxglove import FrameTransform, FrameTransforms, Quaternion, Time, Vector3
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"

@@ -2,7 +2,7 @@
 
 Server side, :func:`declare_json_queryable` parses each query's payload into the request model and calls
 the handler, which returns the reply model. Every failure is answered with ``reply_err`` and an
-:class:`~schemas.error_reply.ErrorReply` (JSON): ``invalid_json`` (not JSON, not UTF-8, or no payload),
+:class:`~mulebot.schemas.error_reply.ErrorReply` (JSON): ``invalid_json`` (not JSON, not UTF-8, or no payload),
 ``invalid_request`` (a pydantic validation error, with the field errors), a :class:`MulebotError`'s own
 code and details (``unreachable``, ``out_of_plane``, ``unknown_name``, ...), or ``internal`` for anything
 else (also logged with its traceback). The handler never crashes the service and never goes unanswered.
@@ -17,11 +17,11 @@ from typing import Any, TypeVar, overload
 import zenoh
 from pydantic import BaseModel
 
+from mulebot.bus.context import JSON, ServiceContext, should_log
 from mulebot.errors import MulebotError, ServiceError
-from schemas.base import StrictModel
-from schemas.error_reply import ErrorReply, parse_request
-from schemas.registry import spec_for_key
-from services.common.context import JSON, ServiceContext, should_log
+from mulebot.schemas.base import StrictModel
+from mulebot.schemas.error_reply import ErrorReply, parse_request
+from mulebot.schemas.registry import spec_for_key
 
 Req = TypeVar("Req", bound=StrictModel)
 Rep = TypeVar("Rep", bound=StrictModel)

@@ -1,10 +1,10 @@
-"""A :class:`sim.world.SimWorld` that records itself as the sim node would publish it, for ``deliver --record``.
+"""A :class:`mulebot.sim.world.SimWorld` that records itself as the sim node would publish it, for ``deliver --record``.
 
 Every :data:`PUBLISH_EVERY` physics steps (4 ms at 1 kHz, the sim node's default rate) it writes
-``state/base``, ``state/contacts``, ``state/joints`` and ``state/objects`` (:mod:`sim.messages`), and for each
+``state/base``, ``state/contacts``, ``state/joints`` and ``state/objects`` (:mod:`mulebot.sim.messages`), and for each
 joint group (legs, arms, grippers) that was commanded since the last sample, one ``cmd/joints/<group>``
 ``JointCommand`` with the targets last set (source ``mission``: the in-process mission sent them all). The
-viz core (:class:`services.viz.core.VizCore`, the viz service's) turns the same samples into ``viz/tf`` and
+viz core (:class:`mulebot.services.viz.core.VizCore`, the viz service's) turns the same samples into ``viz/tf`` and
 ``viz/scene`` at its rates, so Foxglove shows the mission as it shows a live session (the doorstep, a static
 body of the mission's scene, is not drawn). The walk writes the gait's own messages (foot targets, gait and
 velocity commands) to the same recorder.
@@ -15,9 +15,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Final
 
-from robot.names import GROUP_JOINTS, JOINT_GROUPS, JointGroup
-from schemas.commands import JointCommand
-from schemas.registry import (
+from mulebot.apps.delivery.recording import MissionRecorder
+from mulebot.robot.names import GROUP_JOINTS, JOINT_GROUPS, JointGroup
+from mulebot.schemas.commands import JointCommand
+from mulebot.schemas.registry import (
     CMD_JOINTS,
     STATE_BASE,
     STATE_CONTACTS,
@@ -27,10 +28,9 @@ from schemas.registry import (
     VIZ_TF,
     key_for,
 )
-from services.mission.recording import MissionRecorder
-from services.viz.core import VizCore
-from sim.messages import base_state_message, contacts_message, joint_state_message, objects_message
-from sim.world import SimWorld
+from mulebot.services.viz.core import VizCore
+from mulebot.sim.messages import base_state_message, contacts_message, joint_state_message, objects_message
+from mulebot.sim.world import SimWorld
 
 PUBLISH_EVERY: Final = 4
 COMMAND_SOURCE: Final = "mission"

@@ -11,11 +11,11 @@ from typing import Any, TypeVar
 import zenoh
 from pydantic import BaseModel, ValidationError
 
+from mulebot.bus.clock import ServiceClock
+from mulebot.bus.log import ServiceLogger
 from mulebot.errors import ServiceError
-from schemas.registry import CLOCK, key_for
-from schemas.state import SimClock
-from services.common.clock import ServiceClock
-from services.common.log import ServiceLogger
+from mulebot.schemas.registry import CLOCK, key_for
+from mulebot.schemas.state import SimClock
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -36,7 +36,7 @@ def should_log(count: int) -> bool:
 
 
 class ServiceContext:
-    """Everything a service's setup and callbacks use; built by :func:`services.common.run_service`."""
+    """Everything a service's setup and callbacks use; built by :func:`mulebot.bus.run_service`."""
 
     def __init__(self, session: zenoh.Session, service: str, robot: str, log: ServiceLogger) -> None:
         self.session = session
@@ -53,7 +53,7 @@ class ServiceContext:
         self._closed = False
 
     def key(self, pattern: str, **params: str) -> str:
-        """The concrete key of a registered ``pattern`` for this robot (``schemas.registry.key_for``)."""
+        """The concrete key of a registered ``pattern`` for this robot (``mulebot.schemas.registry.key_for``)."""
         return key_for(pattern, robot=self.robot, **params)
 
     def resolve(self, key: str) -> str:
@@ -132,7 +132,7 @@ class ServiceContext:
         return self.keep(self.session.declare_subscriber(concrete, on_sample))  # type: ignore[no-any-return]
 
     def follow_sim_clock(self) -> None:
-        """Make :meth:`now_ns` follow ``mulebot/<robot>/clock`` (see :mod:`services.common.clock`)."""
+        """Make :meth:`now_ns` follow ``mulebot/<robot>/clock`` (see :mod:`mulebot.bus.clock`)."""
         self.subscribe(CLOCK, SimClock, lambda c: self.clock.observe(c.stamp_ns, time.time_ns()))
 
     def now_ns(self) -> int:

@@ -1,12 +1,12 @@
 """``deliver --record FILE``: the mission's messages into an MCAP recording, with the recorder's own writer.
 
 The mission runs on an in-process world, not over Zenoh, so nothing is received: the mission writes what the
-bus would carry straight into :class:`services.recorder.writer.RecordingWriter` (the core behind ``mulebot
+bus would carry straight into :class:`mulebot.services.recorder.writer.RecordingWriter` (the core behind ``mulebot
 record``: the same channels, JSON schemas from the key registry and provenance), so ``mulebot info``,
 ``mulebot replay`` and ``mulebot plot`` read the file. Log and publish time are both the message's sim time
 (integer ns since the world's reset).
 
-Stage transitions go on ``mulebot/<robot>/mission/stage`` as :class:`schemas.mission.MissionStage`.
+Stage transitions go on ``mulebot/<robot>/mission/stage`` as :class:`mulebot.schemas.mission.MissionStage`.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from schemas.base import DEFAULT_ROBOT
-from schemas.mission import MissionStage, MissionStageName, StageEvent
-from schemas.registry import MISSION_STAGE, key_for
-from services.recorder.provenance import provenance
-from services.recorder.writer import RecordingWriter
+from mulebot.schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.mission import MissionStage, MissionStageName, StageEvent
+from mulebot.schemas.registry import MISSION_STAGE, key_for
+from mulebot.services.recorder.provenance import provenance
+from mulebot.services.recorder.writer import RecordingWriter
 
 
 class MissionRecorder:

@@ -1,4 +1,5 @@
-"""The arms and grippers driven directly on a :class:`sim.world.SimWorld` (the in-process backend of the mission).
+"""The arms and grippers driven directly on a :class:`~mulebot.sim.world.SimWorld` (the in-process backend of
+the mission).
 
 Trajectories are played one physics step at a time: each step sets the arm targets (which also feeds the
 world's command watchdog) and advances the world. While a parcel is clamped, the pads' separation is watched:
@@ -13,12 +14,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from robot.names import ARM_JOINTS, GRIPPER_JOINTS, gripper_joint
-from services.arms.errors import GraspError, GraspSlipError
-from services.arms.grasp import CONTACT_TOLERANCE_M, centring_openings_m
-from services.arms.trajectory import Segment, quintic
-from sim.scene import GripMode, ParcelBody, release_weld, weld_to_pad
-from sim.world import SimWorld
+from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, gripper_joint
+from mulebot.services.arms.errors import GraspError, GraspSlipError
+from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, centring_openings_m
+from mulebot.services.arms.trajectory import Segment, quintic
+from mulebot.sim.scene import GripMode, ParcelBody, release_weld, weld_to_pad
+from mulebot.sim.world import SimWorld
 
 SETTLE_STEPS = 400
 """Physics steps (0.4 s at 1 kHz) given to the grippers to close or open."""

@@ -1,4 +1,4 @@
-"""The sim node: :class:`sim.runner.SimRunner` on Zenoh.
+"""The sim node: :class:`mulebot.sim.runner.SimRunner` on Zenoh.
 
 Subscribes ``mulebot/<robot>/cmd/joints/{legs,arms,grippers}`` (JointCommand); publishes
 ``state/joints``, ``state/base``, ``state/contacts`` (BLOCK) and ``clock`` (DROP: the frame's rule for
@@ -19,24 +19,38 @@ from typing import TypeVar, get_args
 
 from pydantic import ValidationError
 
+from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus.context import should_log
 from mulebot.errors import ConfigError
-from robot.names import JOINT_GROUPS, JointGroup
-from schemas.commands import JointCommand
-from schemas.registry import CLOCK, CMD_JOINTS, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS
-from schemas.sim import SimControlRequest, SimMode
-from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
-from services.common.context import should_log
-from sim.messages import base_state_message, clock_message, contacts_message, joint_state_message, objects_message
-from sim.readouts import SimState
-from sim.runner import SimRunner
-from sim.terrain import Terrain, parse_terrain
-from sim.world import DEFAULT_PHYSICS_HZ, SimWorld
+from mulebot.robot.names import JOINT_GROUPS, JointGroup
+from mulebot.schemas.commands import JointCommand
+from mulebot.schemas.registry import (
+    CLOCK,
+    CMD_JOINTS,
+    SIM_CONTROL,
+    STATE_BASE,
+    STATE_CONTACTS,
+    STATE_JOINTS,
+    STATE_OBJECTS,
+)
+from mulebot.schemas.sim import SimControlRequest, SimMode
+from mulebot.sim.messages import (
+    base_state_message,
+    clock_message,
+    contacts_message,
+    joint_state_message,
+    objects_message,
+)
+from mulebot.sim.readouts import SimState
+from mulebot.sim.runner import SimRunner
+from mulebot.sim.world import DEFAULT_PHYSICS_HZ, SimWorld
+from mulebot.terrain import Terrain, parse_terrain
 
 T = TypeVar("T")
 NAME = "sim"
 DEFAULT_PUBLISH_HZ = 250
 DEFAULT_SYNC_WAIT_MS = 100.0
-"""The most the loop waits for a controller that stopped answering, before it runs on without (``sim.runner``):
+"""The most the loop waits for a controller that stopped answering, before it runs on without (``mulebot.sim.runner``):
 longer than the services' stalls on a loaded 2-core machine (up to ~60 ms seen), short enough that a
 controller that is gone costs a tenth of a second once."""
 JOIN_TIMEOUT_S = 10.0

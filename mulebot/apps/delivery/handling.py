@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import itertools
 
-from robot.names import ARM_JOINTS, gripper_joint
-from services.arms.grasp import centring_limit_m, contact_opening_m, parcel_centre_y_m
-from services.arms.limits import arm_joint_bounds
-from services.arms.trajectory import joint_move
-from services.arms.transfer import TransferPlan
-from services.mission.sim_arms import SimArms
-from sim.pose import stowed_arm_targets
-from sim.scene import ParcelBody
+from mulebot.apps.delivery.sim_arms import SimArms
+from mulebot.robot.names import ARM_JOINTS, gripper_joint
+from mulebot.robot.pose import stowed_arm_targets
+from mulebot.services.arms.grasp import centring_limit_m, contact_opening_m, parcel_centre_y_m
+from mulebot.services.arms.limits import arm_joint_bounds
+from mulebot.services.arms.trajectory import joint_move
+from mulebot.services.arms.transfer import TransferPlan
+from mulebot.sim.scene import ParcelBody
 
 STOW_HOLD_STEPS = 500
 

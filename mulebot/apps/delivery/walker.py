@@ -1,11 +1,11 @@
 """The walk stage: follow waypoints with the gait's own chain (planner → IK stream → sim world), then stand.
 
-It drives :func:`services.gait.simloop.run_chain`, the same cores the gait and IK services run, in this
+It drives :func:`mulebot.apps.simloop.run_chain`, the same cores the gait and IK services run, in this
 process, with a closed-loop command: a forward speed, and a yaw rate proportional to the heading error toward
 a point :data:`LOOK_AHEAD_M` ahead on the current leg between waypoints (pure pursuit, so sideways drift is
 walked back). At the last waypoint it stands, then turns in place to the last leg's heading. The planner is told
 where the CoM is (``PlannerConfig.com_x_m``): the robot's own stand CoM plus the parcel's shift from
-:func:`services.arms.payload.payload_com_shift`.
+:func:`mulebot.services.arms.payload.payload_com_shift`.
 """
 
 from __future__ import annotations
@@ -16,17 +16,17 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel
 
-from robot.spec import DEFAULT_SPEC
-from schemas.base import DEFAULT_ROBOT
-from schemas.commands import GaitName
-from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, key_for
-from services.arms.payload import payload_com_shift
-from services.gait.com import com_in_base_m, stand_com_x_m
-from services.gait.planner import Command, PlannerConfig
-from services.gait.simloop import run_chain
-from sim.pose import safe_stand_targets
-from sim.readouts import BaseReadout
-from sim.world import SimWorld
+from mulebot.apps.simloop import run_chain
+from mulebot.robot.pose import safe_stand_targets
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.commands import GaitName
+from mulebot.schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, key_for
+from mulebot.services.arms.payload import payload_com_shift
+from mulebot.services.gait.com import com_in_base_m, stand_com_x_m
+from mulebot.services.gait.planner import Command, PlannerConfig
+from mulebot.sim.readouts import BaseReadout
+from mulebot.sim.world import SimWorld
 
 Vec3 = tuple[float, float, float]
 Steer = Callable[[BaseReadout], "Command | None"]
@@ -72,7 +72,7 @@ def walk_waypoints(
 
     The turn is retried (up to :data:`ALIGN_ATTEMPTS`) because settling into the stand can turn the body again.
     Everything is bounded by ``timeout_s`` of sim time. ``sink`` (if given) gets the chain's command messages
-    on ``robot``'s keys; the state messages are left to the world (:mod:`services.mission.recorded_world`).
+    on ``robot``'s keys; the state messages are left to the world (:mod:`mulebot.apps.delivery.recorded_world`).
     """
     robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
     shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, payload_kg, payload_in_base_m)

@@ -19,7 +19,7 @@ from pathlib import Path
 import zenoh
 
 from mulebot.errors import ConfigError
-from schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.base import DEFAULT_ROBOT
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 """Where a client connects when neither the flags nor the config file name an endpoint."""

@@ -1,4 +1,5 @@
-"""The delivery mission run on an in-process :class:`sim.world.SimWorld`: stage handlers behind the pure machine.
+"""The delivery mission run on an in-process :class:`~mulebot.sim.world.SimWorld`: stage handlers behind the
+pure machine.
 
 Each handler does one stage and returns the numbers it measured, or raises a :class:`MulebotError`, which the
 loop records as that stage's failure (any other exception propagates after the safe stance). Parcel poses come
@@ -14,21 +15,21 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from mulebot.apps.delivery.handling import carry_and_release, grasp_and_lift, move_arms
+from mulebot.apps.delivery.recording import MissionRecorder
+from mulebot.apps.delivery.sim_arms import SimArms
 from mulebot.errors import MulebotError
-from schemas.base import DEFAULT_ROBOT
-from schemas.commands import GaitName
-from schemas.mission import StageEvent
-from services.arms.clearance import Box, Scene, measured_scene
-from services.arms.transfer import TransferPlan, plan_transfer
-from services.mission.frames import parcel_report, tilt_rad, to_base
-from services.mission.handling import carry_and_release, grasp_and_lift, move_arms
-from services.mission.machine import DeliveryMachine, Outcome, Stage, StageResult
-from services.mission.recording import MissionRecorder
-from services.mission.scenario import Scenario
-from services.mission.sim_arms import SimArms
-from sim.pose import stand_leg_targets, stowed_arm_targets
-from sim.scene import GripMode, ParcelBody, add_doorstep, add_marker, add_parcel, parcel_pose
-from sim.world import SimWorld
+from mulebot.robot.pose import stand_leg_targets, stowed_arm_targets
+from mulebot.schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.commands import GaitName
+from mulebot.schemas.mission import StageEvent
+from mulebot.services.arms.clearance import Box, Scene, measured_scene
+from mulebot.services.arms.transfer import TransferPlan, plan_transfer
+from mulebot.services.mission.frames import parcel_report, tilt_rad, to_base
+from mulebot.services.mission.machine import DeliveryMachine, Outcome, Stage, StageResult
+from mulebot.services.mission.scenario import Scenario
+from mulebot.sim.scene import GripMode, ParcelBody, add_doorstep, add_marker, add_parcel, parcel_pose
+from mulebot.sim.world import SimWorld
 
 SETTLE_STEPS = 500
 LIFTED_CLEAR_M = 0.02
@@ -167,7 +168,7 @@ class DeliveryRun:
         if gait is None:
             self._add_doorstep()
             return {"skipped": True, "message": "no gait chosen: the doorstep work runs in place"}
-        from services.mission.walker import walk_waypoints  # the gait cores, only when walking
+        from mulebot.apps.delivery.walker import walk_waypoints  # the gait cores, only when walking
 
         sink, robot = (None, DEFAULT_ROBOT) if self.recorder is None else (self.recorder.write, self.recorder.robot)
         result = walk_waypoints(

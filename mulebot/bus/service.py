@@ -13,11 +13,11 @@ from types import FrameType
 import zenoh
 
 from mulebot import __version__
-from schemas.health import ServiceHealth
-from schemas.registry import ALIVE
-from services.common.config import open_session
-from services.common.context import JSON, ServiceContext
-from services.common.log import ServiceLogger
+from mulebot.bus.config import open_session
+from mulebot.bus.context import JSON, ServiceContext
+from mulebot.bus.log import ServiceLogger
+from mulebot.schemas.health import ServiceHealth
+from mulebot.schemas.registry import ALIVE
 
 Setup = Callable[[ServiceContext], None]
 

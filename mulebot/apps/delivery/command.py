@@ -1,10 +1,10 @@
 """``mulebot deliver``: one delivery in the pybullet sim, start to finish; live status on stderr.
 
-Stages (see :mod:`services.mission.machine`): spawn → pick up the parcel from the ground → place it on the
+Stages (see :mod:`mulebot.services.mission.machine`): spawn → pick up the parcel from the ground → place it on the
 platform → walk the waypoints to the door → take it off → set it down on the doorstep; a safe stance on any
 failure. ``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against
 its goal, top-level ``success``) on stdout. Exit code 0 on success, 1 on a failed mission. ``--record FILE``
-writes the whole mission into an MCAP file (:mod:`services.mission.recording`) that ``mulebot info``,
+writes the whole mission into an MCAP file (:mod:`mulebot.apps.delivery.recording`) that ``mulebot info``,
 ``replay`` and ``plot`` read; an existing file is never overwritten.
 
 ``--gait none`` runs the manipulation in place (the doorstep appears in front of the robot once the parcel is
@@ -19,10 +19,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from services.arms.grasp import Parcel
-from services.mission.runner import MissionOptions
-from services.mission.scenario import DEFAULT_PARCEL, make_scenario
-from sim.scene import GRIP_MODES
+from mulebot.apps.delivery.runner import MissionOptions
+from mulebot.services.arms.grasp import Parcel
+from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
+from mulebot.sim.scene import GRIP_MODES
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -44,8 +44,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     """Run one delivery from parsed flags; return the summary."""
-    from services.mission.runner import DeliveryRun
-    from sim.world import SimWorld  # pybullet only when a delivery runs
+    from mulebot.apps.delivery.runner import DeliveryRun
+    from mulebot.sim.world import SimWorld  # pybullet only when a delivery runs
 
     gait = None if args.gait == "none" else args.gait
     parcel = Parcel(DEFAULT_PARCEL.length_m, DEFAULT_PARCEL.width_m, DEFAULT_PARCEL.height_m, args.parcel_mass)
@@ -56,8 +56,8 @@ def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     if args.record is None:
         with SimWorld(seed=args.seed, gui=args.gui) as world:
             return DeliveryRun(world, scenario, options, say).run()
-    from services.mission.recorded_world import RecordedWorld
-    from services.mission.recording import MissionRecorder
+    from mulebot.apps.delivery.recorded_world import RecordedWorld
+    from mulebot.apps.delivery.recording import MissionRecorder
 
     recorder = MissionRecorder(args.record, sys.argv)
     try:

@@ -16,7 +16,7 @@
     does. Around the heightfield the ground plane lies at z = -AMPLITUDE_M.
 
 The start pose (base over x = y = 0) is on flat ground at z = 0 for every terrain. The 45° limit is where
-the feet's friction coefficient of 1.0 (see :mod:`sim.world`) no longer holds a foot at rest.
+the feet's friction coefficient of 1.0 (see :mod:`mulebot.sim.world`) no longer holds a foot at rest.
 """
 
 from __future__ import annotations

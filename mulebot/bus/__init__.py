@@ -1,9 +1,9 @@
 """The frame every mulebot service runs in: flags, Zenoh session, context, queries, lifecycle.
 
 A service module provides ``configure(parser)`` and ``run(args) -> int`` (the ``mulebot`` CLI calls them)
-and a ``__main__.py`` so that ``python -m services.<name>`` works::
+and a ``__main__.py`` so that ``python -m mulebot.services.<name>`` works::
 
-    from services.common import ServiceContext, add_service_flags, declare_json_queryable, run_service
+    from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
 
     def configure(parser: argparse.ArgumentParser) -> None:
         add_service_flags(parser)
@@ -26,7 +26,7 @@ gossip off cannot find each other through one).
 :func:`run_service` ``(name, args, setup, *, follow_clock=True) -> int``: opens the session (``with``),
 builds the :class:`ServiceContext`, subscribes the sim clock (unless ``follow_clock=False``), calls
 ``setup(ctx)``, then declares the liveliness token ``mulebot/<robot>/alive/<name>`` (readiness = token
-present) plus a queryable on the same key answering :class:`schemas.health.ServiceHealth`. It waits on
+present) plus a queryable on the same key answering :class:`mulebot.schemas.health.ServiceHealth`. It waits on
 ``ctx.stop`` (set by SIGINT/SIGTERM or ``ctx.shutdown(code)``), undeclares everything, closes the session
 and returns the exit code; an exception while opening or in ``setup`` is logged and returns 1.
 :func:`started_service` is the same as a context manager without signal handling (tests run a service
@@ -36,7 +36,7 @@ in-process with it).
 
 - ``session``, ``service``, ``robot``, ``log`` (JSON lines on stderr: ``ts_ns, level, service, robot, msg``
   and keyword fields: ``ctx.log.info("msg", leg=...)``), ``stop`` (threading.Event), ``counters``.
-- ``key(pattern, **params)``: ``schemas.registry.key_for`` with this robot; ``resolve(key)`` fills a pattern
+- ``key(pattern, **params)``: ``mulebot.schemas.registry.key_for`` with this robot; ``resolve(key)`` fills a pattern
   and leaves a concrete key alone. Every ``key`` argument below takes either.
 - ``publisher(key)``: cached, ``application/json``; congestion control BLOCK on ``/cmd/`` and ``/state/``
   keys (a lost command or state sample is a wrong robot; a fast burst with DROP lost half), DROP elsewhere.
@@ -45,10 +45,10 @@ in-process with it).
   exceptions are logged (rate-limited) and counted in ``counters`` (``invalid:<key>``,
   ``callback_error:<key>``), never raised. Callbacks run on Zenoh's threads.
 - ``now_ns()``: the latest ``mulebot/<robot>/clock`` stamp while the sim publishes it, else
-  ``time.time_ns()`` (as ROS's use_sim_time; stale after 2 s, see :mod:`services.common.clock`).
+  ``time.time_ns()`` (as ROS's use_sim_time; stale after 2 s, see :mod:`mulebot.bus.clock`).
 - ``keep(entity)``: undeclare ``entity`` at close; ``shutdown(code)``: stop the service with ``code``.
 
-Queries (:mod:`services.common.query`): ``declare_json_queryable(ctx, key, RequestModel, handler)``
+Queries (:mod:`mulebot.bus.query`): ``declare_json_queryable(ctx, key, RequestModel, handler)``
 answers every bad request with ``reply_err`` and an ErrorReply (``invalid_json``, ``invalid_request``, the
 MulebotError's code and details, or ``internal``). ``query_json(session, key, payload, timeout_s=10,
 *, reply_model=None)`` returns the reply model (default from the registry) or raises ServiceError whose
@@ -58,7 +58,7 @@ Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, co
 ``free_loopback_endpoint()`` (a ``tcp/127.0.0.1:<free port>`` endpoint, for tests, benches and ``mulebot walk``).
 """
 
-from services.common.config import (
+from mulebot.bus.config import (
     DEFAULT_ROUTER,
     add_service_flags,
     free_loopback_endpoint,
@@ -66,10 +66,10 @@ from services.common.config import (
     router_config,
     zenoh_config,
 )
-from services.common.context import JSON, ServiceContext
-from services.common.log import ServiceLogger
-from services.common.query import declare_json_queryable, query_json
-from services.common.service import run_service, started_service
+from mulebot.bus.context import JSON, ServiceContext
+from mulebot.bus.log import ServiceLogger
+from mulebot.bus.query import declare_json_queryable, query_json
+from mulebot.bus.service import run_service, started_service
 
 __all__ = [
     "DEFAULT_ROUTER",

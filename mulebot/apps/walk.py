@@ -22,19 +22,19 @@ from typing import Any
 import zenoh
 from pydantic import BaseModel
 
+from mulebot.bus import ServiceLogger, free_loopback_endpoint, router_config
 from mulebot.errors import ConfigError, ServiceError
-from schemas.base import DEFAULT_ROBOT
-from schemas.commands import GaitCommand, GaitName, VelocityCommand
-from schemas.registry import CMD_GAIT, CMD_VELOCITY, key_for
-from schemas.state import BaseState
-from services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
-from services.common import ServiceLogger, free_loopback_endpoint, router_config
-from services.gait.gaits import GAITS
-from services.supervisor.catalog import CATALOG, ServiceEntry
-from services.supervisor.children import Child
-from services.supervisor.policy import ChildState
-from services.supervisor.up import Supervisor
-from sim.terrain import parse_terrain
+from mulebot.schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
+from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, key_for
+from mulebot.schemas.state import BaseState
+from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
+from mulebot.services.gait.gaits import GAITS
+from mulebot.services.supervisor.catalog import CATALOG, ServiceEntry
+from mulebot.services.supervisor.children import Child
+from mulebot.services.supervisor.policy import ChildState
+from mulebot.services.supervisor.up import Supervisor
+from mulebot.terrain import parse_terrain
 
 NS_PER_S = 1_000_000_000
 POLL_S = 0.05
@@ -97,7 +97,7 @@ class Walk:
             entries += [
                 CATALOG["fk"],
                 ServiceEntry("viz", CATALOG["viz"].module, ("--terrain", args.terrain)),
-                ServiceEntry("recorder", "services.recorder", ("--out", str(args.record))),
+                ServiceEntry("recorder", "mulebot.services.recorder", ("--out", str(args.record))),
             ]
         children = [Child(entry, flags) for entry in entries]
         self.supervisor = Supervisor(session, children, args.robot, log)
@@ -221,7 +221,7 @@ def walk_once(args: argparse.Namespace) -> tuple[dict[str, Any], WalkAnalyzer]:
     if args.record is not None:
         result["recording"] = str(args.record)
     if args.plots is not None:
-        from services.analysis.plot import write_plots
+        from mulebot.services.analysis.plot import write_plots
 
         result["plots"] = [str(p) for p in write_plots(analyzer, args.plots)]
     return result, analyzer

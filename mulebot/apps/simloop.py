@@ -1,8 +1,8 @@
-"""The gait chain in one process, without Zenoh: planner → IK stream → :class:`sim.world.SimWorld` → step.
+"""The gait chain in one process, without Zenoh: planner → IK stream → :class:`mulebot.sim.world.SimWorld` → step.
 
 For tuning gait parameters quickly and for the acceptance bench. It runs exactly the cores the services
-run (the planner, ``services.ik.stream.FootStream``, the sim world) at the same control rate, and yields
-the same messages the bus would carry, as ``(key, model, stamp_ns)``, for :mod:`services.analysis`.
+run (the planner, ``mulebot.services.ik.stream.FootStream``, the sim world) at the same control rate, and yields
+the same messages the bus would carry, as ``(key, model, stamp_ns)``, for :mod:`mulebot.services.analysis`.
 """
 
 from __future__ import annotations
@@ -12,15 +12,15 @@ from collections.abc import Callable, Iterator
 from pydantic import BaseModel
 
 from mulebot.errors import ConfigError
-from schemas.base import DEFAULT_ROBOT
-from schemas.commands import GaitCommand, VelocityCommand
-from schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
-from schemas.state import BaseState, FootContacts, JointState
-from services.gait.adapters import base_estimate, contact_flags, foot_targets
-from services.gait.planner import Command, PlannerConfig, Sensing, initial_state, step
-from services.ik.stream import FootStream
-from sim.messages import base_state_message, contacts_message, joint_state_message
-from sim.world import SimWorld
+from mulebot.schemas.base import DEFAULT_ROBOT
+from mulebot.schemas.commands import GaitCommand, VelocityCommand
+from mulebot.schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from mulebot.schemas.state import BaseState, FootContacts, JointState
+from mulebot.services.gait.adapters import base_estimate, contact_flags, foot_targets
+from mulebot.services.gait.planner import Command, PlannerConfig, Sensing, initial_state, step
+from mulebot.services.ik.stream import FootStream
+from mulebot.sim.messages import base_state_message, contacts_message, joint_state_message
+from mulebot.sim.world import SimWorld
 
 NS_PER_S = 1_000_000_000
 Message = tuple[str, BaseModel, int]

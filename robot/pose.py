@@ -1,7 +1,7 @@
 """The simulator's reference poses: the nominal stand (legs) and the stowed arms.
 
 Stand: each foot centre straight below its hip at ``spec.stance.foot_z_in_base_m``, solved by
-:func:`robot.kinematics.leg_ik` on its default (``forward``) knee branch.
+:func:`mulebot.robot.kinematics.leg_ik` on its default (``forward``) knee branch.
 
 Stowed arms, "folded up": the upper arm points straight up, the forearm straight back over the body,
 the hand straight down, so shoulder = elbow = wrist = -π/2 (a negative pitch turns an arm upward).
@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 from typing import Final
 
-from robot.kinematics import leg_ik
-from robot.names import ARMS, GRIPPER_JOINTS, LEGS, arm_joints
-from robot.spec import DEFAULT_SPEC, RobotSpec
+from mulebot.robot.kinematics import leg_ik
+from mulebot.robot.names import ARMS, GRIPPER_JOINTS, LEGS, arm_joints
+from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 
 STOWED_ARM_RAD: Final[tuple[float, float, float]] = (-0.5 * math.pi, -0.5 * math.pi, -0.5 * math.pi)
 """(shoulder, elbow, wrist) of a stowed arm, rad: upper arm up, forearm back, hand down."""
