@@ -1,6 +1,6 @@
 # The robot host: a zenohd router and one process per mulebot service. See docs/deploy.md.
 #
-#   docker compose up -d                        # router, sim, fk, ik, gait, arms
+#   docker compose up -d                        # router, sim, fk, ik, gait, arms, viz
 #   docker compose --profile record up -d       # ... and the MCAP recorder (volume `recordings`)
 #   docker compose --profile replay run --rm replay python -m mulebot.services.replay recordings/<file>.mcap
 #   docker compose -f docker-compose.yml -f deploy/compose.secured.yml up -d   # TLS, passwords, ACL
@@ -82,6 +82,16 @@ services:
     command: ["python", "-m", "mulebot.services.arms", "--robot", "${MULEBOT_ROBOT:-mule1}"]
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "arms"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  viz:
+    <<: *mulebot
+    command: ["python", "-m", "mulebot.services.viz", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "viz"]
       interval: 10s
       timeout: 8s
       start_period: 30s

@@ -29,6 +29,9 @@ services:
   arms:
     environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/arms.json5 }
     volumes: [*secrets]
+  viz:
+    environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/viz.json5 }
+    volumes: [*secrets]
   recorder:
     environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/recorder.json5 }
     volumes: [*secrets]

@@ -13,6 +13,12 @@ from collections.abc import Sequence
 
 from mulebot import __version__
 from mulebot.errors import MulebotError
+from mulebot.schemas.catalog import SERVICE_CATALOG
+
+SERVICE_COMMANDS: dict[str, tuple[str, str]] = {
+    info.command: (f"{info.module}.node", info.summary) for info in SERVICE_CATALOG
+}
+"""One subcommand per service process, from the service catalog."""
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "urdf": ("mulebot.commands.urdf", "print the robot's URDF (generated from robot/spec.py) on stdout"),
@@ -20,25 +26,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "schemas": ("mulebot.commands.schemas", "export every message's JSON Schema into a directory"),
     "up": ("mulebot.services.supervisor.up", "start a Zenoh router and every service, supervised; Ctrl-C stops all"),
     "health": ("mulebot.services.supervisor.health", "list the live services (from their liveliness tokens)"),
-    "ik": (
-        "mulebot.services.ik.node",
-        "run the IK service (mulebot/ik/leg, mulebot/ik/arm, and the foot-target stream)",
-    ),
-    "fk": ("mulebot.services.fk.node", "run the FK service (mulebot/fk, and joint states to frame states)"),
-    "sim": ("mulebot.services.sim.node", "run the pybullet simulator service"),
-    "viz": (
-        "mulebot.services.viz.node",
-        "run the viz service: foxglove.FrameTransforms and foxglove.SceneUpdate from state",
-    ),
-    "gait": ("mulebot.services.gait.node", "run the gait scheduler service"),
+    **SERVICE_COMMANDS,
     "walk": ("mulebot.apps.walk", "walk the robot in the sim through the whole stack and print a summary"),
-    "arms": (
-        "mulebot.services.arms.node",
-        "run the arm-control service: Cartesian tool goals → planned joint commands",
-    ),
     "deliver": ("mulebot.apps.delivery.command", "run the delivery mission in the sim: pick up, carry, set down"),
-    "record": ("mulebot.services.recorder.node", "record mulebot/** (or a filter) into an MCAP file"),
-    "replay": ("mulebot.services.replay.node", "publish a recording back onto Zenoh with its original timing"),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
     "plot": (

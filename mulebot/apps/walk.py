@@ -30,7 +30,7 @@ from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, key_for
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
 from mulebot.services.gait.gaits import GAITS
-from mulebot.services.supervisor.catalog import CATALOG, ServiceEntry
+from mulebot.services.supervisor.catalog import entry
 from mulebot.services.supervisor.children import Child
 from mulebot.services.supervisor.policy import ChildState
 from mulebot.services.supervisor.up import Supervisor
@@ -85,21 +85,17 @@ class Walk:
         self.robot = args.robot
         self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
         self.subscriber = session.declare_subscriber(f"mulebot/{args.robot}/**", self._on_sample)
-        sim = ServiceEntry(
-            "sim",
-            CATALOG["sim"].module,
-            ("--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode),
-        )
+        sim = entry("sim", "--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode)
         connect = args.listen.replace("0.0.0.0", "127.0.0.1")
         flags = ["--connect", connect, "--robot", args.robot, "--log-level", "warning"]
-        entries = [sim, CATALOG["ik"], CATALOG["gait"]]
+        entries = [sim, entry("ik"), entry("gait")]
         if args.record is not None:
             entries += [
-                CATALOG["fk"],
-                ServiceEntry("viz", CATALOG["viz"].module, ("--terrain", args.terrain)),
-                ServiceEntry("recorder", "mulebot.services.recorder", ("--out", str(args.record))),
+                entry("fk"),
+                entry("viz", "--terrain", args.terrain),
+                entry("recorder", "--out", str(args.record)),
             ]
-        children = [Child(entry, flags) for entry in entries]
+        children = [Child(child, flags) for child in entries]
         self.supervisor = Supervisor(session, children, args.robot, log)
         self.base: BaseState | None = None
         self.analyzer: WalkAnalyzer | None = None

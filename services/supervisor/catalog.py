@@ -1,4 +1,4 @@
-"""The services ``mulebot up`` can start: a table that new services are added to."""
+"""The services ``mulebot up`` can start, taken from :data:`mulebot.schemas.catalog.SERVICE_CATALOG`."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mulebot.errors import UnknownNameError
+from mulebot.schemas.catalog import SERVICE_BY_NAME, SERVICE_CATALOG
 
 
 @dataclass(frozen=True)
@@ -19,17 +20,16 @@ class ServiceEntry:
 
 
 CATALOG: dict[str, ServiceEntry] = {
-    entry.name: entry
-    for entry in (
-        ServiceEntry("sim", "mulebot.services.sim"),
-        ServiceEntry("ik", "mulebot.services.ik"),
-        ServiceEntry("fk", "mulebot.services.fk"),
-        ServiceEntry("gait", "mulebot.services.gait"),
-        ServiceEntry("arms", "mulebot.services.arms"),
-        ServiceEntry("viz", "mulebot.services.viz"),
-    )
+    info.name: ServiceEntry(info.name, info.module) for info in SERVICE_CATALOG if info.in_up
 }
 """Every service ``mulebot up`` knows, in start order (the sim first: the others follow its clock)."""
+
+
+def entry(name: str, *extra_args: str) -> ServiceEntry:
+    """Any catalogued service (``mulebot up``'s or not) with ``extra_args`` added to its command line."""
+    if name not in SERVICE_BY_NAME:
+        raise UnknownNameError(f"unknown service {name!r}", names=[name], valid=list(SERVICE_BY_NAME))
+    return ServiceEntry(name, SERVICE_BY_NAME[name].module, extra_args)
 
 
 def runnable(entry: ServiceEntry) -> bool:

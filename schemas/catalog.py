@@ -1,0 +1,53 @@
+"""The one catalog of mulebot's service processes: each one's name on the bus, the module that runs it, its
+``mulebot`` subcommand and summary, and whether ``mulebot up`` starts it.
+
+The ``mulebot`` command line, the supervisor's table and the deployment are derived from it or tested
+against it; :data:`mulebot.schemas.health.ServiceName` names these services plus the parties that are not
+processes of this catalog (``client``: any tool outside the deployed services).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+from mulebot.schemas.health import ServiceName
+
+
+@dataclass(frozen=True)
+class ServiceInfo:
+    """One service process: ``python -m <module>`` runs it, ``mulebot <command>`` too."""
+
+    name: ServiceName
+    module: str
+    command: str
+    summary: str
+    in_up: bool
+    """Started by ``mulebot up`` (and by compose's default profile)."""
+
+
+SERVICE_CATALOG: Final[tuple[ServiceInfo, ...]] = (
+    ServiceInfo("sim", "mulebot.services.sim", "sim", "run the pybullet simulator service", True),
+    ServiceInfo(
+        "ik", "mulebot.services.ik", "ik", "run the IK service (mulebot/ik/leg, mulebot/ik/arm, and the foot-target "
+        "stream)", True,
+    ),
+    ServiceInfo("fk", "mulebot.services.fk", "fk", "run the FK service (mulebot/fk, and joint states to frame states)",
+                True),
+    ServiceInfo("gait", "mulebot.services.gait", "gait", "run the gait scheduler service", True),
+    ServiceInfo(
+        "arms", "mulebot.services.arms", "arms", "run the arm-control service: Cartesian tool goals → planned joint "
+        "commands", True,
+    ),
+    ServiceInfo(
+        "viz", "mulebot.services.viz", "viz", "run the viz service: foxglove.FrameTransforms and foxglove.SceneUpdate "
+        "from state", True,
+    ),
+    ServiceInfo("recorder", "mulebot.services.recorder", "record", "record mulebot/** (or a filter) into an MCAP file",
+                False),
+    ServiceInfo("replay", "mulebot.services.replay", "replay",
+                "publish a recording back onto Zenoh with its original timing", False),
+)  # fmt: skip
+"""Every service process, in start order (the sim first: the others follow its clock)."""
+
+SERVICE_BY_NAME: Final[dict[str, ServiceInfo]] = {info.name: info for info in SERVICE_CATALOG}
