@@ -15,8 +15,8 @@ from types import TracebackType
 from typing import Any
 
 from mulebot.robot.names import ALL_JOINTS
+from mulebot.robot.urdf import urdf_text
 from mulebot.sim.pybullet_quiet import import_pybullet
-from robot.urdf import urdf_text
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

@@ -12,7 +12,7 @@ from mulebot.errors import ConfigError
 from mulebot.robot.names import ALL_JOINTS, LEGS, LegName, foot_frame
 from mulebot.robot.rotations import Quat, Vec3
 from mulebot.robot.spec import RobotSpec
-from robot.urdf import urdf_text
+from mulebot.robot.urdf import urdf_text
 
 FOOT_LATERAL_FRICTION: Final = 1.0
 """Lateral friction coefficient of the foot spheres (the other links keep pybullet's 0.5). The feet also

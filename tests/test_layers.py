@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import ast
 import shutil
 import subprocess
 import sys
@@ -66,3 +67,17 @@ def test_the_wheel_installs_only_the_mulebot_package(tmp_path: Path) -> None:
     assert {name.split("/")[0] for name in names} == {"mulebot", wheel.name.split("-py3")[0] + ".dist-info"}
     assert "mulebot/robot/mulebot.urdf" in names and "mulebot/sim/world.py" in names
     assert any(name.startswith("mulebot/schemas/foxglove_jsonschema/") for name in names)
+
+
+def test_nothing_imports_a_folder_by_its_bare_name() -> None:
+    """Every import of the project's code goes through ``mulebot.``: the bare top-level names are not installed."""
+    tracked = subprocess.run(["git", "ls-files", "*.py"], cwd=REPO, check=True, capture_output=True, text=True).stdout
+    bare = {"robot", "schemas", "services", "sim"}
+    found = []
+    for name in tracked.split():
+        for node in ast.walk(ast.parse((REPO / name).read_text(), name)):
+            modules = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                modules = [node.module]
+            found += [f"{name}:{node.lineno} {m}" for m in modules if m.split(".")[0] in bare]
+    assert found == []

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 
 from mulebot.errors import ConfigError, RecordingError
 from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.robot.urdf import urdf_text
 from mulebot.schemas.commands import VelocityCommand
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.recorder import RecorderControlRequest
@@ -25,7 +26,6 @@ from mulebot.services.recorder.reader import extent, iter_messages
 from mulebot.services.recorder.session import RecorderSession, default_path
 from mulebot.services.recorder.stats import RecorderStats
 from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy
-from robot.urdf import urdf_text
 
 MS = 1_000_000
 CLOCK = "mulebot/mule1/clock"

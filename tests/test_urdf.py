@@ -11,8 +11,8 @@ import pytest
 
 from mulebot.robot.kinematics import frames_in_base
 from mulebot.robot.names import ALL_JOINTS, FOOT_FRAMES, TOOL_FRAMES
+from mulebot.robot.urdf import committed_urdf_path, urdf_text
 from mulebot.sim.fk_check import PybulletKinematics, position_error_m, quaternion_error
-from robot.urdf import committed_urdf_path, urdf_text
 
 
 def test_committed_copy_in_sync() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robot.urdf import urdf_text
+from mulebot.robot.urdf import urdf_text
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -14,7 +14,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from mulebot import __version__
 from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
-from robot.urdf import COMMITTED_URDF_NAME, urdf_text
+from mulebot.robot.urdf import COMMITTED_URDF_NAME, urdf_text
 
 URDF_MEDIA_TYPE = "application/xml"
 
