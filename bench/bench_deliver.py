@@ -5,19 +5,24 @@ Reported per seed: every stage's outcome, the platform and doorstep placement er
 wall time; then the totals: grasp success (both pick-ups lifted the parcel clear), placements within 3 cm
 and upright, whole missions.
 
-``python -m bench.bench_deliver [--seeds 10] [--first 0] [--gait walk|trot|none] [--grip friction|constraint]
-[--out FILE] [--record FILE]`` (``--record``: one MCAP per seed, ``<stem>-seed<N>.mcap``)
+The mission's walk runs the gait chain in process, lock-step (the sim steps once the controller has
+answered). Results: ``bench/results/deliver.json`` (:mod:`bench.results`); a variant (``--gait trot``,
+``--grip constraint``, ...) belongs in a file of its own (``--results bench/results/deliver_trot.json``).
+
+``python -m bench deliver [--seeds 10] [--first 0] [--gait walk|trot|none] [--grip friction|constraint]
+[--results FILE] [--record FILE]`` (``--record``: one MCAP per seed, ``<stem>-seed<N>.mcap``)
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any
 
+from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags, write_results
 from mulebot.apps.delivery.command import configure, deliver
 
 
@@ -25,14 +30,16 @@ def _stage(summary: dict[str, Any], name: str) -> dict[str, Any]:
     return next((s for s in summary["stages"] if s["stage"] == name), {"success": False})
 
 
-def main(argv: Sequence[str]) -> int:
-    """Run the trials and print a table and the totals."""
-    parser = argparse.ArgumentParser(prog="python -m bench.bench_deliver", description=__doc__.split("\n")[0])
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the trials, print a table and the totals, and write the results file."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(prog="python -m bench deliver", description=__doc__.split("\n")[0])
     configure(parser)
     parser.add_argument("--seeds", type=int, default=10, help="how many seeds (default 10)")
     parser.add_argument("--first", type=int, default=0, help="first seed (default 0)")
-    parser.add_argument("--out", default=None, metavar="FILE", help="also write every summary as JSON here")
+    add_results_flags(parser, "deliver")
     args = parser.parse_args(argv)
+    run, started = Run(), time.monotonic()
     record = args.record
     rows: list[dict[str, Any]] = []
     print(
@@ -71,10 +78,25 @@ def main(argv: Sequence[str]) -> int:
             )
         else:
             print(f"{label} placements within 3 cm and upright: 0/{n}")
-    print(f"whole missions: {sum(r['success'] for r in rows)}/{n}")
-    if args.out:
-        with open(args.out, "w", encoding="utf-8") as out:
-            json.dump(rows, out, indent=1)
+    missions = sum(r["success"] for r in rows)
+    print(f"whole missions: {missions}/{n}")
+    figures = {
+        "seeds": list(range(args.first, args.first + n)),
+        "gait": args.gait,
+        "grip": args.grip,
+        "grasps_lifted": grasps,
+        "grasps_attempted": 2 * n,
+        "platform_within_3cm_upright": len(plat_errors),
+        "platform_error_median_m": statistics.median(plat_errors) if plat_errors else None,
+        "platform_error_max_m": max(plat_errors) if plat_errors else None,
+        "doorstep_within_3cm_upright": len(door_errors),
+        "doorstep_error_median_m": statistics.median(door_errors) if door_errors else None,
+        "doorstep_error_max_m": max(door_errors) if door_errors else None,
+        "missions": missions,
+        "per_seed": rows,
+    }
+    wall_s = time.monotonic() - started
+    write_results(args, "deliver", argv, figures, run=run, wall_s=wall_s, pacing=LOCKSTEP_IN_PROCESS)
     return 0
 
 

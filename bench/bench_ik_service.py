@@ -3,8 +3,8 @@
 1. Query round trip of ``mulebot/ik/leg`` against a bare echo queryable on the same router (both child
    processes, same payload), in runs of ``--queries`` each, the runs of the keys interleaved and their order
    alternated: medians of per-run medians and their ratio (aim: ≤ 1.10×). A third anchor, an echo that first
-   validates the request with the service's own pydantic model, shows what parsing alone costs. (Alternating
-   single queries instead leaves every process's caches cold and raised the IK ratio to about 1.4.)
+   validates the request with the service's own pydantic model, shows what parsing alone costs. (Runs, not
+   alternating single queries: those leave every process's caches cold, which is not what a client sees.)
 2. Batch IK through Zenoh (``mulebot/ik/leg/batch``): leg solutions per second, end to end (client JSON
    encoding with ``pydantic_core.to_json`` and reply validation included) and on the wire (request sent →
    reply bytes back). Aim: ≥ 500k/s.
@@ -12,7 +12,9 @@
    same URDF (jointDamping 1e-3), with each one's position error (pybullet's via its double-precision COM
    position, the foot link's COM being its frame origin).
 
-``python -m bench ik_service [--runs N] [--queries N] [--batches 10000,100000]``
+Results: ``bench/results/ik_service.json`` (:mod:`bench.results`).
+
+``python -m bench ik_service [--runs N] [--queries N] [--batches 10000,100000] [--results FILE]``
 """
 
 from __future__ import annotations
@@ -29,11 +31,13 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pydantic_core
 import zenoh
 
+from bench.results import NO_SIM, Run, add_results_flags, write_results
 from mulebot.bus import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
 from mulebot.bus.context import JSON
 from mulebot.robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
@@ -51,6 +55,12 @@ LEG: LegName = "left_front"
 READY_S = 30.0
 REQUEST = json.dumps({"leg": LEG, "foot": [0.1016, 0.1038, -0.16]}).encode()
 ROOT = Path(__file__).resolve().parent.parent
+AIM_RATIO = 1.10
+"""The round trip's aim (issue #3): at most 10 % over a bare echo's."""
+AIM_BATCH_PER_S = 500_000.0
+"""The batch's aim: leg solutions per second, request sent to reply bytes back."""
+LOCAL_BATCH = 100_000
+Figures = dict[str, Any]
 
 
 def serve_echo(args: argparse.Namespace) -> int:
@@ -117,7 +127,7 @@ def _round_trips_s(session: zenoh.Session, key: str, payload: bytes, n: int) -> 
     return times
 
 
-def bench_round_trip(session: zenoh.Session, runs: int, queries: int) -> list[tuple[str, str]]:
+def bench_round_trip(session: zenoh.Session, runs: int, queries: int) -> Figures:
     """Median round trips of the IK query and both echoes over ``runs`` interleaved runs of ``queries`` each."""
     keys = (IK_LEG, ECHO_KEY, PARSE_KEY)
     medians: dict[str, list[float]] = {key: [] for key in keys}
@@ -125,14 +135,29 @@ def bench_round_trip(session: zenoh.Session, runs: int, queries: int) -> list[tu
         for key in keys if run % 2 == 0 else keys[::-1]:
             medians[key].append(statistics.median(_round_trips_s(session, key, REQUEST, queries)))
     ik_s, echo_s, parsed_s = (statistics.median(medians[key]) for key in keys)
-    per_run = zip(medians[IK_LEG], medians[ECHO_KEY], strict=True)
+    return {
+        "runs": runs,
+        "queries_per_run": queries,
+        "ik_median_s": ik_s,
+        "echo_median_s": echo_s,
+        "validating_echo_median_s": parsed_s,
+        "ratio_ik_echo": ik_s / echo_s,
+        "ratio_validating_echo_echo": parsed_s / echo_s,
+        "aim_ratio_ik_echo": AIM_RATIO,
+        "per_run_ratio_ik_echo": [i / e for i, e in zip(medians[IK_LEG], medians[ECHO_KEY], strict=True)],
+        "per_run_echo_median_s": medians[ECHO_KEY],
+    }
+
+
+def round_trip_rows(f: Figures) -> list[tuple[str, str]]:
+    """The round-trip part as printed."""
     return [
-        ("IK leg query round trip (median)", f"{ik_s * 1e6:.0f} µs"),
-        ("echo queryable round trip (median)", f"{echo_s * 1e6:.0f} µs"),
-        ("echo that validates the request first (median)", f"{parsed_s * 1e6:.0f} µs"),
-        ("ratio IK / echo (aim ≤ 1.10)", f"{ik_s / echo_s:.3f}"),
-        ("ratio validating echo / echo", f"{parsed_s / echo_s:.3f}"),
-        ("per-run ratios IK / echo", ", ".join(f"{i / e:.2f}" for i, e in per_run)),
+        ("IK leg query round trip (median)", f"{f['ik_median_s'] * 1e6:.0f} µs"),
+        ("echo queryable round trip (median)", f"{f['echo_median_s'] * 1e6:.0f} µs"),
+        ("echo that validates the request first (median)", f"{f['validating_echo_median_s'] * 1e6:.0f} µs"),
+        (f"ratio IK / echo (aim ≤ {AIM_RATIO:.2f})", f"{f['ratio_ik_echo']:.3f}"),
+        ("ratio validating echo / echo", f"{f['ratio_validating_echo_echo']:.3f}"),
+        ("per-run ratios IK / echo", ", ".join(f"{r:.2f}" for r in f["per_run_ratio_ik_echo"])),
     ]
 
 
@@ -144,9 +169,9 @@ def _reachable_feet(n: int, seed: int) -> np.ndarray:
     return feet_in_base_m_batch(LEG, hip, knee)
 
 
-def bench_batches(session: zenoh.Session, sizes: Sequence[int], repeats: int) -> list[tuple[str, str]]:
-    """Leg solutions per second through Zenoh for each batch size (best-of and median of ``repeats``)."""
-    rows = []
+def bench_batches(session: zenoh.Session, sizes: Sequence[int], repeats: int) -> list[Figures]:
+    """Leg solutions per second through Zenoh for each batch size (medians of ``repeats``)."""
+    results = []
     for n in sizes:
         feet = _reachable_feet(n, seed=n)
         end_to_end, wire = [], []
@@ -164,8 +189,25 @@ def bench_batches(session: zenoh.Session, sizes: Sequence[int], repeats: int) ->
                 raise RuntimeError(f"batch of {n}: {len(reply.failures)} failures on reachable feet")
             end_to_end.append(n / (done - start))
             wire.append(n / (received - sent))
-        rows.append((f"batch {n:>7,} end to end (median of {repeats})", f"{statistics.median(end_to_end):,.0f} /s"))
-        rows.append((f"batch {n:>7,} request → reply bytes (median)", f"{statistics.median(wire):,.0f} /s"))
+        results.append(
+            {
+                "feet": n,
+                "repeats": repeats,
+                "end_to_end_per_s": statistics.median(end_to_end),
+                "wire_per_s": statistics.median(wire),
+                "aim_wire_per_s": AIM_BATCH_PER_S,
+            }
+        )
+    return results
+
+
+def batch_rows(batches: list[Figures]) -> list[tuple[str, str]]:
+    """The batch part as printed."""
+    rows = []
+    for b in batches:
+        n, repeats = b["feet"], b["repeats"]
+        rows.append((f"batch {n:>7,} end to end (median of {repeats})", f"{b['end_to_end_per_s']:,.0f} /s"))
+        rows.append((f"batch {n:>7,} request → reply bytes (median)", f"{b['wire_per_s']:,.0f} /s"))
     return rows
 
 
@@ -178,7 +220,7 @@ def _median_call_s(call: Callable[[int], object], n: int) -> float:
     return statistics.median(times)
 
 
-def bench_local_vs_pybullet(calls: int) -> list[tuple[str, str]]:
+def bench_local_vs_pybullet(calls: int) -> Figures:
     """Per-call and batch local IK against pybullet's IK on the same URDF, with position errors."""
     from mulebot.sim.fk_check import PybulletKinematics  # pybullet only for this part
 
@@ -189,7 +231,7 @@ def bench_local_vs_pybullet(calls: int) -> list[tuple[str, str]]:
     for target in targets:
         hip_rad, knee_rad = leg_ik(LEG, target).angles_rad
         ours_err = max(ours_err, math.dist(foot_in_base_m(LEG, hip_rad, knee_rad), target))
-    big = _reachable_feet(100_000, seed=8)
+    big = _reachable_feet(LOCAL_BATCH, seed=8)
     start = time.perf_counter()
     leg_ik_batch(LEG, big)
     batch_rate = big.shape[0] / (time.perf_counter() - start)
@@ -205,13 +247,31 @@ def bench_local_vs_pybullet(calls: int) -> list[tuple[str, str]]:
             pb.set_joints(solution)
             errors.append(math.dist(pb.link_com(frame), target))
     pb_s = statistics.median(times)
+    return {
+        "calls": calls,
+        "leg_ik_per_call_median_s": ours_s,
+        "leg_ik_max_error_m": ours_err,
+        "batch_feet": LOCAL_BATCH,
+        "leg_ik_batch_per_s": batch_rate,
+        "pybullet_per_call_median_s": pb_s,
+        "pybullet_error_median_m": statistics.median(errors),
+        "pybullet_error_max_m": max(errors),
+        "ratio_pybullet_local": pb_s / ours_s,
+    }
+
+
+def local_rows(f: Figures) -> list[tuple[str, str]]:
+    """The local part as printed."""
     return [
-        ("local leg_ik per call (median)", f"{ours_s * 1e6:.1f} µs"),
-        ("local leg_ik max position error", f"{ours_err:.1e} m"),
-        ("local leg_ik_batch, 100,000 feet", f"{batch_rate:,.0f} /s"),
-        ("pybullet calculateInverseKinematics per call (median)", f"{pb_s * 1e6:.1f} µs"),
-        ("pybullet IK position error median / max", f"{statistics.median(errors):.1e} / {max(errors):.1e} m"),
-        ("pybullet per call / local per call", f"{pb_s / ours_s:.1f}×"),
+        ("local leg_ik per call (median)", f"{f['leg_ik_per_call_median_s'] * 1e6:.1f} µs"),
+        ("local leg_ik max position error", f"{f['leg_ik_max_error_m']:.1e} m"),
+        (f"local leg_ik_batch, {f['batch_feet']:,} feet", f"{f['leg_ik_batch_per_s']:,.0f} /s"),
+        ("pybullet calculateInverseKinematics per call (median)", f"{f['pybullet_per_call_median_s'] * 1e6:.1f} µs"),
+        (
+            "pybullet IK position error median / max",
+            f"{f['pybullet_error_median_m']:.1e} / {f['pybullet_error_max_m']:.1e} m",
+        ),
+        ("pybullet per call / local per call", f"{f['ratio_pybullet_local']:.1f}×"),
     ]
 
 
@@ -221,7 +281,8 @@ def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the three parts and print their tables."""
+    """Run the three parts, print their tables and write the results file."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="python -m bench ik_service", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7, help="interleaved round-trip runs (default: 7)")
     parser.add_argument("--queries", type=int, default=300, help="queries per run (default: 300)")
@@ -231,9 +292,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--serve-echo", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--parse", action="store_true", help=argparse.SUPPRESS)
     add_service_flags(parser)
+    add_results_flags(parser, "ik_service")
     args = parser.parse_args(argv)
     if args.serve_echo:
         return serve_echo(args)
+    run, started = Run(), time.monotonic()
     endpoint = free_loopback_endpoint()
     with (
         zenoh.open(router_config([endpoint])),
@@ -258,12 +321,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         ):
             for key in (IK_LEG, ECHO_KEY, PARSE_KEY):  # warm up every path
                 _round_trips_s(s, key, REQUEST, 50)
-            _print_table(
-                "IK query vs echo, one router, both child processes", bench_round_trip(s, args.runs, args.queries)
-            )
+            round_trip = bench_round_trip(s, args.runs, args.queries)
+            _print_table("IK query vs echo, one router, both child processes", round_trip_rows(round_trip))
             sizes = [int(n) for n in args.batches.split(",") if n]
-            _print_table("Batch leg IK through Zenoh", bench_batches(s, sizes, args.repeats))
-    _print_table("Local IK vs pybullet (same URDF, jointDamping 1e-3)", bench_local_vs_pybullet(args.pybullet_calls))
+            batches = bench_batches(s, sizes, args.repeats)
+            _print_table("Batch leg IK through Zenoh", batch_rows(batches))
+    local = bench_local_vs_pybullet(args.pybullet_calls)
+    _print_table("Local IK vs pybullet (same URDF, jointDamping 1e-3)", local_rows(local))
+    figures = {"round_trip": round_trip, "batches": batches, "local": local}
+    write_results(args, "ik_service", argv, figures, run=run, wall_s=time.monotonic() - started, pacing=NO_SIM)
     return 0
 
 

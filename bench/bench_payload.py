@@ -7,7 +7,10 @@ payload (:func:`mulebot.services.arms.payload.payload_com_shift`), until its bas
 along x. Printed: the distance, the parcel's largest slide on the tray (in the base frame), whether it
 stayed on the tray, and whether the robot fell.
 
-``python -m bench payload [--mass KG] [--speed M_S] [--distance M] [--seed N]``
+The chain is lock-step (the sim steps once the controller has answered) and deterministic on flat ground,
+so one run is the measurement. Results: ``bench/results/payload.json`` (:mod:`bench.results`).
+
+``python -m bench payload [--mass KG] [--speed M_S] [--distance M] [--seed N] [--results FILE]``
 """
 
 from __future__ import annotations
@@ -15,8 +18,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from collections.abc import Sequence
 
+from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags, write_results
 from mulebot.apps.simloop import run_chain
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.rotations import quat_conjugate, rotate
@@ -36,13 +41,16 @@ SAFETY_S = 40.0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ride and print its measurements; exit 0 (this is a measurement)."""
+    """Run the ride, print its measurements and write the results file; exit 0 (this is a measurement)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="python -m bench payload", description=__doc__.splitlines()[0])
     parser.add_argument("--mass", type=float, default=DEFAULT_PARCEL.mass_kg, help="parcel mass, kg (default 0.5)")
     parser.add_argument("--speed", type=float, default=0.3, help="trot speed, m/s (default 0.3)")
     parser.add_argument("--distance", type=float, default=5.0, help="distance to cover, m (default 5)")
     parser.add_argument("--seed", type=int, default=0)
+    add_results_flags(parser, "payload")
     args = parser.parse_args(argv)
+    run, started = Run(), time.monotonic()
 
     parcel_size = (DEFAULT_PARCEL.length_m, DEFAULT_PARCEL.width_m, DEFAULT_PARCEL.height_m)
     on_tray_z_m = DEFAULT_SPEC.platform_top_z_m + 0.5 * DEFAULT_PARCEL.height_m  # parcel centre, base frame
@@ -90,6 +98,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"  robot: fell={summary.fell}, max roll {math.degrees(summary.max_roll_rad):.1f}°, "
         f"max pitch {math.degrees(summary.max_pitch_rad):.1f}°, lateral drift {summary.lateral_drift_m:+.3f} m"
     )
+    figures = {
+        "mass_kg": args.mass,
+        "speed_m_s": args.speed,
+        "distance_target_m": args.distance,
+        "seed": args.seed,
+        "covered_m": covered,
+        "duration_s": summary.duration_s,
+        "mean_speed_m_s": summary.mean_speed_m_s,
+        "max_slide_m": max_slide_m,
+        "tray_room_fore_aft_m": half_tray_x,
+        "lowest_centre_above_base_m": min_z_m,
+        "resting_centre_above_base_m": on_tray_z_m,
+        "stayed_on_tray": on_tray,
+        "fell": summary.fell,
+        "max_roll_rad": summary.max_roll_rad,
+        "max_pitch_rad": summary.max_pitch_rad,
+        "lateral_drift_m": summary.lateral_drift_m,
+    }
+    wall_s = time.monotonic() - started
+    write_results(args, "payload", argv, figures, run=run, wall_s=wall_s, pacing=LOCKSTEP_IN_PROCESS)
     return 0
 
 

@@ -5,13 +5,15 @@
    writing the same messages into a file; medians of ``--runs`` runs and their ratio (aim: ≥ 0.5× raw).
 2. Sustained rate through Zenoh with zero loss: a recorder subprocess on a router in this process, fed by
    BLOCK publishers here at fixed rates and flat out; every (key, stamp) published must be in the file.
-   Compared with the stack's normal load, ~1.5 k msg/s (sim joints/base/contacts/clock at 250 Hz, FK
-   frames at 250 Hz, leg commands ~250 Hz); aim: ≥ 20× that.
+   Compared with the stack's normal load, 1.5 k msg/s (six keys at 250 Hz: sim joints/base/contacts/clock,
+   FK frames, leg commands); aim: ≥ 20× that.
 
 The messages are the stack's real payloads (JointState of every joint, BaseState, FootContacts, SimClock,
 FrameStates of every frame, leg JointCommand), built with the mulebot.schemas.
 
-``python -m bench recorder [--runs N] [--messages N] [--rates 1500,15000,30000,45000] [--seconds S]``
+Results: ``bench/results/recorder.json`` (:mod:`bench.results`).
+
+``python -m bench recorder [--runs N] [--messages N] [--rates 1500,15000,30000,45000] [--seconds S] [--results FILE]``
 """
 
 from __future__ import annotations
@@ -25,10 +27,12 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import zenoh
 from mcap.writer import CompressionType, Writer
 
+from bench.results import NO_SIM, Run, add_results_flags, write_results
 from mulebot.bus import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
 from mulebot.robot.names import ALL_JOINTS, GROUP_JOINTS, LEGS
 from mulebot.schemas.base import KINEMATIC_FRAMES, Pose
@@ -45,6 +49,8 @@ ROOT = Path(__file__).resolve().parent.parent
 ROBOT = "bench"
 STEP_NS = 4_000_000  # the sim's 250 Hz
 NORMAL_RATE_HZ = 1500.0
+AIM_TIMES_NORMAL = 20.0
+AIM_WRITER_RATIO = 0.5
 READY_S = 30.0
 DRAIN_S = 20.0
 FLAT_OUT_RATE_HZ = 60_000.0
@@ -117,7 +123,7 @@ def write_recorder(path: Path, messages: list[Message], log_ns: list[int]) -> No
         session.stop()
 
 
-def bench_writer(runs: int, count: int) -> None:
+def bench_writer(runs: int, count: int) -> dict[str, Any]:
     messages = stack_messages(count)
     payload_mb = sum(len(p) for _, p in messages) / 1e6
     log_ns = [1_700_000_000_000_000_000 + i * 1_000_000_000 // 30_000 for i in range(count)]  # 30 k msg/s of log time
@@ -140,7 +146,17 @@ def bench_writer(runs: int, count: int) -> None:
         median = statistics.median(values)
         rates[name] = count / median
         print(f"   {name:<9} {count / median:>10,.0f} msg/s {payload_mb / median:>7.1f} MB/s  ({median * 1e3:.0f} ms)")
-    print(f"   ratio recorder/raw: {rates['recorder'] / rates['raw']:.2f}x (aim >= 0.5x)")
+    print(f"   ratio recorder/raw: {rates['recorder'] / rates['raw']:.2f}x (aim >= {AIM_WRITER_RATIO}x)")
+    return {
+        "runs": runs,
+        "messages": count,
+        "payload_bytes": round(payload_mb * 1e6),
+        "raw_msg_per_s": rates["raw"],
+        "recorder_msg_per_s": rates["recorder"],
+        "ratio_recorder_raw": rates["recorder"] / rates["raw"],
+        "aim_ratio_recorder_raw": AIM_WRITER_RATIO,
+        "per_run_ratio_recorder_raw": [r / w for r, w in zip(times["raw"], times["recorder"], strict=True)],
+    }
 
 
 class Recorder:
@@ -198,7 +214,9 @@ def sustained_run(recorder: Recorder, publishers: dict[str, zenoh.Publisher], pa
     return achieved, (len(recorded) - 1) / span_s if span_s else 0.0, lost
 
 
-def bench_zenoh(rates: list[float], seconds: float) -> None:
+def bench_zenoh(rates: list[float], seconds: float) -> list[dict[str, Any]]:
+    """One run per target rate, then one flat out: what was published, what was recorded, what was lost."""
+    runs = []
     print(f"2. sustained through Zenoh (recorder subprocess, BLOCK publishers), normal stack load {NORMAL_RATE_HZ:.0f}")
     endpoint = free_loopback_endpoint()
     with (
@@ -221,8 +239,19 @@ def bench_zenoh(rates: list[float], seconds: float) -> None:
                     f"   target {label:>10}: published {achieved:>9,.0f} msg/s, recorded {recorded_rate:>9,.0f} "
                     f"msg/s = {recorded_rate / NORMAL_RATE_HZ:5.1f}x normal, lost {lost} of {count}"
                 )
+                runs.append(
+                    {
+                        "target_msg_per_s": rate,
+                        "messages": count,
+                        "published_msg_per_s": achieved,
+                        "recorded_msg_per_s": recorded_rate,
+                        "times_normal": recorded_rate / NORMAL_RATE_HZ,
+                        "lost": lost,
+                    }
+                )
         finally:
             recorder.close()
+    return runs
 
 
 def client_config(endpoint: str) -> zenoh.Config:
@@ -233,15 +262,28 @@ def client_config(endpoint: str) -> zenoh.Config:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run both parts and print the table."""
+    """Run both parts, print the table and write the results file."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="python -m bench recorder", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="writer runs per side (default 5)")
     parser.add_argument("--messages", type=int, default=60_000, help="messages per writer run (default 60000)")
     parser.add_argument("--rates", default="1500,15000,30000,45000", help="publish rates, msg/s, comma-separated")
     parser.add_argument("--seconds", type=float, default=3.0, help="seconds of publishing per rate (default 3)")
+    add_results_flags(parser, "recorder")
     args = parser.parse_args(argv)
-    bench_writer(args.runs, args.messages)
-    bench_zenoh([float(r) for r in args.rates.split(",")], args.seconds)
+    run, started = Run(), time.monotonic()
+    writer = bench_writer(args.runs, args.messages)
+    zenoh_runs = bench_zenoh([float(r) for r in args.rates.split(",")], args.seconds)
+    figures = {
+        "writer": writer,
+        "zenoh": {
+            "seconds_per_rate": args.seconds,
+            "normal_msg_per_s": NORMAL_RATE_HZ,
+            "aim_times_normal": AIM_TIMES_NORMAL,
+            "runs": zenoh_runs,
+        },
+    }
+    write_results(args, "recorder", argv, figures, run=run, wall_s=time.monotonic() - started, pacing=NO_SIM)
     return 0
 
 

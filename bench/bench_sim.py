@@ -12,7 +12,9 @@
 Runs are interleaved; each figure is the median over ``--runs``; the ratios are service / bare and
 core / bare (aim: service ≥ 0.7× bare).
 
-``python -m bench sim [--runs N] [--steps N] [--seconds S]``
+Results: ``bench/results/sim.json`` (:mod:`bench.results`); the service runs free (no controller waits).
+
+``python -m bench sim [--runs N] [--steps N] [--seconds S] [--results FILE]``
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from collections.abc import Sequence
 import zenoh
 
 from bench.bench_ik_service import child
+from bench.results import FREE_RUNNING, Run, add_results_flags, write_results
 from mulebot.bus import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
 from mulebot.schemas.registry import CLOCK, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.sim import SimControlReply
@@ -34,6 +37,8 @@ from mulebot.sim.world import SimWorld
 
 ROBOT = "bench"
 PUBLISH_EVERY = 4
+AIM_SERVICE_OVER_BARE = 0.7
+PHYSICS_HZ = 1000
 
 
 def bare_steps_per_s(steps: int) -> float:
@@ -71,12 +76,15 @@ def service_steps_per_s(session: zenoh.Session, seconds: float) -> float:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the three measurements interleaved and print the medians and ratios."""
+    """Run the three measurements interleaved, print the medians and ratios, and write the results file."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="python -m bench sim", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="interleaved runs (default: 5)")
     parser.add_argument("--steps", type=int, default=5000, help="steps per in-process run (default: 5000)")
     parser.add_argument("--seconds", type=float, default=3.0, help="wall time per service run (default: 3)")
+    add_results_flags(parser, "sim")
     args = parser.parse_args(argv)
+    run, started = Run(), time.monotonic()
     flags = argparse.ArgumentParser()
     add_service_flags(flags)
     endpoint = free_loopback_endpoint()
@@ -104,14 +112,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = [
         ("bare pybullet stepSimulation (anchor)", f"{b:,.0f} steps/s"),
         ("SimWorld core + readouts + messages, no Zenoh", f"{c:,.0f} steps/s  ({c / b:.2f}× bare)"),
-        ("sim service, free-running, over Zenoh", f"{s:,.0f} steps/s  ({s / b:.2f}× bare; aim ≥ 0.70×)"),
-        ("service real-time factor at 1 kHz", f"{s / 1000:.1f}×"),
+        (
+            "sim service, free-running, over Zenoh",
+            f"{s:,.0f} steps/s  ({s / b:.2f}× bare; aim ≥ {AIM_SERVICE_OVER_BARE:.2f}×)",
+        ),
+        ("service real-time factor at 1 kHz", f"{s / PHYSICS_HZ:.1f}×"),
         ("per-run service / bare", ", ".join(f"{x / y:.2f}" for x, y in zip(service, bare, strict=True))),
         ("last clock sample received here", "none" if last_clock is None else last_clock.payload.to_string()),
     ]
     width = max(len(name) for name, _ in rows)
     print(f"\nSim stepping rate, medians of {args.runs} interleaved runs")
     print("\n".join(f"  {name.ljust(width)}  {value}" for name, value in rows), flush=True)
+    figures = {
+        "runs": args.runs,
+        "steps_per_in_process_run": args.steps,
+        "seconds_per_service_run": args.seconds,
+        "bare_steps_per_s": b,
+        "core_steps_per_s": c,
+        "service_steps_per_s": s,
+        "ratio_core_bare": c / b,
+        "ratio_service_bare": s / b,
+        "aim_ratio_service_bare": AIM_SERVICE_OVER_BARE,
+        "service_real_time_factor": s / PHYSICS_HZ,
+        "per_run_bare_steps_per_s": bare,
+        "per_run_core_steps_per_s": core,
+        "per_run_service_steps_per_s": service,
+        "per_run_ratio_service_bare": [x / y for x, y in zip(service, bare, strict=True)],
+    }
+    write_results(args, "sim", argv, figures, run=run, wall_s=time.monotonic() - started, pacing=FREE_RUNNING)
     return 0
 
 

@@ -1,8 +1,8 @@
-"""Walk acceptance: every gait target of the brief, measured in the sim, as a table (and JSON with ``--out``).
+"""Walk acceptance: every gait target of the brief, measured in the sim, as a table and a results file.
 
 Each scenario runs the planner → IK stream → :class:`mulebot.sim.world.SimWorld` chain in this process (the same
-cores the services run, at the same 250 Hz control rate; 60 s of sim time take ~12 s here), feeds the
-messages into :mod:`mulebot.services.analysis.summary`, and checks the targets:
+cores the services run, at the same 250 Hz control rate, lock-step: the sim steps once the controller has
+answered), feeds the messages into :mod:`mulebot.services.analysis.summary`, and checks the targets:
 
 * trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;
   the same at the aim of 1.5 body lengths per second (≥ 0.381 m/s, commanded 0.45 m/s);
@@ -15,14 +15,18 @@ messages into :mod:`mulebot.services.analysis.summary`, and checks the targets:
   without a fall.
 
 The feet are the spec's compliant pads (``LegSpec.foot_contact_stiffness_n_m``, ``..._damping_n_s_m``);
-docs/walking.md says why. ``--stack`` runs each scenario through ``mulebot walk`` (Zenoh, real time) instead.
+docs/walking.md says why. ``--stack`` runs each scenario through ``mulebot walk`` (Zenoh, the sim in real time
+with command sync: it waits for each leg command, so that run is lock-step too whenever the services lag a
+tick) instead, ``--repeats`` times, since its timing varies from run to run.
 
 The in-process chain is deterministic, so one run says nothing of how a result depends on small changes.
 ``--starts 0,0.06,0.3`` runs each scenario once per start: the robot stands for that many sim seconds before
-the gait command, and the measurement starts that much later (through the stack the command comes some
-60 ms after the sim starts; in 2026-12-13's crawl that alone decided between a pass and a fail).
+the gait command, and the measurement starts that much later (through the stack the command comes a little
+after the sim starts, and a start time can decide between a pass and a fail).
 
-``python -m bench walk [--only NAME,...] [--starts S,...] [--stack] [--out FILE.json]``
+Results: ``bench/results/walk.json``, or ``walk_stack.json`` with ``--stack`` (:mod:`bench.results`).
+
+``python -m bench walk [--only NAME,...] [--starts S,...] [--stack [--repeats N]] [--results FILE]``
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from bench.results import LOCKSTEP_IN_PROCESS, REALTIME_COMMAND_SYNC, Run, add_results_flags, write_results
 from mulebot.apps.simloop import run_chain
 from mulebot.schemas.commands import GaitName
 from mulebot.services.analysis.summary import WalkAnalyzer
@@ -48,11 +53,12 @@ from mulebot.sim.world import SimWorld
 Check = Callable[[dict[str, Any]], list[str]]
 TEN_DEG = math.radians(10.0)
 PERIOD_TOLERANCE = 0.1
+OFFSETS_BAR = "no fall, forward, offsets within 0.1 cycle, cycle within 10 % of the gait's"
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """One acceptance run: gait, speed (m/s), yaw rate (rad/s), sim seconds, terrain, and its checks."""
+    """One acceptance run: gait, speed (m/s), yaw rate (rad/s), sim seconds, terrain, its checks and their bar."""
 
     name: str
     gait: GaitName
@@ -61,6 +67,8 @@ class Scenario:
     duration_s: float
     terrain: str
     check: Check
+    bar: str
+    """The check in words, for the results file and the docs."""
 
 
 def _no_fall(s: dict[str, Any]) -> list[str]:
@@ -125,20 +133,20 @@ def _past(distance_m: float) -> Check:
 
 
 SCENARIOS = (
-    Scenario("trot_flat", "trot", 0.3, 0.0, 60.0, "flat", _trot(0.254)),
-    Scenario("trot_fast", "trot", 0.45, 0.0, 60.0, "flat", _trot(0.381)),
-    Scenario("crawl_flat", "walk", 0.06, 0.0, 60.0, "flat", _crawl),
-    Scenario("pace", "pace", 0.3, 0.0, 30.0, "flat", _offsets),
-    Scenario("bound", "bound", 0.3, 0.0, 30.0, "flat", _offsets),
-    Scenario("canter", "canter", 0.3, 0.0, 30.0, "flat", _offsets),
-    Scenario("gallop", "gallop", 0.3, 0.0, 30.0, "flat", _offsets),
-    Scenario("trot_turn", "trot", 0.2, 1.2, 20.0, "flat", _turn),
+    Scenario("trot_flat", "trot", 0.3, 0.0, 60.0, "flat", _trot(0.254), "≥ 0.254 m/s, drift < 5 %, roll/pitch < 10°"),
+    Scenario("trot_fast", "trot", 0.45, 0.0, 60.0, "flat", _trot(0.381), "≥ 0.381 m/s, drift < 5 %, roll/pitch < 10°"),
+    Scenario("crawl_flat", "walk", 0.06, 0.0, 60.0, "flat", _crawl, "≥ 3 feet down, margin ≥ 10 mm, ≥ 0.0508 m/s"),
+    Scenario("pace", "pace", 0.3, 0.0, 30.0, "flat", _offsets, OFFSETS_BAR),
+    Scenario("bound", "bound", 0.3, 0.0, 30.0, "flat", _offsets, OFFSETS_BAR),
+    Scenario("canter", "canter", 0.3, 0.0, 30.0, "flat", _offsets, OFFSETS_BAR),
+    Scenario("gallop", "gallop", 0.3, 0.0, 30.0, "flat", _offsets, OFFSETS_BAR),
+    Scenario("trot_turn", "trot", 0.2, 1.2, 20.0, "flat", _turn, "no fall, yaw rate ≥ 0.5 rad/s"),
     # the ramp's top is at x = 4.34 m and its landing ends at 7.34 m (a drop): stop before the edge
-    Scenario("trot_slope10", "trot", 0.3, 0.0, 16.0, "slope:10", _past(4.0)),
+    Scenario("trot_slope10", "trot", 0.3, 0.0, 16.0, "slope:10", _past(4.0), "no fall, ≥ 4.0 m (the ramp's top)"),
     # five 2 cm risers at x = 0.4, 0.6, ..., 1.2 m, the top (10 cm up) a landing to x = 4.2 m that ends in a
     # 10 cm drop: past the last riser with every foot (1.5 m), and stop before the front feet reach the edge
-    Scenario("trot_steps2cm", "trot", 0.3, 0.0, 10.0, "steps:0.02", _past(1.5)),
-    Scenario("trot_rough1cm", "trot", 0.3, 0.0, 15.0, "rough:0.01", _past(3.0)),
+    Scenario("trot_steps2cm", "trot", 0.3, 0.0, 10.0, "steps:0.02", _past(1.5), "no fall, ≥ 1.5 m (past the risers)"),
+    Scenario("trot_rough1cm", "trot", 0.3, 0.0, 15.0, "rough:0.01", _past(3.0), "no fall, ≥ 3.0 m"),
 )
 
 
@@ -178,7 +186,8 @@ def _row(name: str, s: dict[str, Any], fails: list[str], wall_s: float) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the scenarios; exit code 0 whether or not they pass (this is a measurement)."""
+    """Run the scenarios and write the results file; exit code 0 whether or not they pass (a measurement)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="python -m bench walk", description=__doc__.split("\n")[0])
     parser.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     parser.add_argument(
@@ -187,8 +196,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="in process: comma-separated seconds of standing before the gait command, one run each (default: 0)",
     )
     parser.add_argument("--stack", action="store_true", help="run through mulebot walk over Zenoh, in real time")
+    parser.add_argument("--repeats", type=int, default=1, help="with --stack: runs of each scenario (default: 1)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="write every summary to this JSON file")
+    add_results_flags(
+        parser, "walk_stack" if "--stack" in argv else "walk"
+    )  # the stack's runs have a file of their own
     args = parser.parse_args(argv)
     chosen = [s for s in SCENARIOS if not args.only or s.name in args.only.split(",")]
     try:
@@ -199,19 +211,55 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--starts must be comma-separated seconds >= 0, got {args.starts!r}")
     if args.stack and starts != [0.0]:
         parser.error("--starts is for the in-process chain; the stack's start is its own")
-    results = {}
+    if args.repeats < 1 or (args.repeats > 1 and not args.stack):
+        parser.error("--repeats is for --stack (the in-process chain is deterministic), and at least 1")
+    run, bench_started = Run(), time.monotonic()
+    runs = []
     for sc in chosen:
         for start_s in starts:
-            started = time.monotonic()
-            summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed, start_s)
-            fails = sc.check(summary)
-            name = sc.name if starts == [0.0] else f"{sc.name}@{start_s:g}"
-            print(_row(name, summary, fails, time.monotonic() - started), flush=True)
-            results[name] = {"pass": not fails, "failures": fails, "start_s": start_s, "summary": summary}
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump({"stack": args.stack, "results": results}, f, indent=1)
+            for repeat in range(args.repeats):
+                started = time.monotonic()
+                summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed, start_s)
+                fails = sc.check(summary)
+                wall_s = time.monotonic() - started
+                label = sc.name if starts == [0.0] else f"{sc.name}@{start_s:g}"
+                print(_row(label if args.repeats == 1 else f"{label}#{repeat}", summary, fails, wall_s), flush=True)
+                runs.append(
+                    {
+                        "scenario": sc.name,
+                        "start_s": start_s,
+                        "repeat": repeat,
+                        "pass": not fails,
+                        "failures": fails,
+                        "wall_s": round(wall_s, 1),
+                        "summary": summary,
+                    }
+                )
+    figures = {
+        "stack": args.stack,
+        "seed": args.seed,
+        "starts_s": starts,
+        "repeats": args.repeats,
+        "scenarios": {sc.name: scenario_figures(sc) for sc in chosen},
+        "runs": runs,
+    }
+    pacing = REALTIME_COMMAND_SYNC if args.stack else LOCKSTEP_IN_PROCESS
+    notes = [] if not args.only else [f"a subset of the scenarios: {args.only}"]
+    write_results(args, "walk", argv, figures, run=run, wall_s=time.monotonic() - bench_started, pacing=pacing,
+                  notes=notes)  # fmt: skip
     return 0
+
+
+def scenario_figures(sc: Scenario) -> dict[str, Any]:
+    """What a scenario commands (its checks are in this file)."""
+    return {
+        "gait": sc.gait,
+        "speed_m_s": sc.speed_m_s,
+        "yaw_rate_rad_s": sc.yaw_rate_rad_s,
+        "duration_s": sc.duration_s,
+        "terrain": sc.terrain,
+        "bar": sc.bar,
+    }
 
 
 if __name__ == "__main__":
