@@ -67,6 +67,20 @@ class SimControlRequest(StrictModel):
         return self
 
 
+class SimTiming(StrictModel):
+    """The real-time loop's deadline record since the last reset, while a controller was in the loop: each tick
+    should apply a leg command answering the state of the tick before (sense → act within one tick)."""
+
+    ticks: int = Field(default=0, ge=0, description="Real-time ticks counted.")
+    deadline_misses: int = Field(default=0, ge=0, description="Ticks whose leg command had not arrived in time.")
+    sync_wait: bool = Field(default=False, description="True when the loop waits for late commands (--sync-wait-ms).")
+    latency_samples: int = Field(default=0, ge=0, description="Leg commands in the latency window.")
+    latency_p50_ms: float | None = Field(default=None, ge=0.0, description="Sense → act latency, median, ms.")
+    latency_p90_ms: float | None = Field(default=None, ge=0.0, description="Sense → act latency, 90th percentile, ms.")
+    latency_p99_ms: float | None = Field(default=None, ge=0.0, description="Sense → act latency, 99th percentile, ms.")
+    latency_max_ms: float | None = Field(default=None, ge=0.0, description="Sense → act latency, largest, ms.")
+
+
 class SimControlReply(StrictModel):
     """The simulator's state after a SimControlRequest."""
 
@@ -79,3 +93,4 @@ class SimControlReply(StrictModel):
         default=False, description="True while the command watchdog holds the safe stand (no command for 0.25 s)."
     )
     message: str = Field(default="", description="What was done, or why not.")
+    timing: SimTiming = Field(default_factory=SimTiming, description="The real-time loop's deadlines and latency.")

@@ -9,17 +9,16 @@ State is published whenever the step count reaches a multiple of ``publish_every
 every ``step`` request, before its reply. Joint commands come from ``pull_targets`` (every pending
 command, oldest first), called at each publish boundary while running and before each control request,
 so a lock-step client that sends commands and then a ``step`` gets them applied before that step.
-In real time with ``sync_wait_s`` > 0, while a controller is in the loop (the newest leg command answers a
-state at most :data:`SYNC_ACTIVE_NS` old), the loop waits after each tick's pacing for the leg command that
-answers the state it last published (its stamp is that state's stamp: the gait stamps foot targets with the
-base state's, IK the command with the targets'). The sense → act latency is then one tick whenever the
-services keep up, not one or two depending on how the tick fell. ``sync_wait_s`` bounds the wait for a
-controller that has stopped answering, in total: it is spent over consecutive ticks and refilled when a new
-leg command arrives. So a service that stalls for less than that (on a loaded machine, tens of ms now and
-then) only slows the sim's clock for that moment, where holding the stale joint targets jolted the walking
-body; and a controller that is gone costs that much wall time once, after which the loop runs on at the
-wall clock's pace (the watchdog's window is sim time). A wait that runs out counts in ``sync_misses``, and
-the loop goes on without the command; a stop ends a wait at once (at shutdown the services often exit
+In real time the loop never waits for a controller: each tick it paces to the wall clock and applies the
+joint commands that have arrived. A tick whose leg command is late (none answering the state published at
+the previous tick has arrived by then, :mod:`.timing`) counts as a deadline miss, while a controller is in
+the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS` old); the watchdog still
+guards longer gaps. Each leg command's arrival is matched to its state's publication for the sense → act
+latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop then also waits, blocked on the
+leg feed, for the command that answers the state it last published. The wait is bounded in total: spent
+over consecutive ticks and refilled when a new leg command arrives, so a stalled service only slows the
+sim's clock for that moment, and a controller that is gone costs that much wall time once. A wait that
+runs out counts as a deadline miss; a stop ends a wait at once (at shutdown the services often exit
 before the sim).
 ``spawn_parcel`` drops a box parcel into the world (:func:`.scene.add_parcel`); tracked parcels go out on
 ``state/objects`` with the state, until the next reset removes them.
@@ -27,18 +26,21 @@ before the sim).
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Future
+from dataclasses import asdict, dataclass
 from typing import Any, Final, Protocol
 
 from mulebot.errors import MulebotError, ServiceError
-from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimMode
+from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimMode, SimTiming
 from mulebot.sim.rate import RateLimiter, RealTimeFactor
 from mulebot.sim.readouts import SimState
 from mulebot.sim.scene import add_parcel
+from mulebot.sim.timing import DeadlineLog
 from mulebot.sim.world import SimWorld
 
 MAX_STEPS_PER_REQUEST: Final = 10_000
@@ -51,11 +53,67 @@ Publish = Callable[[SimState, float], None]
 """Called with the state and the real-time factor at each publish point."""
 PullTargets = Callable[[], Iterable[Mapping[str, float]]]
 """Returns the joint-target commands that arrived since the last call, oldest first."""
-LegStamp = Callable[[], "int | None"]
-"""The stamp (ns) of the newest leg command pulled so far; None before the first."""
 SYNC_ACTIVE_NS: Final = 250_000_000
 """Leg commands count as flowing while the newest answers a state at most this old (the watchdog's window)."""
-SYNC_POLL_S: Final = 0.0002
+
+
+class LegFeed(Protocol):
+    """The leg-command stream as the loop sees it (the sim node's inbox; a test's controller)."""
+
+    def newest_stamp_ns(self) -> int | None:
+        """The stamp of the newest leg command that has arrived (pulled or not); None before the first."""
+        ...
+
+    def wait_for_stamp(self, stamp_ns: int, timeout_s: float, stop: threading.Event) -> bool:
+        """Block until a leg command stamped at least ``stamp_ns`` has arrived (True), ``timeout_s`` has passed or
+        ``stop`` is set (False)."""
+        ...
+
+    def arrivals(self) -> list[tuple[int, int]]:
+        """(stamp ns, arrival wall ns on the loop's clock) of each leg command that arrived since the last call."""
+        ...
+
+
+class WallClock(Protocol):
+    """The wall clock that paces real time; a test passes one that moves only when slept on."""
+
+    def monotonic_ns(self) -> int: ...
+    def sleep(self, seconds: float) -> None: ...
+
+
+class SystemClock:
+    """The process's monotonic clock."""
+
+    def monotonic_ns(self) -> int:
+        return time.monotonic_ns()
+
+    def sleep(self, seconds: float) -> None:
+        time.sleep(seconds)
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """How the loop runs: its mode, physics steps per published state, and the sync wait (s; 0: real time)."""
+
+    mode: SimMode = "realtime"
+    publish_every: int = 4
+    sync_wait_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.publish_every < 1:
+            raise MulebotError(f"publish_every must be at least 1, got {self.publish_every}")
+        if not math.isfinite(self.sync_wait_s) or self.sync_wait_s < 0.0:
+            raise MulebotError(f"sync_wait_s must be finite and non-negative, got {self.sync_wait_s}")
+
+
+@dataclass(frozen=True)
+class SimIO:
+    """What the loop talks to: the state publisher, the joint-command source, and the leg feed (None: no
+    controller is known, so no deadline is kept)."""
+
+    publish: Publish
+    pull_targets: PullTargets
+    legs: LegFeed | None = None
 
 
 class Logger(Protocol):
@@ -68,40 +126,30 @@ class Logger(Protocol):
 class SimRunner:
     """Runs a :class:`SimWorld` in one of the three modes; :meth:`run` is the loop, the rest is thread-safe.
 
-    ``clock_ns`` and ``sleep_s`` are the wall clock that paces real time and bounds the sync wait; a test
-    passes a clock that moves only when slept on, so the loop's timing does not depend on the machine's load.
+    ``clock`` paces real time, bounds the sync wait and times the latencies; a test passes one that moves only
+    when slept on, so the loop's outcome does not depend on the machine's load.
     """
 
     def __init__(
         self,
         world: SimWorld,
-        publish: Publish,
-        pull_targets: PullTargets,
+        io: SimIO,
         log: Logger,
-        mode: SimMode = "realtime",
-        publish_every: int = 4,
-        leg_stamp_ns: LegStamp | None = None,
-        sync_wait_s: float = 0.0,
-        clock_ns: Callable[[], int] = time.monotonic_ns,
-        sleep_s: Callable[[float], None] = time.sleep,
+        config: RunnerConfig = RunnerConfig(),
+        clock: WallClock | None = None,
     ) -> None:
-        if publish_every < 1:
-            raise MulebotError(f"publish_every must be at least 1, got {publish_every}")
         self.world = world
-        self.publish = publish
-        self.pull_targets = pull_targets
+        self.io = io
         self.log = log
-        self.mode: SimMode = mode
+        self.mode: SimMode = config.mode
         self.paused = False
-        self.publish_every = publish_every
-        self.leg_stamp_ns = leg_stamp_ns
-        self.sync_wait_s = sync_wait_s
-        self.sync_misses = 0
-        self._wait_left_s = sync_wait_s
+        self.publish_every = config.publish_every
+        self.sync_wait_s = config.sync_wait_s
+        self.clock: WallClock = clock or SystemClock()
+        self.deadlines = DeadlineLog()
+        self._wait_left_s = config.sync_wait_s
         self._leg_seen_ns: int | None = None
-        self._clock_ns = clock_ns
-        self._sleep_s = sleep_s
-        self.rate = RateLimiter(publish_every * world.dt_ns, clock_ns, sleep_s)
+        self.rate = RateLimiter(self.publish_every * world.dt_ns, self.clock.monotonic_ns, self.clock.sleep)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
         self._closed = threading.Event()
@@ -138,7 +186,7 @@ class SimRunner:
                     self._advance(self.publish_every - self.world.step_count % self.publish_every)
                     if self.mode == "realtime":
                         self._pace()
-                        self._await_leg_command(stop)
+                        self._keep_deadline(stop)
         finally:
             self._closed.set()
             self.world.hold_safe_stand()
@@ -167,7 +215,7 @@ class SimRunner:
                 return
 
     def _apply_targets(self) -> None:
-        for targets in self.pull_targets():
+        for targets in self.io.pull_targets():
             try:
                 self.world.set_joint_targets(targets)
             except MulebotError as exc:
@@ -180,32 +228,43 @@ class SimRunner:
             self.log.warning("real time: behind the wall clock", late_ticks=self.rate.late_ticks,
                              slack_ms=self.rate.slack_ns / 1e6)  # fmt: skip
 
-    def _await_leg_command(self, stop: threading.Event) -> None:
-        if self.leg_stamp_ns is None or self.sync_wait_s <= 0.0:
+    def _keep_deadline(self, stop: threading.Event) -> None:
+        legs = self.io.legs
+        if legs is None:
             return
         published_ns = self.world.time_ns
-        newest = self.leg_stamp_ns()
+        newest = legs.newest_stamp_ns()
+        self._log_arrivals(legs)
         if newest is None or published_ns - newest > SYNC_ACTIVE_NS:
-            return  # no controller in the loop: nothing to wait for
+            return  # no controller in the loop: no deadline to keep
         if newest != self._leg_seen_ns:  # a new command since the last tick: the controller is answering
             self._wait_left_s = self.sync_wait_s
-        started_ns = self._clock_ns()
-        while newest < published_ns:
-            if stop.is_set():  # shutting down: the controller may already be gone, and nothing is missed
-                return
-            if (self._clock_ns() - started_ns) * 1e-9 >= self._wait_left_s:
-                self._wait_left_s = 0.0
-                self._leg_seen_ns = newest
-                self.sync_misses += 1
-                if self.sync_misses in (1, 10, 100, 1000, 10000):
-                    self.log.warning("real time: no leg command within --sync-wait-ms of waiting; running on",
-                                     misses=self.sync_misses, behind_ms=(published_ns - newest) / 1e6)  # fmt: skip
-                return
-            self._sleep_s(SYNC_POLL_S)
-            self._apply_targets()
-            newest = max(newest, self.leg_stamp_ns() or 0)
-        self._wait_left_s = self.sync_wait_s  # it answered: a later stall gets the whole wait again
         self._leg_seen_ns = newest
+        on_time = newest >= published_ns or self._wait(legs, published_ns, stop)
+        if stop.is_set():
+            return  # shutting down: the controller may already be gone, and nothing is missed
+        self._log_arrivals(legs)
+        self.deadlines.tick(on_time)
+        if not on_time and self.deadlines.deadline_misses in (1, 10, 100, 1000, 10000):
+            self.log.warning("real time: a tick without its leg command", misses=self.deadlines.deadline_misses,
+                             ticks=self.deadlines.ticks, behind_ms=(published_ns - newest) / 1e6)  # fmt: skip
+
+    def _wait(self, legs: LegFeed, published_ns: int, stop: threading.Event) -> bool:
+        """Wait (within what is left of the sync wait) for the command that answers the last state."""
+        if self._wait_left_s <= 0.0:
+            return False
+        started_ns = self.clock.monotonic_ns()
+        arrived = legs.wait_for_stamp(published_ns, self._wait_left_s, stop)
+        if arrived:
+            self._wait_left_s = self.sync_wait_s  # it answered: a later stall gets the whole wait again
+            self._leg_seen_ns = legs.newest_stamp_ns()
+        else:
+            self._wait_left_s = max(0.0, self._wait_left_s - (self.clock.monotonic_ns() - started_ns) * 1e-9)
+        return arrived
+
+    def _log_arrivals(self, legs: LegFeed) -> None:
+        for stamp_ns, wall_ns in legs.arrivals():
+            self.deadlines.arrived(stamp_ns, wall_ns)
 
     def _advance(self, steps: int) -> None:
         every = self.publish_every
@@ -220,14 +279,17 @@ class SimRunner:
             self._publish()
 
     def _publish(self) -> None:
-        factor = self.rtf.update(self._clock_ns(), self.world.time_ns)
-        self.publish(self.world.state(), factor)
+        now_ns = self.clock.monotonic_ns()
+        factor = self.rtf.update(now_ns, self.world.time_ns)
+        self.io.publish(self.world.state(), factor)
+        self.deadlines.published(self.world.time_ns, now_ns)
 
     def _execute(self, request: SimControlRequest) -> SimControlReply:
         ok, message = True, ""
         if request.op == "reset":
             self.world.reset(request.base_position_m, request.base_yaw_rad, request.seed)
             self.rtf.clear()
+            self.deadlines.clear()
             self._publish()
             message = "reset"
         elif request.op in ("pause", "resume"):
@@ -270,6 +332,7 @@ class SimRunner:
             stamp_ns=self.world.time_ns,
             holding_stand=self.world.holding_stand,
             message=message,
+            timing=SimTiming(sync_wait=self.sync_wait_s > 0.0, **asdict(self.deadlines.snapshot())),
         )
 
     def _fail_pending(self) -> None:

@@ -10,7 +10,7 @@ class FakeClock:
         self.now_ns = 0
         self.slept_s: list[float] = []
 
-    def clock_ns(self) -> int:
+    def monotonic_ns(self) -> int:
         return self.now_ns
 
     def sleep(self, seconds: float) -> None:

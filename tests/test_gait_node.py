@@ -125,13 +125,17 @@ def test_velocity_dead_mans_switch(gait: tuple[ServiceContext, GaitNode], zenoh_
 @pytest.mark.integration
 @pytest.mark.sim
 def test_mulebot_walk_moves_forward_through_the_stack() -> None:
-    """``mulebot walk --json`` runs sim, IK and gait over Zenoh and the robot trots forward without falling."""
-    command = [sys.executable, "-m", "mulebot.cli", "walk", "--gait", "trot", "--speed", "0.25", "--duration", "3"]
+    """``mulebot walk --json`` runs sim, IK and gait over Zenoh and the robot trots forward without falling. With a
+    sync wait (repeatable, not real time): the walk is under test here, not the machine's speed, which
+    ``python -m bench realtime`` measures."""
+    command = [sys.executable, "-m", "mulebot.cli", "walk", "--gait", "trot", "--speed", "0.25", "--duration", "3",
+               "--sync-wait-ms", "100"]  # fmt: skip
     done = subprocess.run(
         [*command, "--json"], cwd=REPO, env=python_env(), capture_output=True, timeout=180, check=True
     )
     result = json.loads(done.stdout)
     assert result["command"]["gait"] == "trot"
+    assert result["pacing"]["real_time"] is False and result["pacing"]["ticks"] > 0
     assert result["distance_m"] > 0.1
     assert result["fell"] is False
     assert result["touchdowns"]["left_front"] >= 3

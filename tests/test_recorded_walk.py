@@ -33,10 +33,10 @@ WAIT_S = 120.0
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """A 3 s trot through the whole stack, recorded."""
+    """A 3 s trot through the whole stack, recorded (with a sync wait: repeatable, not real time)."""
     path = tmp_path_factory.mktemp("walk") / "walk.mcap"
     command = [sys.executable, "-m", "mulebot.cli", "walk", "--gait", "trot", "--duration", "3", "--json",
-               "--record", str(path)]  # fmt: skip
+               "--sync-wait-ms", "100", "--record", str(path)]  # fmt: skip
     subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, check=True, timeout=WAIT_S)
     yield path
 

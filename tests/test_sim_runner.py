@@ -1,22 +1,21 @@
-"""The sim loop's command sync in real time, on a real pybullet world: it waits for the leg command that
-answers the state it last published, gives up once ``sync_wait_s`` is spent without a new command (and
-then waits no more until one comes), and never waits without a controller.
+"""The sim loop's deadlines in real time, on a real pybullet world: it never waits for a controller unless
+asked, counts each tick whose leg command is late, times each command against the state it answers, and
+with a sync wait waits for the late ones, within a bound that is spent over consecutive ticks.
 
-The loop runs on a :class:`FakeClock` that moves only when the loop sleeps, and the controllers answer by
-that clock, so every outcome here is the same on an idle machine and on a loaded one."""
+The loop runs on a :class:`FakeClock` that moves only when the loop sleeps or waits, and the controllers
+answer by that clock, so every outcome here is the same on an idle machine and on a loaded one."""
 
 from __future__ import annotations
 
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Protocol
 
 import pytest
 
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.sim.readouts import SimState
-from mulebot.sim.runner import SimRunner
+from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner
 from mulebot.sim.world import SimWorld
 from tests.fake_clock import FakeClock
 
@@ -24,6 +23,7 @@ pytestmark = pytest.mark.sim
 
 TICKS = 25
 JOIN_S = 30.0
+TICK_NS = 4_000_000
 
 
 class _QuietLog:
@@ -36,32 +36,57 @@ class _QuietLog:
 
 @dataclass
 class _Controller:
-    """Answers the first state on the first pull after it (so the loop knows a controller is there), then each
-    later state only on the ``answer_on``-th pull after it (``None``: never again)."""
+    """A controller on the fake clock: it answers each state ``delay_ns`` after it was published, except the
+    states whose index is in ``silent`` (None: it answers only the first state, then never again)."""
 
-    answer_on: int | None
-    published: list[int] = field(default_factory=list)
+    clock: FakeClock
+    delay_ns: int | None
+    silent: range = range(0)
+    published: list[tuple[int, int]] = field(default_factory=list)  # (stamp, wall ns)
     answered_before_next: list[bool] = field(default_factory=list)
-    pulls_per_tick: list[int] = field(default_factory=list)
-    newest_ns: int | None = None
-    pulls: int = 0
+    _answered: list[tuple[int, int]] = field(default_factory=list)  # (stamp, arrival ns), arrived or due
+    _reported: int = 0
+    _applied: int = 0
 
     def on_publish(self, state: SimState, _factor: float) -> None:
         if self.published:
-            self.answered_before_next.append(self.newest_ns == self.published[-1])
-            self.pulls_per_tick.append(self.pulls)
-        self.published.append(state.clock.stamp_ns)
-        self.pulls = 0
+            self.answered_before_next.append(self._newest_arrived() == self.published[-1][0])
+        index = len(self.published)
+        self.published.append((state.clock.stamp_ns, self.clock.now_ns))
+        if index == 0:
+            self._answered.append((state.clock.stamp_ns, self.clock.now_ns))
+        elif self.delay_ns is not None and index not in self.silent:
+            self._answered.append((state.clock.stamp_ns, self.clock.now_ns + self.delay_ns))
+
+    def _arrived(self) -> list[tuple[int, int]]:
+        return [a for a in self._answered if a[1] <= self.clock.now_ns]
+
+    def _newest_arrived(self) -> int | None:
+        arrived = self._arrived()
+        return arrived[-1][0] if arrived else None
 
     def pull(self) -> list[dict[str, float]]:
-        if not self.published:
-            return []
-        self.pulls += 1
-        first = self.newest_ns is None
-        if first or (self.answer_on is not None and self.pulls == self.answer_on):
-            self.newest_ns = self.published[-1]
-            return [stand_leg_targets()]
-        return []
+        arrived = len(self._arrived())
+        fresh, self._applied = arrived - self._applied, arrived
+        return [stand_leg_targets()] * fresh
+
+    # the LegFeed
+    def newest_stamp_ns(self) -> int | None:
+        return self._newest_arrived()
+
+    def wait_for_stamp(self, stamp_ns: int, timeout_s: float, stop: threading.Event) -> bool:
+        due = [t for s, t in self._answered if s >= stamp_ns]
+        limit_ns = self.clock.now_ns + round(timeout_s * 1e9)
+        if due and due[0] <= limit_ns:
+            self.clock.now_ns = max(self.clock.now_ns, due[0])
+            return True
+        self.clock.now_ns = limit_ns
+        return False
+
+    def arrivals(self) -> list[tuple[int, int]]:
+        arrived = self._arrived()
+        fresh, self._reported = arrived[self._reported :], len(arrived)
+        return fresh
 
 
 @pytest.fixture
@@ -70,36 +95,19 @@ def world() -> Iterator[SimWorld]:
         yield w
 
 
-class _Answerer(Protocol):
-    published: list[Any]
-    newest_ns: int | None
-
-    def on_publish(self, state: SimState, _factor: float) -> None: ...
-    def pull(self) -> list[dict[str, float]]: ...
-
-
-def _run(
-    world: SimWorld, controller: _Answerer, sync_wait_s: float, *, stamps: bool = True, clock: FakeClock | None = None
-) -> SimRunner:
-    clock = clock or FakeClock()
+def _run(world: SimWorld, controller: _Controller | None, clock: FakeClock, sync_wait_s: float = 0.0) -> SimRunner:
     stop = threading.Event()
+    published = [0]
 
     def publish(state: SimState, factor: float) -> None:
-        controller.on_publish(state, factor)
-        if len(controller.published) >= TICKS:
+        published[0] += 1
+        if controller is not None:
+            controller.on_publish(state, factor)
+        if published[0] >= TICKS:
             stop.set()
 
-    runner = SimRunner(
-        world,
-        publish,
-        controller.pull,
-        _QuietLog(),
-        mode="realtime",
-        leg_stamp_ns=(lambda: controller.newest_ns) if stamps else None,
-        sync_wait_s=sync_wait_s,
-        clock_ns=clock.clock_ns,
-        sleep_s=clock.sleep,
-    )
+    io = SimIO(publish, controller.pull if controller else list, controller)
+    runner = SimRunner(world, io, _QuietLog(), RunnerConfig(sync_wait_s=sync_wait_s), clock)
     thread = threading.Thread(target=runner.run, args=(stop,))
     thread.start()
     thread.join(JOIN_S)
@@ -108,103 +116,101 @@ def _run(
     return runner
 
 
-def test_waits_for_the_command_that_answers_the_last_state(world: SimWorld) -> None:
-    """With sync, every state is answered before the next step although the answer comes on the 3rd pull."""
-    controller = _Controller(answer_on=3)
-    runner = _run(world, controller, sync_wait_s=5.0)
-    assert runner.sync_misses == 0
-    assert len(controller.answered_before_next) >= TICKS - 1 and all(controller.answered_before_next)
+def test_in_real_time_the_loop_never_waits_and_counts_late_commands(world: SimWorld) -> None:
+    """A controller that answers 6 ms after each state (later than the 4 ms tick): without a sync wait the loop
+    keeps the wall clock's pace, and every tick after the first misses its deadline, each latency 6 ms."""
+    clock = FakeClock()
+    controller = _Controller(clock, delay_ns=6_000_000)
+    runner = _run(world, controller, clock)
+    assert clock.now_ns == pytest.approx((TICKS - 1) * TICK_NS, abs=TICK_NS)  # paced, never held back
+    timing = runner.deadlines.snapshot()
+    assert timing.ticks >= TICKS - 2 and timing.deadline_misses == timing.ticks - 1
+    assert timing.latency_p50_ms == pytest.approx(6.0) and timing.latency_max_ms == pytest.approx(6.0)
 
 
-def test_without_sync_the_late_answers_miss_their_tick(world: SimWorld) -> None:
-    """The same controller without sync: the loop pulls once a tick, so after the first every answer misses."""
-    controller = _Controller(answer_on=3)
-    _run(world, controller, sync_wait_s=0.0)
-    assert controller.answered_before_next[0] and not any(controller.answered_before_next[1:])
+def test_a_controller_within_the_tick_meets_every_deadline(world: SimWorld) -> None:
+    """Answers 2 ms after each state arrive before the next tick: no miss, latency 2 ms."""
+    clock = FakeClock()
+    controller = _Controller(clock, delay_ns=2_000_000)
+    runner = _run(world, controller, clock)
+    timing = runner.deadlines.snapshot()
+    assert timing.ticks >= TICKS - 2 and timing.deadline_misses == 0
+    assert timing.latency_p99_ms == pytest.approx(2.0)
+    assert all(controller.answered_before_next[1:])
 
 
-def test_a_controller_that_stops_answering_counts_misses_and_the_loop_goes_on(world: SimWorld) -> None:
-    """A leg stream stuck at an old (but recent) stamp: each tick's wait runs out, counted, and it keeps going."""
-    controller = _Controller(answer_on=None)
-    runner = _run(world, controller, sync_wait_s=0.001)
-    assert len(controller.published) >= TICKS
-    assert runner.sync_misses >= TICKS - 2
+def test_with_a_sync_wait_the_loop_waits_for_the_late_command(world: SimWorld) -> None:
+    """The same 6 ms controller with a 5 s sync wait: every state is answered before the next step, no miss,
+    and the clock runs slower than the ticks (2 ms of wait each)."""
+    clock = FakeClock()
+    controller = _Controller(clock, delay_ns=6_000_000)
+    runner = _run(world, controller, clock, sync_wait_s=5.0)
+    assert runner.deadlines.snapshot().deadline_misses == 0
+    assert all(controller.answered_before_next)
+    assert clock.now_ns >= (TICKS - 2) * 6_000_000
 
 
-def test_no_leg_stamps_means_no_wait(world: SimWorld) -> None:
-    """Without a leg-stamp source (no controller known) the loop never waits or counts a miss."""
-    controller = _Controller(answer_on=3)
-    runner = _run(world, controller, sync_wait_s=5.0, stamps=False)
-    assert runner.sync_misses == 0 and len(controller.published) >= TICKS
+def test_no_leg_feed_means_no_deadline(world: SimWorld) -> None:
+    """Without a leg feed (no controller known) the loop keeps no deadline and counts no tick."""
+    clock = FakeClock()
+    runner = _run(world, None, clock, sync_wait_s=5.0)
+    assert runner.deadlines.snapshot().ticks == 0
 
 
 def test_a_stopped_controller_costs_the_wait_once_then_the_loop_runs_on(world: SimWorld) -> None:
-    """A leg stream that stops: the first tick spends the whole wait (many polls), every later tick misses at
-    once (the one pull of its loop turn), so a controller that is gone does not slow the sim down for good."""
-    controller = _Controller(answer_on=None)
-    runner = _run(world, controller, sync_wait_s=0.05)
-    waited = [n for n in controller.pulls_per_tick if n > 2]
-    assert len(waited) == 1 and waited[0] > 20  # 50 ms of 0.2 ms polls
-    assert controller.pulls_per_tick.index(waited[0]) <= 1
-    assert runner.sync_misses >= TICKS - 2
-
-
-@dataclass
-class _SlowController:
-    """Answers each state ``delay_s`` of (fake) wall time after it was published, as a service would (the newest
-    state that old, if it is newer than the last answer), except the states whose index is in ``silent``."""
-
-    clock: FakeClock
-    delay_s: float
-    silent: range
-    published: list[tuple[int, float]] = field(default_factory=list)
-    answered_before_next: list[bool] = field(default_factory=list)
-    newest_ns: int | None = None
-
-    def on_publish(self, state: SimState, _factor: float) -> None:
-        if self.published:
-            self.answered_before_next.append(self.newest_ns == self.published[-1][0])
-        self.published.append((state.clock.stamp_ns, self.clock.now_ns * 1e-9))
-
-    def pull(self) -> list[dict[str, float]]:
-        now = self.clock.now_ns * 1e-9
-        due = [i for i, (_, t) in enumerate(self.published) if now - t >= self.delay_s and i not in self.silent]
-        if not due or (self.newest_ns is not None and self.published[due[-1]][0] <= self.newest_ns):
-            return []
-        self.newest_ns = self.published[due[-1]][0]
-        return [stand_leg_targets()]
+    """A controller that answers only the first state: the first late tick spends the whole 50 ms wait, every
+    later tick misses at once, so a controller that is gone does not slow the sim down for good."""
+    clock = FakeClock()
+    controller = _Controller(clock, delay_ns=None)
+    runner = _run(world, controller, clock, sync_wait_s=0.05)
+    assert clock.now_ns == pytest.approx((TICKS - 1) * TICK_NS + 50_000_000, abs=TICK_NS)
+    timing = runner.deadlines.snapshot()
+    assert timing.deadline_misses == timing.ticks - 1 >= TICKS - 3  # all but the first state's
 
 
 def test_after_a_stall_that_outlasts_the_wait_the_sync_comes_back(world: SimWorld) -> None:
-    """A service that answers 6 ms after each state (later than a 4 ms tick) is silent for states 5-9, longer
-    than the 0.2 s wait: those miss, and once it answers again every state is answered before the next step."""
+    """A service that answers 6 ms after each state is silent for states 5-9, longer than the 0.2 s wait: those
+    miss, and so does state 10 (the wait is refilled only once the service has answered again); from then on
+    every state is answered before the next step."""
     clock = FakeClock()
-    controller = _SlowController(clock, 0.006, range(5, 10))
-    runner = _run(world, controller, sync_wait_s=0.2, clock=clock)
+    controller = _Controller(clock, delay_ns=6_000_000, silent=range(5, 10))
+    runner = _run(world, controller, clock, sync_wait_s=0.2)
     answered = controller.answered_before_next
     assert len(answered) >= TICKS - 1
-    assert all(answered[2:5]) and not any(answered[5:10])  # the first two: before the loop knew a controller
-    assert all(answered[13:])
-    assert 5 <= runner.sync_misses <= 8
+    assert all(answered[:5]) and not any(answered[5:11])
+    assert all(answered[11:])
+    assert runner.deadlines.snapshot().deadline_misses == 6
+
+
+class _StuckFeed:
+    """A leg feed on the real clock whose command never comes: its wait blocks on the stop event."""
+
+    def __init__(self) -> None:
+        self.waiting = threading.Event()
+
+    def newest_stamp_ns(self) -> int | None:
+        return 0
+
+    def wait_for_stamp(self, stamp_ns: int, timeout_s: float, stop: threading.Event) -> bool:
+        self.waiting.set()
+        stop.wait(timeout_s)
+        return False
+
+    def arrivals(self) -> list[tuple[int, int]]:
+        return []
 
 
 def test_a_stop_ends_a_wait_at_once_and_counts_no_miss(world: SimWorld) -> None:
-    """A controller that stops answering while the wait is long (60 s): a stop during that wait ends the loop
-    at once (it does not sit out the wait), with no miss counted; the loop then holds the safe stand. This one
+    """A controller that stopped answering while the wait is long (60 s): a stop during that wait ends the loop
+    at once (it does not sit out the wait), with no miss counted. This one
     runs on the real clock: the stop comes from this thread while the loop waits."""
-    controller = _Controller(answer_on=None)
+    feed = _StuckFeed()
     stop = threading.Event()
-    runner = SimRunner(
-        world, controller.on_publish, controller.pull, _QuietLog(), mode="realtime",
-        leg_stamp_ns=lambda: controller.newest_ns, sync_wait_s=60.0,
-    )  # fmt: skip
+    runner = SimRunner(world, SimIO(lambda _s, _f: None, list, feed), _QuietLog(), RunnerConfig(sync_wait_s=60.0))
     thread = threading.Thread(target=runner.run, args=(stop,))
     thread.start()
-    for _ in range(500):  # bounded: until the loop is in its wait (two states out: it answered the first only)
-        if len(controller.published) >= 2:
-            break
-        thread.join(0.01)
+    assert feed.waiting.wait(JOIN_S)
     stop.set()
     thread.join(JOIN_S)
     assert not thread.is_alive()
-    assert len(controller.published) == 2 and runner.sync_misses == 0
+    assert runner.deadlines.snapshot().deadline_misses == 0

@@ -280,7 +280,7 @@ def test_foot_contacts_count_only_feet_on_terrain() -> None:
 def test_rate_limiter_keeps_an_absolute_schedule_and_reports_lateness() -> None:
     """Work time is subtracted from each sleep (no drift); a tick over a period late re-anchors and counts."""
     clock = FakeClock()
-    rate = RateLimiter(4_000_000, clock_ns=clock.clock_ns, sleep_s=clock.sleep)
+    rate = RateLimiter(4_000_000, clock_ns=clock.monotonic_ns, sleep_s=clock.sleep)
     for work_ns in (1_000_000, 3_000_000, 0):
         clock.now_ns += work_ns
         rate.sleep()

@@ -5,7 +5,9 @@ A Zenoh router runs in this process (a free port on 127.0.0.1 unless ``--listen`
 as child processes. Once every liveliness token is up, this command sends the gait and (every 0.2 s, for
 the gait's dead man's switch) the velocity, feeds the state stream into the analysis core, shows a status
 line on stderr each second, and after ``--duration`` seconds of sim time stops everything. With
-``--json`` stdout carries exactly one JSON object: the command and the summary.
+``--json`` stdout carries exactly one JSON object: the command, the pacing (real time or not, the
+real-time factor over the walk, the sim's deadline misses and sense → act latency) and the summary.
+The sim runs in true real time unless ``--sync-wait-ms`` lets it wait for late commands.
 """
 
 from __future__ import annotations
@@ -22,11 +24,12 @@ from typing import Any
 import zenoh
 from pydantic import BaseModel
 
-from mulebot.bus import ServiceLogger, free_loopback_endpoint, router_config
+from mulebot.bus import ServiceLogger, free_loopback_endpoint, query_json, router_config
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
-from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, key_for
+from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_for
+from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
 from mulebot.services.gait.gaits import GAITS
@@ -55,6 +58,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--sim-mode", choices=("realtime", "free"), default="realtime", help="the sim's pace (default: realtime)"
     )
+    parser.add_argument(
+        "--sync-wait-ms", type=float, default=0.0, metavar="MS",
+        help="let the sim wait up to MS in all for late leg commands: repeatable, but not real time (default: 0)",
+    )  # fmt: skip
     parser.add_argument("--json", action="store_true", help="print one JSON object (command and summary) on stdout")
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR", help="also write the walk's PNG plots")
     parser.add_argument(
@@ -85,7 +92,10 @@ class Walk:
         self.robot = args.robot
         self.inbox: queue.Queue[tuple[str, bytes]] = queue.Queue()
         self.subscriber = session.declare_subscriber(f"mulebot/{args.robot}/**", self._on_sample)
-        sim = entry("sim", "--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode)
+        sim = entry(
+            "sim", "--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode,
+            "--sync-wait-ms", str(args.sync_wait_ms),
+        )  # fmt: skip
         connect = args.listen.replace("0.0.0.0", "127.0.0.1")
         flags = ["--connect", connect, "--robot", args.robot, "--log-level", "warning"]
         entries = [sim, entry("ik"), entry("gait")]
@@ -99,6 +109,7 @@ class Walk:
         self.supervisor = Supervisor(session, children, args.robot, log)
         self.base: BaseState | None = None
         self.analyzer: WalkAnalyzer | None = None
+        self.pacing: dict[str, Any] = {}
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -135,28 +146,24 @@ class Walk:
             time.sleep(POLL_S)
 
     def walk(self) -> WalkAnalyzer:
-        """Command the gait and collect until ``--duration`` of sim time has passed; the analyzer."""
+        """Command the gait and collect until ``--duration`` of sim time has passed; the analyzer. It also
+        notes the walk's real-time factor and the sim's deadline record (:attr:`pacing`)."""
         args = self.args
         wall_deadline = time.monotonic() + args.ready_timeout + 20.0 * args.duration
-        while self.base is None:
-            self._drain()
-            if time.monotonic() > wall_deadline:
-                raise ServiceError("no state/base from the sim")
-            time.sleep(POLL_S)
-        t0 = self.base.stamp_ns
-        self.analyzer = WalkAnalyzer(start_s=t0 / NS_PER_S + SETTLE_S)
+        base = self._first_base(wall_deadline)
+        t0 = base.stamp_ns
+        walk_started_s = time.monotonic()
+        analyzer = self.analyzer = WalkAnalyzer(start_s=t0 / NS_PER_S + SETTLE_S)
         gait: GaitName = args.gait
         self._publish(CMD_GAIT, GaitCommand(stamp_ns=t0, gait=gait))
-        self.analyzer.feed(key_for(CMD_GAIT, robot=self.robot), GaitCommand(stamp_ns=t0, gait=gait), t0)
+        analyzer.feed(key_for(CMD_GAIT, robot=self.robot), GaitCommand(stamp_ns=t0, gait=gait), t0)
         next_velocity = next_status = 0.0
-        while self.base.stamp_ns - t0 < args.duration * NS_PER_S:
+        while self._sim_s(t0) < args.duration:
             now = time.monotonic()
             if now > wall_deadline:
                 raise ServiceError("the walk took too long in wall time; is the sim running?")
             if now >= next_velocity:
-                velocity = VelocityCommand(stamp_ns=self.base.stamp_ns, vx_m_s=args.speed, yaw_rate_rad_s=args.yaw_rate)
-                self._publish(CMD_VELOCITY, velocity)
-                self.analyzer.feed(key_for(CMD_VELOCITY, robot=self.robot), velocity, velocity.stamp_ns)
+                self._command_velocity(analyzer)
                 next_velocity = now + VELOCITY_EVERY_S
             if now >= next_status:
                 self._status(t0)
@@ -164,7 +171,44 @@ class Walk:
             self.supervisor.step(now)
             time.sleep(POLL_S)
             self._drain()
-        return self.analyzer
+        self.pacing = self._pacing(t0, walk_started_s)
+        return analyzer
+
+    def _first_base(self, wall_deadline: float) -> BaseState:
+        while self.base is None:
+            self._drain()
+            if time.monotonic() > wall_deadline:
+                raise ServiceError("no state/base from the sim")
+            time.sleep(POLL_S)
+        return self.base
+
+    def _sim_s(self, t0_ns: int) -> float:
+        return 0.0 if self.base is None else (self.base.stamp_ns - t0_ns) / NS_PER_S
+
+    def _command_velocity(self, analyzer: WalkAnalyzer) -> None:
+        assert self.base is not None
+        velocity = VelocityCommand(
+            stamp_ns=self.base.stamp_ns, vx_m_s=self.args.speed, yaw_rate_rad_s=self.args.yaw_rate
+        )
+        self._publish(CMD_VELOCITY, velocity)
+        analyzer.feed(key_for(CMD_VELOCITY, robot=self.robot), velocity, velocity.stamp_ns)
+
+    def _pacing(self, t0_ns: int, walk_started_s: float) -> dict[str, Any]:
+        """Sim time over wall time across the walk, and the sim's deadline record (from ``sim/control``)."""
+        assert self.base is not None
+        wall_s = time.monotonic() - walk_started_s
+        status = query_json(self.session, key_for(SIM_CONTROL, robot=self.robot), SimControlRequest(op="status"),
+                            reply_model=SimControlReply)  # fmt: skip
+        timing = status.timing
+        return {
+            "real_time": self.args.sim_mode == "realtime" and self.args.sync_wait_ms <= 0.0,
+            "real_time_factor": round((self.base.stamp_ns - t0_ns) / NS_PER_S / wall_s, 3),
+            "deadline_misses": timing.deadline_misses,
+            "ticks": timing.ticks,
+            "latency_p50_ms": timing.latency_p50_ms,
+            "latency_p99_ms": timing.latency_p99_ms,
+            "latency_max_ms": timing.latency_max_ms,
+        }
 
     def _status(self, t0_ns: int) -> None:
         base = self.base
@@ -197,6 +241,7 @@ def walk_once(args: argparse.Namespace) -> tuple[dict[str, Any], WalkAnalyzer]:
             try:
                 walk.start()
                 analyzer = walk.walk()
+                pacing = walk.pacing
             finally:
                 walk.close()
     finally:
@@ -210,8 +255,10 @@ def walk_once(args: argparse.Namespace) -> tuple[dict[str, Any], WalkAnalyzer]:
             "terrain": args.terrain,
             "seed": args.seed,
             "sim_mode": args.sim_mode,
+            "sync_wait_ms": args.sync_wait_ms,
         },
         "wall_time_s": round(time.monotonic() - started, 3),
+        "pacing": pacing,
         **analyzer.summary().to_dict(),
     }
     if args.record is not None:

@@ -17,6 +17,7 @@ import threading
 from collections.abc import Callable
 from typing import TypeVar, get_args
 
+import zenoh
 from pydantic import ValidationError
 
 from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
@@ -42,17 +43,18 @@ from mulebot.sim.messages import (
     objects_message,
 )
 from mulebot.sim.readouts import SimState
-from mulebot.sim.runner import SimRunner
+from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner, SystemClock
 from mulebot.sim.world import DEFAULT_PHYSICS_HZ, SimWorld
 from mulebot.terrain import Terrain, parse_terrain
 
 T = TypeVar("T")
 NAME = "sim"
 DEFAULT_PUBLISH_HZ = 250
-DEFAULT_SYNC_WAIT_MS = 100.0
-"""The most the loop waits for a controller that stopped answering, before it runs on without (``mulebot.sim.runner``):
-longer than the services' stalls on a loaded 2-core machine (up to ~60 ms seen), short enough that a
-controller that is gone costs a tenth of a second once."""
+DEFAULT_SYNC_WAIT_MS = 0.0
+"""Real time by default: the loop never waits for a leg command (``mulebot.sim.runner``); a wait trades real
+time for repeatability, and a run that asks for one says so in its log."""
+STOP_CHECK_S = 0.05
+"""How often a sync wait looks at the stop event while no command arrives."""
 JOIN_TIMEOUT_S = 10.0
 
 
@@ -115,47 +117,85 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
                 ctx.publish(keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects))
 
         world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=on_watchdog)
-        inbox = _CommandInbox(ctx)
-        runner = SimRunner(
-            world, publish, inbox.pending, ctx.log, mode=args.sim_mode, publish_every=every,
-            leg_stamp_ns=inbox.newest_leg_stamp_ns, sync_wait_s=args.sync_wait_ms / 1000.0,
-        )  # fmt: skip
+        clock = SystemClock()
+        inbox = _CommandInbox(ctx, clock.monotonic_ns)
+        config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
+        runner = SimRunner(world, SimIO(publish, inbox.pending, inbox), ctx.log, config, clock)
         declare_json_queryable(ctx, SIM_CONTROL, SimControlRequest, runner.control)
         loop = _Loop(ctx, runner)
         ctx.keep(loop)
         loop.thread.start()
         ctx.log.info("sim world ready", terrain=str(terrain), seed=args.seed, mode=args.sim_mode, publish_every=every)
+        if config.sync_wait_s > 0.0 and config.mode == "realtime":
+            ctx.log.warning("not real time: the loop waits for late leg commands", sync_wait_ms=args.sync_wait_ms)
 
     return setup
 
 
 class _CommandInbox:
-    """The three ``cmd/joints/<group>`` subscribers, each on a FIFO channel that the physics thread drains.
+    """The three ``cmd/joints/<group>`` subscribers, drained by the physics thread; the leg stream is its
+    :class:`~mulebot.sim.runner.LegFeed`.
 
-    Zenoh fills a channel on its receive thread, in arrival order, before it hands a later query to the
-    queryable's own thread; so when a control request is carried out, every command sent before it is
-    in a channel. (Callback subscribers run on a thread of their own and could lose that race.)
+    Arms and grippers come on FIFO channels; legs on a callback run directly on Zenoh's receive thread (not
+    indirect), which parses each command, notes its arrival time and wakes a loop waiting for it. Both are
+    filled on the receive thread in arrival order, before it hands a later query to the queryable's own
+    thread, so when a control request is carried out every command sent before it is in the inbox.
     """
 
-    def __init__(self, ctx: ServiceContext) -> None:
+    def __init__(self, ctx: ServiceContext, clock_ns: Callable[[], int]) -> None:
         self.ctx = ctx
-        self.subscribers = {g: ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS[g]))) for g in JOINT_GROUPS}
+        self._clock_ns = clock_ns
+        self._arrived = threading.Condition()
+        self._legs: list[JointCommand] = []
+        self._arrivals: list[tuple[int, int]] = []
         self._newest_leg_ns: int | None = None
+        on_legs = zenoh.handlers.Callback(self._on_legs, indirect=False)
+        self.subscribers = {
+            g: ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS[g]))) for g in JOINT_GROUPS if g != "legs"
+        }
+        ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS["legs"]), on_legs))
 
-    def newest_leg_stamp_ns(self) -> int | None:
-        """The stamp of the newest valid leg command pulled so far (None before the first)."""
+    def _on_legs(self, sample: zenoh.Sample) -> None:
+        command = self._parse("legs", sample.payload.to_bytes())
+        if command is None:
+            return
+        with self._arrived:
+            self._legs.append(command)
+            self._arrivals.append((command.stamp_ns, self._clock_ns()))
+            self._newest_leg_ns = max(command.stamp_ns, self._newest_leg_ns or 0)
+            self._arrived.notify_all()
+
+    def newest_stamp_ns(self) -> int | None:
+        """The stamp of the newest valid leg command received (None before the first)."""
         return self._newest_leg_ns
+
+    def wait_for_stamp(self, stamp_ns: int, timeout_s: float, stop: threading.Event) -> bool:
+        """Block until a leg command stamped at least ``stamp_ns`` arrives; False after ``timeout_s`` or a stop."""
+        deadline_ns = self._clock_ns() + int(timeout_s * 1e9)
+        with self._arrived:
+            while (self._newest_leg_ns or -1) < stamp_ns:
+                left_s = (deadline_ns - self._clock_ns()) * 1e-9
+                if left_s <= 0.0 or stop.is_set():
+                    return False
+                self._arrived.wait(min(left_s, STOP_CHECK_S))
+        return True
+
+    def arrivals(self) -> list[tuple[int, int]]:
+        """(stamp, arrival ns) of each leg command since the last call."""
+        with self._arrived:
+            arrived, self._arrivals = self._arrivals, []
+        return arrived
 
     def pending(self) -> list[dict[str, float]]:
         """The targets of every valid command received since the last call; bad ones are logged and dropped."""
-        targets = []
+        with self._arrived:
+            legs, self._legs = self._legs, []
+        targets = [dict(command.position_rad) for command in legs]
         for group, subscriber in self.subscribers.items():
             while (sample := subscriber.try_recv()) is not None:
                 command = self._parse(group, sample.payload.to_bytes())
                 if command is not None:
                     targets.append(dict(command.position_rad))
-                    if group == "legs":
-                        self._newest_leg_ns = max(command.stamp_ns, self._newest_leg_ns or 0)
         return targets
 
     def _parse(self, group: JointGroup, payload: bytes) -> JointCommand | None:
@@ -194,7 +234,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     group.add_argument(
         "--sync-wait-ms", type=float, default=DEFAULT_SYNC_WAIT_MS,
         help="realtime: after each tick, wait for the leg command answering the last state, at most this long in "
-        f"all while no new leg command comes (0: never wait; default: {DEFAULT_SYNC_WAIT_MS:g})",
+        f"all while no new leg command comes; not real time then (default: {DEFAULT_SYNC_WAIT_MS:g}, never wait)",
     )  # fmt: skip
     group.add_argument(
         "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,

@@ -1,0 +1,77 @@
+"""The real-time loop's deadline bookkeeping: which ticks had their command in time, and how long each leg
+command took from the state it answers to its arrival (pure; the caller supplies the wall-clock stamps).
+
+A tick of the real-time loop meets its deadline when, by the time it applies its joint targets, a leg
+command that answers the state published at the previous tick has arrived (its stamp is that state's
+stamp). The sense → act latency of a leg command is its arrival's wall time minus the wall time at which
+the state it answers was published, both on the sim's one monotonic clock.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+from typing import Final
+
+LATENCY_WINDOW: Final = 15_000
+"""Latency samples kept for the percentiles: a minute of leg commands at 250 Hz."""
+PUBLISH_MEMORY: Final = 512
+"""Published states whose wall time is kept, to match late answers: two seconds at 250 Hz."""
+
+
+@dataclass(frozen=True)
+class TimingSnapshot:
+    """The loop's deadline record so far: ticks counted, misses, and latency percentiles (ms; None before any)."""
+
+    ticks: int
+    deadline_misses: int
+    latency_samples: int
+    latency_p50_ms: float | None
+    latency_p90_ms: float | None
+    latency_p99_ms: float | None
+    latency_max_ms: float | None
+
+
+def _percentile(ordered: list[float], q: float) -> float:
+    """The ``q``-quantile (0..1) of sorted values, nearest rank."""
+    return ordered[min(len(ordered) - 1, max(0, round(q * len(ordered)) - 1))]
+
+
+class DeadlineLog:
+    """Counts ticks and deadline misses, and keeps the latest leg-command latencies."""
+
+    def __init__(self) -> None:
+        self.ticks = 0
+        self.deadline_misses = 0
+        self._published_at_ns: OrderedDict[int, int] = OrderedDict()
+        self._latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
+
+    def clear(self) -> None:
+        """Forget everything (after a reset, when sim time starts again at zero)."""
+        self.ticks = 0
+        self.deadline_misses = 0
+        self._published_at_ns.clear()
+        self._latencies_ms.clear()
+
+    def published(self, stamp_ns: int, wall_ns: int) -> None:
+        """A state stamped ``stamp_ns`` went out at ``wall_ns``."""
+        self._published_at_ns[stamp_ns] = wall_ns
+        while len(self._published_at_ns) > PUBLISH_MEMORY:
+            self._published_at_ns.popitem(last=False)
+
+    def arrived(self, stamp_ns: int, wall_ns: int) -> None:
+        """A leg command answering the state stamped ``stamp_ns`` arrived at ``wall_ns``."""
+        sent_ns = self._published_at_ns.get(stamp_ns)
+        if sent_ns is not None:
+            self._latencies_ms.append((wall_ns - sent_ns) / 1e6)
+
+    def tick(self, on_time: bool) -> None:
+        """One real-time tick with a controller in the loop: it had its command in time, or not."""
+        self.ticks += 1
+        self.deadline_misses += 0 if on_time else 1
+
+    def snapshot(self) -> TimingSnapshot:
+        """The record so far."""
+        ordered = sorted(self._latencies_ms)
+        stats = [_percentile(ordered, q) for q in (0.5, 0.9, 0.99)] + [ordered[-1]] if ordered else [None] * 4
+        return TimingSnapshot(self.ticks, self.deadline_misses, len(ordered), *stats)
