@@ -3,7 +3,14 @@ with neither winds the reference up nor turns the correction against the command
 
 from __future__ import annotations
 
-from mulebot.services.gait.feedback import BaseEstimate, FeedbackGains, FeedbackState, step_feedback, wrap_rad
+from mulebot.services.gait.feedback import (
+    BaseEstimate,
+    FeedbackGains,
+    FeedbackInputs,
+    FeedbackState,
+    step_feedback,
+    wrap_rad,
+)
 
 DT_S = 0.004
 GAINS = FeedbackGains()
@@ -15,7 +22,7 @@ def _turn(commanded_rad_s: float, achieved_rad_s: float, seconds: float) -> tupl
     errors, corrections = [], []
     for _ in range(round(seconds / DT_S)):
         base = BaseEstimate(0.0, 0.0, yaw, 0.2)
-        state, corr = step_feedback(state, base, 0.0, commanded_rad_s, 0.2, True, DT_S, GAINS)
+        state, corr = step_feedback(state, base, FeedbackInputs(0.0, commanded_rad_s, 0.2, True), DT_S, GAINS)
         assert state.heading_ref_rad is not None
         errors.append(wrap_rad(state.heading_ref_rad - yaw))
         corrections.append(corr.yaw_rate_correction_rad_s)

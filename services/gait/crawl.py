@@ -137,15 +137,22 @@ class LegNow:
     next_landing_x_m: float
 
 
-def live_swing(
-    leg: LegName,
-    legs: dict[LegName, LegNow],
-    swing_s: float,
-    com_stand_x_m: float,
-    com_per_foot: float,
-    spec: RobotSpec = DEFAULT_SPEC,
-) -> SwingGeometry:
+@dataclass(frozen=True)
+class CrawlStatics:
+    """What the live sway plan holds fixed: the crawl's swing duration (s), the CoM's x in the stand (m), how far
+    the CoM moves per metre that every foot moves (:func:`.com.com_x_per_foot_x`), the margin the sway keeps (m)
+    and the robot."""
+
+    swing_s: float
+    com_stand_x_m: float
+    com_per_foot: float
+    margin_m: float
+    spec: RobotSpec = DEFAULT_SPEC
+
+
+def live_swing(leg: LegName, legs: dict[LegName, LegNow], statics: CrawlStatics) -> SwingGeometry:
     """The geometry of ``leg``'s next swing predicted from where the feet are now (times from now)."""
+    swing_s, com_per_foot = statics.swing_s, statics.com_per_foot
     start = legs[leg].lifts_in_s
     supports, coms = [], []
     for k in range(SAMPLES_PER_SWING + 1):
@@ -160,10 +167,10 @@ def live_swing(
             x = now.x_m - now.back_speed_m_s * max(0.0, t - now.lands_in_s)
             offsets += x
             if now.lands_in_s <= t < now.lifts_in_s:
-                hx, hy, _ = spec.hip_in_base_m(other)
+                hx, hy, _ = statics.spec.hip_in_base_m(other)
                 feet.append((hx + x, hy))
         if len(feet) < 3:
             return SwingGeometry((), (), 0.0)
         supports.append((feet[0], feet[1], feet[2]))
-        coms.append(com_stand_x_m + com_per_foot * offsets)
+        coms.append(statics.com_stand_x_m + com_per_foot * offsets)
     return SwingGeometry(tuple(supports), tuple(coms), -4.0 * com_per_foot)

@@ -3,18 +3,16 @@
 * Leveling: PI on roll and pitch errors tilts the planned ground plane in the base frame, i.e. changes
   each leg's length (z) in proportion to its foot's x (pitch) and y (roll). The P gain is the gait's
   (``Gait.level_kp``): the crawl's three-foot support wants it, but in the trot it answers the rocking of
-  every step, and with the 4-12 ms (1-3 ticks at 250 Hz) a base sample takes through the services to the
-  joints it fed that rocking (roll and pitch 6-11 degrees, or a fall); the integral alone holds a slope.
+  every step, and with the delay of a base sample through the services to the joints it feeds that rocking;
+  the integral alone holds a slope.
 * Heading: the yaw reference integrates the commanded yaw rate; a PI on the heading error is added to the
   yaw rate that the stride differences between the left and right sides produce. The integral (bounded)
   takes out a steady yaw disturbance, which a P term alone leaves as a steady heading error: over a straight
-  walk that error is lateral drift (a 0.06 rad mean error is 6 % of the distance). In a commanded turn it
-  integrates only while the error is under 0.2 rad: a turn faster than the robot can follow is not a steady
-  disturbance. Walking straight it always integrates, up to 0.6 rad/s: the bound's steady yaw needs that
-  much (with the band and 0.3 rad/s it veered 0.4-0.6 rad and drifted 1.8-2.5 m in 30 s).
-  The reference stays within ``heading_error_limit_rad`` of the measured heading: in such a turn it ran
-  away, and once the error wrapped past π the correction turned against the command (-1 rad/s for seconds
-  at a time).
+  walk that error is lateral drift. In a commanded turn it integrates only while the error is within
+  ``heading_integral_band_rad``: a turn faster than the robot can follow is not a steady disturbance. Walking
+  straight it always integrates, up to ``heading_integral_limit_rad_s``, which the bound's steady yaw needs.
+  The reference stays within ``heading_error_limit_rad`` of the measured heading: in a turn the robot cannot
+  follow it would run away, and once the error wrapped past π the correction would turn against the command.
 * Speed: a low-pass of the measured forward speed feeds the touchdown rule, and an integral trim (bounded
   to a fraction of the command) raises the stance speed to make up for slip.
 """
@@ -86,18 +84,23 @@ class Corrections:
     measured_speed_m_s: float | None
 
 
+@dataclass(frozen=True)
+class FeedbackInputs:
+    """This step's references: the commanded pitch (rad), yaw rate (rad/s) and forward speed (m/s), whether the
+    robot walks, and the gait's leveling P gain (rad of tilt per rad of error)."""
+
+    pitch_cmd_rad: float
+    yaw_rate_cmd_rad_s: float
+    speed_cmd_m_s: float
+    walking: bool
+    level_kp: float = 0.0
+
+
 def step_feedback(
-    state: FeedbackState,
-    base: BaseEstimate | None,
-    pitch_cmd_rad: float,
-    yaw_rate_cmd_rad_s: float,
-    speed_cmd_m_s: float,
-    walking: bool,
-    dt_s: float,
-    gains: FeedbackGains,
-    level_kp: float = 0.0,
+    state: FeedbackState, base: BaseEstimate | None, inputs: FeedbackInputs, dt_s: float, gains: FeedbackGains
 ) -> tuple[FeedbackState, Corrections]:
-    """One step of the loops, with the gait's leveling P gain. Without a base estimate nothing is corrected."""
+    """One step of the loops. Without a base estimate nothing is corrected."""
+    pitch_cmd_rad, yaw_rate_cmd_rad_s, walking = inputs.pitch_cmd_rad, inputs.yaw_rate_cmd_rad_s, inputs.walking
     if base is None:
         return state, Corrections(pitch_cmd_rad, 0.0, 0.0, state.speed_trim_m_s, None)
     e_pitch = base.pitch_rad - pitch_cmd_rad
@@ -105,8 +108,8 @@ def step_feedback(
     lim = gains.level_limit_rad
     pitch_i = clamp(state.pitch_integral_rad + gains.level_ki_per_s * e_pitch * dt_s, lim)
     roll_i = clamp(state.roll_integral_rad + gains.level_ki_per_s * e_roll * dt_s, lim)
-    plane_pitch = pitch_cmd_rad - clamp(level_kp * e_pitch + pitch_i, lim)
-    plane_roll = -clamp(level_kp * e_roll + roll_i, lim)
+    plane_pitch = pitch_cmd_rad - clamp(inputs.level_kp * e_pitch + pitch_i, lim)
+    plane_roll = -clamp(inputs.level_kp * e_roll + roll_i, lim)
 
     ref = base.yaw_rad if state.heading_ref_rad is None or not walking else state.heading_ref_rad
     e_yaw = wrap_rad(ref - base.yaw_rad)
@@ -122,8 +125,8 @@ def step_feedback(
     speed = state.speed_filtered_m_s + alpha * (base.forward_speed_m_s - state.speed_filtered_m_s)
     trim = state.speed_trim_m_s
     if walking:
-        limit = gains.speed_trim_fraction * abs(speed_cmd_m_s)
-        trim = clamp(trim + gains.speed_ki_per_s * (speed_cmd_m_s - speed) * dt_s, limit)
+        limit = gains.speed_trim_fraction * abs(inputs.speed_cmd_m_s)
+        trim = clamp(trim + gains.speed_ki_per_s * (inputs.speed_cmd_m_s - speed) * dt_s, limit)
     new_state = replace(
         state,
         roll_integral_rad=roll_i,

@@ -5,23 +5,21 @@ away under it during a blend waits a cycle). Its swing lasts ``(1 - duty) · per
 sensed contact in its second half. A foot still in the air at the planned end keeps reaching down (bounded)
 until it touches. A stance foot moves back at the hip's planned ground speed, and over the gait's
 ``unload_s`` before it lifts it rises by ``unload_m`` along a minimum-jerk curve: its load passes to the
-other feet gradually, so the lift-off is not a step in the support (with the stiff legs that step rocked
-the body onto the diagonal opposite and lifted the foot across from the swing).
+other feet gradually, so the lift-off is not a step in the support.
 
-A swing that ends early on a sensed contact leaves the foot where it touched, which on flat ground is a
-millimetre or so above the stance height (the foot lags its target and the body sags towards the corner it
-lacks): held there, it only brushed the ground, bounced off it twice in 0.15 s and carried none of the load
-in the shift after the swing. So the stance that follows an early touchdown presses the foot down by what
-it still lacks of the stance height, at most the gait's ``press_m`` (a step up keeps all but that much of its
-height), at ``press_rate_m_s``.
+A swing that ends early on a sensed contact leaves the foot where it touched, which can be above the stance
+height (the foot lags its target and the body sags towards the corner it lacks): held there, the foot only
+brushes the ground and carries little of the load. So the stance that follows an early touchdown presses the
+foot down by what it still lacks of the stance height, at most the gait's ``press_m`` (a step up keeps all but
+that much of its height), at ``press_rate_m_s``.
 
 Contact keeping (for the gaits whose ``keep_m`` > 0): a stance foot that has had no contact for
 ``keep_after_s`` in the middle of its stance extends its leg at ``keep_rate_m_s``, at most by the gait's
 ``keep_m``, to follow the ground, and the extension relaxes back (time constant ``keep_relax_s``) while the
-foot touches. In the dynamic gaits the body rocks about the diagonal of a tripod during a single-leg swing
-and the tripod's third foot, which carries almost none of the weight, rises a few millimetres off the ground
-for ~90 ms in the middle of its stance; following the ground keeps it in the support (and able to catch the
-body when the rocking turns back) instead of leaving it in the air. Positions are in the leg's reference
+foot touches. In the dynamic gaits the body rocks about the diagonal of a tripod during a single-leg swing,
+and the tripod's third foot, which carries little of the weight, can rise off the ground in the middle of its
+stance; following the ground keeps it in the support (and able to catch the body when the rocking turns back)
+instead of leaving it in the air. Positions are in the leg's reference
 frame: x (m) from the neutral point, z (m) from the nominal stance height.
 """
 
@@ -39,11 +37,11 @@ Point2 = tuple[float, float]
 class LegParams:
     """Limits and timing of the leg machine.
 
-    Contact keeping: ``keep_after_s`` (3 ticks at 250 Hz) is longer than the chatter of a standing stiff leg
-    (a sample or two) and short enough to follow the ground before the analysis' 60 ms counts a gap as a
-    lift; ``keep_rate_m_s`` follows a corner rising ~3-8 mm in ~45 ms (0.3 m/s: at 0.15 the gallop's right
-    front, lifted by the body's roll after the left front's landing, touched down twice a cycle);
-    ``keep_relax_s`` gives the extension back once the foot is loaded again, within a stance of the fast gaits.
+    Contact keeping: ``keep_after_s`` (3 ticks at 250 Hz) is longer than the contact chatter of a standing
+    stiff leg and shorter than the gap the walk analysis counts as a lift
+    (:data:`mulebot.services.analysis.footfalls.DEFAULT_HOLD_S`); ``keep_rate_m_s`` follows a corner that the
+    body's roll lifts within part of a stance; ``keep_relax_s`` gives the extension back once the foot is
+    loaded again, within a stance of the fast gaits.
     """
 
     step_limit_m: float = 0.085
@@ -97,19 +95,24 @@ class LegInputs:
     keep_m: float = 0.0
     press_m: float = 0.0
 
+    @property
+    def in_zone(self) -> bool:
+        """True while the leg's phase is in its stance range ``[0, duty)``."""
+        return self.leg_phase < self.duty
 
-def _keep(ls: LegState, inp: LegInputs, in_zone: bool, off_ground_s: float, dt_s: float, p: LegParams) -> float:
+
+def _keep(ls: LegState, inp: LegInputs, off_ground_s: float, dt_s: float, p: LegParams) -> float:
     """The stance leg's extension (m, >= 0) that follows the ground under a foot that lost contact mid-stance."""
-    if inp.keep_m > 0.0 and in_zone and inp.contact is False:
+    if inp.keep_m > 0.0 and inp.in_zone and inp.contact is False:
         if off_ground_s >= p.keep_after_s:
             return min(inp.keep_m, ls.keep_m + p.keep_rate_m_s * dt_s)
         return ls.keep_m  # chatter, or not yet long enough off the ground to tell
     return ls.keep_m * (1.0 - min(1.0, dt_s / p.keep_relax_s))
 
 
-def _unload_target(inp: LegInputs, in_zone: bool) -> float:
+def _unload_target(inp: LegInputs) -> float:
     """How far (m) a stance foot should have risen now, ahead of its lift-off."""
-    if not (in_zone and inp.may_lift and inp.unload_m > 0.0 and inp.unload_s > 0.0):
+    if not (inp.in_zone and inp.may_lift and inp.unload_m > 0.0 and inp.unload_s > 0.0):
         return 0.0
     lifts_in_s = (inp.duty - inp.leg_phase) * inp.period_s
     return inp.unload_m * min_jerk(1.0 - lifts_in_s / inp.unload_s)
@@ -117,7 +120,7 @@ def _unload_target(inp: LegInputs, in_zone: bool) -> float:
 
 def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegState:
     """The leg ``dt_s`` later."""
-    in_zone = inp.leg_phase < inp.duty
+    in_zone = inp.in_zone
     off_ground = 0.0 if inp.contact is None or inp.contact else ls.off_ground_s + dt_s
     # contact chatters while a stiff leg stands, so "not touching" needs no contact for a while
     touching = None if inp.contact is None else off_ground < p.contact_hold_s
@@ -137,9 +140,9 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
         z = max(-p.reach_down_m, z - p.reach_speed_m_s * dt_s)
     else:  # leg length offsets relax back to the nominal height; leveling keeps the body level meanwhile
         z -= z * min(1.0, dt_s / p.height_relax_s)
-    unload = ls.unload_m + clamp(_unload_target(inp, in_zone) - ls.unload_m, p.unload_rate_m_s * dt_s)
+    unload = ls.unload_m + clamp(_unload_target(inp) - ls.unload_m, p.unload_rate_m_s * dt_s)
     # a foot reaching for the ground after its swing already extends (and starts with no keeping)
-    keep = _keep(ls, inp, in_zone, off_ground, dt_s, p) if not reaching else 0.0
+    keep = _keep(ls, inp, off_ground, dt_s, p) if not reaching else 0.0
     pressed = min(ls.press_m, p.press_rate_m_s * dt_s)
     z += unload - keep - pressed
     swing_s = (1.0 - inp.duty) * inp.period_s

@@ -21,12 +21,20 @@ from mulebot.robot.names import LEGS, LegName
 from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 from mulebot.schemas.commands import GaitName
 from mulebot.services.gait.com import com_x_per_foot_x
-from mulebot.services.gait.crawl import LegNow
-from mulebot.services.gait.feedback import BaseEstimate, FeedbackGains, FeedbackState, clamp, step_feedback
-from mulebot.services.gait.gaits import gait_named
+from mulebot.services.gait.crawl import CrawlStatics, LegNow
+from mulebot.services.gait.feedback import (
+    BaseEstimate,
+    Corrections,
+    FeedbackGains,
+    FeedbackInputs,
+    FeedbackState,
+    clamp,
+    step_feedback,
+)
+from mulebot.services.gait.gaits import Gait, gait_named
 from mulebot.services.gait.legs import LegInputs, LegParams, LegState, lands_in_s, lifts_in_s, step_leg
 from mulebot.services.gait.phase import GaitClock
-from mulebot.services.gait.sway import SwayState, step_sway
+from mulebot.services.gait.sway import SwayInputs, SwayState, step_sway
 
 Vec3 = tuple[float, float, float]
 
@@ -127,109 +135,160 @@ def _clamp_to_reach(leg: LegName, foot: Vec3, config: PlannerConfig) -> Vec3:
     return (hx + dx * scale, hy, hz + dz * scale)
 
 
+@dataclass(frozen=True)
+class _Step:
+    """One step's problem, built from the state, the command, the contacts and dt: the clock and the gait as
+    blended now, whether the robot walks and its feet may lift, and the ramped motion the legs follow."""
+
+    dt_s: float
+    clock: GaitClock
+    gait: Gait
+    contacts: Mapping[LegName, bool] | None
+    walking: bool
+    may_lift: bool
+    sway_weight: float
+    vx_m_s: float
+    yaw_rate_rad_s: float
+    height_m: float
+    pitch_rad: float
+    neutral_x_m: float
+
+
+def _build_step(state: PlannerState, command: Command, sensing: Sensing, dt_s: float, config: PlannerConfig) -> _Step:
+    """The clock one step on and every commanded quantity ramped towards its command at its rate limit."""
+    clock = state.clock.switch_to(gait_named(command.gait)).step(dt_s)
+    crawling = clock.target.name == "walk"
+    # the sway fades in (and out) over 0.85 walk cycle: from a stand (phase 0) the first foot to lift is then
+    # the left front (at 0.9), whose shift has the whole fade-in
+    sway_weight = _ramp(state.sway_weight, float(crawling), 1.0 / (0.85 * gait_named("walk").period_s), dt_s)
+    walking = clock.target.name != "stand" or clock.blend < 1.0
+    may_lift = walking and (sway_weight >= 1.0 or not crawling)  # a crawl lifts a foot only once it sways
+    # a crawl that may not step yet stands still: its feet would only be dragged back to their reach limit
+    vx_target, yaw_target = (command.vx_m_s, command.yaw_rate_rad_s) if may_lift or not crawling else (0.0, 0.0)
+    accel = config.crawl_accel_limit_m_s2 if crawling else config.accel_limit_m_s2
+    # feet centred under the CoM, which itself moves forward with the legs' share of the feet's shift
+    neutral_target = config.com_x_m / (1.0 - 4.0 * com_x_per_foot_x(config.spec))
+    return _Step(
+        dt_s,
+        clock,
+        clock.mixed(),
+        sensing.contacts,
+        walking,
+        may_lift,
+        sway_weight,
+        vx_m_s=_ramp(state.vx_m_s, vx_target, accel, dt_s),
+        yaw_rate_rad_s=_ramp(state.yaw_rate_rad_s, yaw_target, config.yaw_accel_limit_rad_s2, dt_s),
+        height_m=_ramp(state.height_m, command.height_m, config.height_rate_m_s, dt_s),
+        pitch_rad=_ramp(state.pitch_rad, command.pitch_rad, config.pitch_rate_rad_s, dt_s),
+        neutral_x_m=_ramp(state.neutral_x_m, neutral_target, config.neutral_rate_m_s, dt_s),
+    )
+
+
+def _step_legs(
+    legs: tuple[LegState, ...], s: _Step, corr: Corrections, config: PlannerConfig
+) -> tuple[list[LegState], dict[LegName, LegNow]]:
+    """Every leg's machine one step on (touchdown by the Raibert rule), and what the sway plan needs of each leg."""
+    yaw_eff = s.yaw_rate_rad_s + corr.yaw_rate_correction_rad_s if s.walking else 0.0
+    v_plan = s.vx_m_s + corr.speed_trim_m_s if s.walking else 0.0
+    v_meas = v_plan if corr.measured_speed_m_s is None else corr.measured_speed_m_s
+    gait, neutral_x = s.gait, s.neutral_x_m
+    duty, period = gait.duty, gait.period_s
+    stepped: list[LegState] = []
+    now: dict[LegName, LegNow] = {}
+    for leg, ls in zip(LEGS, legs, strict=True):
+        hip_y = config.spec.hip_in_base_m(leg)[1]
+        v_leg = v_plan - yaw_eff * hip_y
+        v_leg_meas = v_meas - yaw_eff * hip_y
+        raibert = 0.5 * v_leg * duty * period + config.gains.touchdown_kv_s * (v_leg_meas - v_leg)
+        x_td = clamp(raibert, config.legs.step_limit_m)
+        phase = s.clock.leg_phase(leg)
+        contact = None if s.contacts is None else s.contacts[leg]
+        inputs = LegInputs(
+            phase,
+            duty,
+            period,
+            gait.swing_height_m,
+            v_leg,
+            x_td,
+            contact,
+            s.may_lift,
+            gait.unload_m,
+            gait.unload_s,
+            gait.keep_m,
+            gait.press_m,
+        )
+        new = step_leg(ls, inputs, s.dt_s, config.legs)
+        stepped.append(new)
+        x_now = x_td if new.swinging else new.foot_xz_m[0]
+        now[leg] = LegNow(
+            neutral_x + x_now, v_leg, lands_in_s(new), lifts_in_s(new, phase, duty, period), neutral_x + x_td
+        )
+    return stepped, now
+
+
+def _step_sway(
+    state: PlannerState, s: _Step, legs: list[LegState], now: dict[LegName, LegNow], config: PlannerConfig
+) -> tuple[SwayState, float]:
+    """The crawl's sway one step on and the sway (m) to apply now; none while its weight is zero."""
+    if s.sway_weight <= 0.0:
+        return state.sway, 0.0
+    walk = gait_named("walk")
+    statics = CrawlStatics(
+        (1.0 - walk.duty) * walk.period_s,
+        config.com_x_m,
+        com_x_per_foot_x(config.spec),
+        config.crawl_margin_m,
+        config.spec,
+    )
+    inputs = SwayInputs(
+        s.sway_weight,
+        now,
+        {leg: ls.swinging for leg, ls in zip(LEGS, legs, strict=True)},
+        {leg: ls.swinging for leg, ls in zip(LEGS, state.legs, strict=True)},
+    )
+    return step_sway(state.sway, inputs, statics, s.dt_s)
+
+
+def _feet_in_base(
+    legs: list[LegState], s: _Step, corr: Corrections, sway_m: float, config: PlannerConfig
+) -> dict[LegName, Vec3]:
+    """Each foot's target in the base frame (m): neutral shift, sway and leveling tilt added, clamped into reach."""
+    spec = config.spec
+    z_nominal = -(s.height_m - spec.leg.foot_radius_m)
+    tan_pitch, tan_roll = math.tan(corr.plane_pitch_rad), math.tan(corr.plane_roll_rad)
+    feet: dict[LegName, Vec3] = {}
+    for leg, ls in zip(LEGS, legs, strict=True):
+        hx, hy, _ = spec.hip_in_base_m(leg)
+        x = hx + s.neutral_x_m + ls.foot_xz_m[0] - sway_m
+        z = z_nominal + ls.foot_xz_m[1] + x * tan_pitch - hy * tan_roll
+        feet[leg] = _clamp_to_reach(leg, (x, hy, z), config)
+    return feet
+
+
 def step(
     state: PlannerState, command: Command, sensing: Sensing, dt_s: float, config: PlannerConfig | None = None
 ) -> tuple[PlannerState, FootPlan]:
     """Advance the planner by ``dt_s`` seconds and return the foot targets for that instant."""
     _check(command, dt_s)
     config = config or PlannerConfig()
-    spec = config.spec
-    clock = state.clock.switch_to(gait_named(command.gait)).step(dt_s)
-    blended = clock.mixed()
-    walk = gait_named("walk")
-    crawling = clock.target.name == "walk"
-    # the sway fades in (and out) over 0.85 walk cycle: from a stand (phase 0) the first foot to lift is then
-    # the left front (at 0.9), whose shift has the whole fade-in; over half a cycle it was the left rear, and
-    # the left front's shift right after it needed more than SWAY_ACCEL_M_S2 allows
-    sway_weight = _ramp(state.sway_weight, float(crawling), 1.0 / (0.85 * walk.period_s), dt_s)
-    walking = clock.target.name != "stand" or clock.blend < 1.0
-    may_lift = walking and (sway_weight >= 1.0 or not crawling)  # a crawl lifts a foot only once it sways
-    # a crawl that may not step yet stands still: its feet would only be dragged back to their reach limit
-    vx_target, yaw_target = (command.vx_m_s, command.yaw_rate_rad_s) if may_lift or not crawling else (0.0, 0.0)
-    accel = config.crawl_accel_limit_m_s2 if crawling else config.accel_limit_m_s2
-    vx = _ramp(state.vx_m_s, vx_target, accel, dt_s)
-    yaw_rate = _ramp(state.yaw_rate_rad_s, yaw_target, config.yaw_accel_limit_rad_s2, dt_s)
-    height = _ramp(state.height_m, command.height_m, config.height_rate_m_s, dt_s)
-    pitch = _ramp(state.pitch_rad, command.pitch_rad, config.pitch_rate_rad_s, dt_s)
-    # feet centred under the CoM, which itself moves forward with the legs' share of the feet's shift
-    neutral_target = config.com_x_m / (1.0 - 4.0 * com_x_per_foot_x(spec))
-    neutral_x = _ramp(state.neutral_x_m, neutral_target, config.neutral_rate_m_s, dt_s)
-    feedback, corr = step_feedback(
-        state.feedback, sensing.base, pitch, yaw_rate, vx, walking, dt_s, config.gains, blended.level_kp
-    )
-    yaw_eff = yaw_rate + corr.yaw_rate_correction_rad_s if walking else 0.0
-    v_plan = vx + corr.speed_trim_m_s if walking else 0.0
-    v_meas = v_plan if corr.measured_speed_m_s is None else corr.measured_speed_m_s
-    duty, period = blended.duty, blended.period_s
-    contacts = sensing.contacts
-
-    legs: list[LegState] = []
-    now: dict[LegName, LegNow] = {}
-    for leg, ls in zip(LEGS, state.legs, strict=True):
-        hip_y = spec.hip_in_base_m(leg)[1]
-        v_leg = v_plan - yaw_eff * hip_y
-        v_leg_meas = v_meas - yaw_eff * hip_y
-        raibert = 0.5 * v_leg * duty * period + config.gains.touchdown_kv_s * (v_leg_meas - v_leg)
-        x_td = clamp(raibert, config.legs.step_limit_m)
-        phase = clock.leg_phase(leg)
-        contact = None if contacts is None else contacts[leg]
-        inputs = LegInputs(
-            phase,
-            duty,
-            period,
-            blended.swing_height_m,
-            v_leg,
-            x_td,
-            contact,
-            may_lift,
-            blended.unload_m,
-            blended.unload_s,
-            blended.keep_m,
-            blended.press_m,
-        )
-        new = step_leg(ls, inputs, dt_s, config.legs)
-        legs.append(new)
-        x_now = x_td if new.swinging else new.foot_xz_m[0]
-        now[leg] = LegNow(
-            neutral_x + x_now, v_leg, lands_in_s(new), lifts_in_s(new, phase, duty, period), neutral_x + x_td
-        )
-
-    sway_state, sway = state.sway, 0.0
-    if sway_weight > 0.0:
-        sway_state, sway = step_sway(
-            state.sway,
-            sway_weight,
-            now,
-            {leg: ls.swinging for leg, ls in zip(LEGS, legs, strict=True)},
-            {leg: ls.swinging for leg, ls in zip(LEGS, state.legs, strict=True)},
-            (1.0 - walk.duty) * walk.period_s,
-            config.com_x_m,
-            com_x_per_foot_x(spec),
-            config.crawl_margin_m,
-            dt_s,
-            spec,
-        )
+    s = _build_step(state, command, sensing, dt_s, config)
+    references = FeedbackInputs(s.pitch_rad, s.yaw_rate_rad_s, s.vx_m_s, s.walking, s.gait.level_kp)
+    feedback, corr = step_feedback(state.feedback, sensing.base, references, dt_s, config.gains)
+    legs, now = _step_legs(state.legs, s, corr, config)
+    sway_state, sway = _step_sway(state, s, legs, now, config)
     new_state = replace(
         state,
-        clock=clock,
+        clock=s.clock,
         legs=tuple(legs),  # type: ignore[arg-type]
         feedback=feedback,
         sway=sway_state,
-        vx_m_s=vx,
-        yaw_rate_rad_s=yaw_rate,
-        height_m=height,
-        pitch_rad=pitch,
-        neutral_x_m=neutral_x,
-        sway_weight=sway_weight,
+        vx_m_s=s.vx_m_s,
+        yaw_rate_rad_s=s.yaw_rate_rad_s,
+        height_m=s.height_m,
+        pitch_rad=s.pitch_rad,
+        neutral_x_m=s.neutral_x_m,
+        sway_weight=s.sway_weight,
         time_s=state.time_s + dt_s,
     )
-    z_nominal = -(height - spec.leg.foot_radius_m)
-    tan_pitch, tan_roll = math.tan(corr.plane_pitch_rad), math.tan(corr.plane_roll_rad)
-    feet: dict[LegName, Vec3] = {}
-    for leg, ls in zip(LEGS, legs, strict=True):
-        hx, hy, _ = spec.hip_in_base_m(leg)
-        x = hx + neutral_x + ls.foot_xz_m[0] - sway
-        z = z_nominal + ls.foot_xz_m[1] + x * tan_pitch - hy * tan_roll
-        feet[leg] = _clamp_to_reach(leg, (x, hy, z), config)
     swing = {leg: ls.swinging for leg, ls in zip(LEGS, legs, strict=True)}
-    return new_state, FootPlan(feet, swing, clock.leg_phases(), sway)
+    return new_state, FootPlan(_feet_in_base(legs, s, corr, sway, config), swing, s.clock.leg_phases(), sway)

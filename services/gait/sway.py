@@ -13,18 +13,17 @@ import math
 from dataclasses import dataclass
 
 from mulebot.robot.names import LEGS, LegName
-from mulebot.robot.spec import RobotSpec
-from mulebot.services.gait.crawl import LegNow, best_sway, live_swing
+from mulebot.services.gait.crawl import CrawlStatics, LegNow, best_sway, live_swing
 from mulebot.services.gait.swing import min_jerk
 
 SWAY_LIMIT_M = 0.06
 """The largest body sway the crawl uses (m)."""
 SWAY_RATE_M_S = 0.25
-"""The fastest the sway moves (m/s); a 40 mm shift in the crawl's 0.39 s four-foot phase peaks at 0.19 m/s."""
+"""The fastest the sway moves (m/s): above what the crawl's shifts need, it bounds only a step in the target."""
 SWAY_ACCEL_M_S2 = 1.8
-"""The largest acceleration of a shift (m/s²): the body's acceleration moves the load between the feet
-(by h·a/g, 31 mm at the stand height), and the 68 mm shift the first steps from a stand asked for (2.5 m/s²)
-unloaded both rear feet, then both front ones. A longer shift stops short: that swing gets less margin."""
+"""The largest acceleration of a shift (m/s²): the body's acceleration moves the load between the feet (the
+centre of pressure moves by h·a/g), so a harder shift unloads the feet it moves away from. A longer shift
+stops short: that swing gets less margin."""
 MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
 """Peak acceleration of a minimum-jerk move of distance D in time T, in units of D / T²."""
 
@@ -41,20 +40,20 @@ class SwayState:
     remaining_s: float = 0.0
 
 
-def step_sway(
-    state: SwayState,
-    weight: float,
-    legs: dict[LegName, LegNow],
-    swinging: dict[LegName, bool],
-    was_swinging: dict[LegName, bool],
-    swing_s: float,
-    com_stand_x_m: float,
-    com_per_foot: float,
-    margin_m: float,
-    dt_s: float,
-    spec: RobotSpec,
-) -> tuple[SwayState, float]:
+@dataclass(frozen=True)
+class SwayInputs:
+    """This step's inputs: the sway's weight (0 to 1, as it fades in and out), every leg now, and which legs
+    swing now and which swung a step before."""
+
+    weight: float
+    legs: dict[LegName, LegNow]
+    swinging: dict[LegName, bool]
+    was_swinging: dict[LegName, bool]
+
+
+def step_sway(state: SwayState, inputs: SwayInputs, statics: CrawlStatics, dt_s: float) -> tuple[SwayState, float]:
     """The sway state after this step and the sway (m, weighted) to apply now."""
+    legs, swinging, was_swinging = inputs.legs, inputs.swinging, inputs.was_swinging
     held = list(state.held_m)
     for i, leg in enumerate(LEGS):
         if swinging[leg] and not was_swinging[leg]:
@@ -71,8 +70,8 @@ def step_sway(
         if coming != state.next_leg or remaining > state.remaining_s:  # a new shift starts from where the body is
             shift_from, elapsed = state.sway_m, 0.0
         nxt = coming
-        geometry = live_swing(coming, legs, swing_s, com_stand_x_m, com_per_foot, spec)
-        target = best_sway(geometry, margin_m, SWAY_LIMIT_M)
+        geometry = live_swing(coming, legs, statics)
+        target = best_sway(geometry, statics.margin_m, SWAY_LIMIT_M)
         elapsed += dt_s
         reach = SWAY_ACCEL_M_S2 * (elapsed + remaining) ** 2 / MIN_JERK_PEAK
         target = shift_from + max(-reach, min(reach, target - shift_from))
@@ -80,4 +79,4 @@ def step_sway(
         # the target can step when the predicted support changes (a gait change): never move faster than this
         sway = state.sway_m + max(-SWAY_RATE_M_S * dt_s, min(SWAY_RATE_M_S * dt_s, sway - state.sway_m))
     new = SwayState(sway, tuple(held), shift_from, elapsed, nxt, remaining)  # type: ignore[arg-type]
-    return new, weight * sway
+    return new, inputs.weight * sway
