@@ -18,16 +18,68 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
 from collections.abc import Sequence
 from typing import Any
 
-from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags, write_results
+from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags
 from mulebot.apps.delivery.command import configure, deliver
 
 
 def _stage(summary: dict[str, Any], name: str) -> dict[str, Any]:
     return next((s for s in summary["stages"] if s["stage"] == name), {"success": False})
+
+
+def _print_seed(seed: int, summary: dict[str, Any]) -> None:
+    stages = {name: _stage(summary, name) for name in ("pick_up", "place_on_platform", "walk", "take_off", "set_down")}
+    sim_s = sum(s["duration_s"] for s in summary["stages"])
+    flag = {name: ("ok" if s["success"] else s.get("outcome", "-")) for name, s in stages.items()}
+    plat = stages["place_on_platform"].get("error_m", float("nan"))
+    door = stages["set_down"].get("error_m", float("nan"))
+    print(
+        f"{seed:>4} {flag['pick_up']:>5} {flag['place_on_platform']:>5} {flag['walk']:>7} "
+        f"{flag['take_off']:>5} {flag['set_down']:>5} {plat:>9.4f} {door:>9.4f} {sim_s:>7.1f} "
+        f"{summary['wall_s']:>7.1f}  {summary['success']}",
+        flush=True,
+    )
+
+
+def trials(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """Every seed's mission summary, each printed as a row as it ends."""
+    record = args.record
+    rows: list[dict[str, Any]] = []
+    print(
+        f"{'seed':>4} {'pick':>5} {'plat':>5} {'walk':>7} {'take':>5} {'down':>5} {'plat_err':>9} {'door_err':>9} "
+        f"{'sim_s':>7} {'wall_s':>7}  ok"
+    )
+    for seed in range(args.first, args.first + args.seeds):
+        args.seed = seed
+        if record is not None:  # one recording per seed: <stem>-seed<N>.mcap
+            args.record = record.with_name(f"{record.stem}-seed{seed}{record.suffix or '.mcap'}")
+        rows.append(deliver(args, status=lambda line: None))
+        _print_seed(seed, rows[-1])
+    return rows
+
+
+def totals(args: argparse.Namespace, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The totals over the seeds: grasps, placements within 3 cm and upright (median, max error), missions."""
+    n = len(rows)
+    plat_errors = [_stage(r, "place_on_platform")["error_m"] for r in rows if _stage(r, "place_on_platform")["success"]]
+    door_errors = [_stage(r, "set_down")["error_m"] for r in rows if _stage(r, "set_down")["success"]]
+    return {
+        "seeds": list(range(args.first, args.first + n)),
+        "gait": args.gait,
+        "grip": args.grip,
+        "grasps_lifted": sum(_stage(r, "pick_up")["success"] + _stage(r, "take_off")["success"] for r in rows),
+        "grasps_attempted": 2 * n,
+        "platform_within_3cm_upright": len(plat_errors),
+        "platform_error_median_m": statistics.median(plat_errors) if plat_errors else None,
+        "platform_error_max_m": max(plat_errors) if plat_errors else None,
+        "doorstep_within_3cm_upright": len(door_errors),
+        "doorstep_error_median_m": statistics.median(door_errors) if door_errors else None,
+        "doorstep_error_max_m": max(door_errors) if door_errors else None,
+        "missions": sum(r["success"] for r in rows),
+        "per_seed": rows,
+    }
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -39,64 +91,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--first", type=int, default=0, help="first seed (default 0)")
     add_results_flags(parser, "deliver")
     args = parser.parse_args(argv)
-    run, started = Run(), time.monotonic()
-    record = args.record
-    rows: list[dict[str, Any]] = []
+    run = Run("deliver", argv, args)
+    f = totals(args, trials(args))
+    n = len(f["seeds"])
+    print(f"grip: {f['grip']}; gait: {f['gait']}; seeds {args.first}..{args.first + n - 1}")
     print(
-        f"{'seed':>4} {'pick':>5} {'plat':>5} {'walk':>7} {'take':>5} {'down':>5} {'plat_err':>9} {'door_err':>9} "
-        f"{'sim_s':>7} {'wall_s':>7}  ok"
+        f"grasps that lifted the parcel clear: {f['grasps_lifted']}/{2 * n} (attempted: pick-up and take-off per seed)"
     )
-    for seed in range(args.first, args.first + args.seeds):
-        args.seed = seed
-        if record is not None:  # one recording per seed: <stem>-seed<N>.mcap
-            args.record = record.with_name(f"{record.stem}-seed{seed}{record.suffix or '.mcap'}")
-        summary = deliver(args, status=lambda line: None)
-        rows.append(summary)
-        stages = {
-            name: _stage(summary, name) for name in ("pick_up", "place_on_platform", "walk", "take_off", "set_down")
-        }
-        sim_s = sum(s["duration_s"] for s in summary["stages"])
-        flag = {name: ("ok" if s["success"] else s.get("outcome", "-")) for name, s in stages.items()}
-        plat = stages["place_on_platform"].get("error_m", float("nan"))
-        door = stages["set_down"].get("error_m", float("nan"))
-        print(
-            f"{seed:>4} {flag['pick_up']:>5} {flag['place_on_platform']:>5} {flag['walk']:>7} "
-            f"{flag['take_off']:>5} {flag['set_down']:>5} {plat:>9.4f} {door:>9.4f} {sim_s:>7.1f} "
-            f"{summary['wall_s']:>7.1f}  {summary['success']}"
-        )
-    n = len(rows)
-    grasps = sum(_stage(r, "pick_up")["success"] for r in rows) + sum(_stage(r, "take_off")["success"] for r in rows)
-    plat_errors = [_stage(r, "place_on_platform")["error_m"] for r in rows if _stage(r, "place_on_platform")["success"]]
-    door_errors = [_stage(r, "set_down")["error_m"] for r in rows if _stage(r, "set_down")["success"]]
-    print(f"grip: {args.grip}; gait: {args.gait}; seeds {args.first}..{args.first + n - 1}")
-    print(f"grasps that lifted the parcel clear: {grasps}/{2 * n} (attempted: pick-up and take-off per seed)")
-    for label, errors in (("platform", plat_errors), ("doorstep", door_errors)):
-        if errors:
-            print(
-                f"{label} placements within 3 cm and upright: {len(errors)}/{n}; "
-                f"error median {statistics.median(errors):.4f} m, max {max(errors):.4f} m"
-            )
-        else:
-            print(f"{label} placements within 3 cm and upright: 0/{n}")
-    missions = sum(r["success"] for r in rows)
-    print(f"whole missions: {missions}/{n}")
-    figures = {
-        "seeds": list(range(args.first, args.first + n)),
-        "gait": args.gait,
-        "grip": args.grip,
-        "grasps_lifted": grasps,
-        "grasps_attempted": 2 * n,
-        "platform_within_3cm_upright": len(plat_errors),
-        "platform_error_median_m": statistics.median(plat_errors) if plat_errors else None,
-        "platform_error_max_m": max(plat_errors) if plat_errors else None,
-        "doorstep_within_3cm_upright": len(door_errors),
-        "doorstep_error_median_m": statistics.median(door_errors) if door_errors else None,
-        "doorstep_error_max_m": max(door_errors) if door_errors else None,
-        "missions": missions,
-        "per_seed": rows,
-    }
-    wall_s = time.monotonic() - started
-    write_results(args, "deliver", argv, figures, run=run, wall_s=wall_s, pacing=LOCKSTEP_IN_PROCESS)
+    for label in ("platform", "doorstep"):
+        within, median, worst = (f[f"{label}_{k}"] for k in ("within_3cm_upright", "error_median_m", "error_max_m"))
+        errors = "" if not within else f"; error median {median:.4f} m, max {worst:.4f} m"
+        print(f"{label} placements within 3 cm and upright: {within}/{n}{errors}")
+    print(f"whole missions: {f['missions']}/{n}")
+    run.write(f, pacing=LOCKSTEP_IN_PROCESS)
     return 0
 
 

@@ -37,7 +37,7 @@ import numpy as np
 import pydantic_core
 import zenoh
 
-from bench.results import NO_SIM, Run, add_results_flags, write_results
+from bench.results import NO_SIM, Run, add_results_flags
 from mulebot.bus import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
 from mulebot.bus.context import JSON
 from mulebot.robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
@@ -280,9 +280,7 @@ def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
     print(f"\n{title}\n" + "\n".join(f"  {name.ljust(width)}  {value}" for name, value in rows), flush=True)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the three parts, print their tables and write the results file."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m bench ik_service", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7, help="interleaved round-trip runs (default: 7)")
     parser.add_argument("--queries", type=int, default=300, help="queries per run (default: 300)")
@@ -293,26 +291,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--parse", action="store_true", help=argparse.SUPPRESS)
     add_service_flags(parser)
     add_results_flags(parser, "ik_service")
-    args = parser.parse_args(argv)
-    if args.serve_echo:
-        return serve_echo(args)
-    run, started = Run(), time.monotonic()
-    endpoint = free_loopback_endpoint()
+    return parser
+
+
+def bench_over_zenoh(args: argparse.Namespace, endpoint: str) -> Figures:
+    """Parts 1 and 2: the IK service and both echoes as children of a router in this process."""
     with (
         zenoh.open(router_config([endpoint])),
-        zenoh.open(zenoh_config(parser.parse_args(["--connect", endpoint]))) as s,
+        zenoh.open(zenoh_config(_parser().parse_args(["--connect", endpoint]))) as s,
     ):
-        ik_cmd = [
-            sys.executable,
-            "-m",
-            "mulebot.services.ik",
-            "--connect",
-            endpoint,
-            "--robot",
-            ROBOT,
-            "--log-level",
-            "error",
-        ]
+        ik_cmd = [sys.executable, "-m", "mulebot.services.ik", "--connect", endpoint, "--robot", ROBOT,
+                  "--log-level", "error"]  # fmt: skip
         echo_cmd = [sys.executable, "-m", "bench.bench_ik_service", "--serve-echo", "--connect", endpoint]
         with (
             child(s, ik_cmd, f"mulebot/{ROBOT}/alive/ik"),
@@ -326,10 +315,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             sizes = [int(n) for n in args.batches.split(",") if n]
             batches = bench_batches(s, sizes, args.repeats)
             _print_table("Batch leg IK through Zenoh", batch_rows(batches))
-    local = bench_local_vs_pybullet(args.pybullet_calls)
-    _print_table("Local IK vs pybullet (same URDF, jointDamping 1e-3)", local_rows(local))
-    figures = {"round_trip": round_trip, "batches": batches, "local": local}
-    write_results(args, "ik_service", argv, figures, run=run, wall_s=time.monotonic() - started, pacing=NO_SIM)
+    return {"round_trip": round_trip, "batches": batches}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the three parts, print their tables and write the results file."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    if args.serve_echo:
+        return serve_echo(args)
+    run = Run("ik_service", argv, args)
+    figures = bench_over_zenoh(args, free_loopback_endpoint())
+    figures["local"] = bench_local_vs_pybullet(args.pybullet_calls)
+    _print_table("Local IK vs pybullet (same URDF, jointDamping 1e-3)", local_rows(figures["local"]))
+    run.write(figures, pacing=NO_SIM)
     return 0
 
 

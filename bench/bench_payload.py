@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from collections.abc import Sequence
+from typing import Any
 
-from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags, write_results
+from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags
 from mulebot.apps.simloop import run_chain
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.rotations import quat_conjugate, rotate
@@ -40,28 +40,32 @@ SAFETY_S = 40.0
 """Sim seconds after which the run stops even if the distance was not covered."""
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ride, print its measurements and write the results file; exit 0 (this is a measurement)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m bench payload", description=__doc__.splitlines()[0])
     parser.add_argument("--mass", type=float, default=DEFAULT_PARCEL.mass_kg, help="parcel mass, kg (default 0.5)")
     parser.add_argument("--speed", type=float, default=0.3, help="trot speed, m/s (default 0.3)")
     parser.add_argument("--distance", type=float, default=5.0, help="distance to cover, m (default 5)")
     parser.add_argument("--seed", type=int, default=0)
     add_results_flags(parser, "payload")
-    args = parser.parse_args(argv)
-    run, started = Run(), time.monotonic()
+    return parser
 
+
+def _in_base(point_m: tuple[float, float, float], base: BaseState) -> tuple[float, float, float]:
+    """A world point in the base frame."""
+    offset = tuple(p - b for p, b in zip(point_m, base.position_m, strict=True))
+    return rotate(quat_conjugate(base.orientation_xyzw), (offset[0], offset[1], offset[2]))
+
+
+def ride(args: argparse.Namespace) -> dict[str, Any]:
+    """The ride: the parcel's largest slide and lowest centre in the base frame, and the walk's summary."""
     parcel_size = (DEFAULT_PARCEL.length_m, DEFAULT_PARCEL.width_m, DEFAULT_PARCEL.height_m)
     on_tray_z_m = DEFAULT_SPEC.platform_top_z_m + 0.5 * DEFAULT_PARCEL.height_m  # parcel centre, base frame
     robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
     shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, args.mass, (0.0, 0.0, on_tray_z_m))
     config = PlannerConfig(com_x_m=stand_com_x_m() + shift[0])
     trot = Command(gait="trot", vx_m_s=args.speed)
-
     with SimWorld("flat", seed=args.seed) as world:
-        base0 = world.base_state()
-        start = base0.position_m
+        start = world.base_state().position_m
         parcel = add_parcel(world, parcel_size, args.mass, (start[0], start[1], start[2] + on_tray_z_m + 0.002))
         analyzer = WalkAnalyzer(start_s=STAND_S)
         max_slide_m, min_z_m = 0.0, math.inf
@@ -71,34 +75,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             analyzer.feed(key, message, stamp)
             if not isinstance(message, BaseState):
                 continue
-            (px, py, pz), _ = parcel_pose(world, parcel)
-            bx, by, bz = message.position_m
-            rel = rotate(quat_conjugate(message.orientation_xyzw), (px - bx, py - by, pz - bz))
+            rel = _in_base(parcel_pose(world, parcel)[0], message)
             if rest is None and stamp >= STAND_S * 1e9:
                 rest = (rel[0], rel[1])
             if rest is not None:
                 max_slide_m = max(max_slide_m, math.hypot(rel[0] - rest[0], rel[1] - rest[1]))
                 min_z_m = min(min_z_m, rel[2])
-            covered = bx - start[0]
+            covered = message.position_m[0] - start[0]
             if covered >= args.distance:
                 break
     summary = analyzer.summary()
-    half_tray_x = 0.5 * DEFAULT_SPEC.body.platform_length_m - 0.5 * DEFAULT_PARCEL.length_m
-    on_tray = min_z_m > on_tray_z_m - 0.02
-    print(
-        f"payload {args.mass:g} kg, trot {args.speed:g} m/s: covered {covered:.2f} m "
-        f"(target {args.distance:g} m) in {summary.duration_s:.1f} s, mean {summary.mean_speed_m_s:.3f} m/s"
-    )
-    print(
-        f"  parcel: largest slide on the tray {1000 * max_slide_m:.1f} mm (room fore/aft ±{1000 * half_tray_x:.0f} mm);"
-        f" lowest centre {1000 * min_z_m:.1f} mm above base_link (resting: {1000 * on_tray_z_m:.1f} mm);"
-        f" {'stayed on the tray' if on_tray else 'FELL OFF the tray'}"
-    )
-    print(
-        f"  robot: fell={summary.fell}, max roll {math.degrees(summary.max_roll_rad):.1f}°, "
-        f"max pitch {math.degrees(summary.max_pitch_rad):.1f}°, lateral drift {summary.lateral_drift_m:+.3f} m"
-    )
-    figures = {
+    return {
         "mass_kg": args.mass,
         "speed_m_s": args.speed,
         "distance_target_m": args.distance,
@@ -107,17 +94,38 @@ def main(argv: Sequence[str] | None = None) -> int:
         "duration_s": summary.duration_s,
         "mean_speed_m_s": summary.mean_speed_m_s,
         "max_slide_m": max_slide_m,
-        "tray_room_fore_aft_m": half_tray_x,
+        "tray_room_fore_aft_m": 0.5 * DEFAULT_SPEC.body.platform_length_m - 0.5 * DEFAULT_PARCEL.length_m,
         "lowest_centre_above_base_m": min_z_m,
         "resting_centre_above_base_m": on_tray_z_m,
-        "stayed_on_tray": on_tray,
+        "stayed_on_tray": min_z_m > on_tray_z_m - 0.02,
         "fell": summary.fell,
         "max_roll_rad": summary.max_roll_rad,
         "max_pitch_rad": summary.max_pitch_rad,
         "lateral_drift_m": summary.lateral_drift_m,
     }
-    wall_s = time.monotonic() - started
-    write_results(args, "payload", argv, figures, run=run, wall_s=wall_s, pacing=LOCKSTEP_IN_PROCESS)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ride, print its measurements and write the results file; exit 0 (this is a measurement)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    run = Run("payload", argv, args)
+    f = ride(args)
+    print(
+        f"payload {f['mass_kg']:g} kg, trot {f['speed_m_s']:g} m/s: covered {f['covered_m']:.2f} m "
+        f"(target {f['distance_target_m']:g} m) in {f['duration_s']:.1f} s, mean {f['mean_speed_m_s']:.3f} m/s"
+    )
+    print(
+        f"  parcel: largest slide on the tray {1000 * f['max_slide_m']:.1f} mm (room fore/aft "
+        f"±{1000 * f['tray_room_fore_aft_m']:.0f} mm); lowest centre {1000 * f['lowest_centre_above_base_m']:.1f} mm "
+        f"above base_link (resting: {1000 * f['resting_centre_above_base_m']:.1f} mm); "
+        f"{'stayed on the tray' if f['stayed_on_tray'] else 'FELL OFF the tray'}"
+    )
+    print(
+        f"  robot: fell={f['fell']}, max roll {math.degrees(f['max_roll_rad']):.1f}°, "
+        f"max pitch {math.degrees(f['max_pitch_rad']):.1f}°, lateral drift {f['lateral_drift_m']:+.3f} m"
+    )
+    run.write(f, pacing=LOCKSTEP_IN_PROCESS)
     return 0
 
 

@@ -32,7 +32,7 @@ from typing import Any
 import zenoh
 from mcap.writer import CompressionType, Writer
 
-from bench.results import NO_SIM, Run, add_results_flags, write_results
+from bench.results import NO_SIM, Run, add_results_flags
 from mulebot.bus import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
 from mulebot.robot.names import ALL_JOINTS, GROUP_JOINTS, LEGS
 from mulebot.schemas.base import KINEMATIC_FRAMES, Pose
@@ -271,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=3.0, help="seconds of publishing per rate (default 3)")
     add_results_flags(parser, "recorder")
     args = parser.parse_args(argv)
-    run, started = Run(), time.monotonic()
+    run = Run("recorder", argv, args)
     writer = bench_writer(args.runs, args.messages)
     zenoh_runs = bench_zenoh([float(r) for r in args.rates.split(",")], args.seconds)
     figures = {
@@ -283,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
             "runs": zenoh_runs,
         },
     }
-    write_results(args, "recorder", argv, figures, run=run, wall_s=time.monotonic() - started, pacing=NO_SIM)
+    run.write(figures, pacing=NO_SIM)
     return 0
 
 

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import zenoh
 
 from bench.bench_ik_service import child
-from bench.results import FREE_RUNNING, Run, add_results_flags, write_results
+from bench.results import FREE_RUNNING, Run, add_results_flags
 from mulebot.bus import add_service_flags, free_loopback_endpoint, query_json, router_config, zenoh_config
 from mulebot.schemas.registry import CLOCK, SIM_CONTROL, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.sim import SimControlReply
@@ -75,16 +75,8 @@ def service_steps_per_s(session: zenoh.Session, seconds: float) -> float:
     return (last.step - first.step) / (time.perf_counter() - start)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the three measurements interleaved, print the medians and ratios, and write the results file."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog="python -m bench sim", description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5, help="interleaved runs (default: 5)")
-    parser.add_argument("--steps", type=int, default=5000, help="steps per in-process run (default: 5000)")
-    parser.add_argument("--seconds", type=float, default=3.0, help="wall time per service run (default: 3)")
-    add_results_flags(parser, "sim")
-    args = parser.parse_args(argv)
-    run, started = Run(), time.monotonic()
+def interleaved_runs(args: argparse.Namespace) -> tuple[list[float], list[float], list[float], str]:
+    """Bare, core and service step rates over ``args.runs`` interleaved runs, and the last clock sample seen."""
     flags = argparse.ArgumentParser()
     add_service_flags(flags)
     endpoint = free_loopback_endpoint()
@@ -108,6 +100,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         last_clock = subscribers[-1].try_recv()
         for subscriber in subscribers:
             subscriber.undeclare()  # type: ignore[no-untyped-call]
+    return bare, core, service, "none" if last_clock is None else last_clock.payload.to_string()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the three measurements interleaved, print the medians and ratios, and write the results file."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(prog="python -m bench sim", description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="interleaved runs (default: 5)")
+    parser.add_argument("--steps", type=int, default=5000, help="steps per in-process run (default: 5000)")
+    parser.add_argument("--seconds", type=float, default=3.0, help="wall time per service run (default: 3)")
+    add_results_flags(parser, "sim")
+    args = parser.parse_args(argv)
+    run = Run("sim", argv, args)
+    bare, core, service, last_clock = interleaved_runs(args)
     b, c, s = statistics.median(bare), statistics.median(core), statistics.median(service)
     rows = [
         ("bare pybullet stepSimulation (anchor)", f"{b:,.0f} steps/s"),
@@ -118,7 +124,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ),
         ("service real-time factor at 1 kHz", f"{s / PHYSICS_HZ:.1f}×"),
         ("per-run service / bare", ", ".join(f"{x / y:.2f}" for x, y in zip(service, bare, strict=True))),
-        ("last clock sample received here", "none" if last_clock is None else last_clock.payload.to_string()),
+        ("last clock sample received here", last_clock),
     ]
     width = max(len(name) for name, _ in rows)
     print(f"\nSim stepping rate, medians of {args.runs} interleaved runs")
@@ -139,7 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "per_run_service_steps_per_s": service,
         "per_run_ratio_service_bare": [x / y for x, y in zip(service, bare, strict=True)],
     }
-    write_results(args, "sim", argv, figures, run=run, wall_s=time.monotonic() - started, pacing=FREE_RUNNING)
+    run.write(figures, pacing=FREE_RUNNING)
     return 0
 
 

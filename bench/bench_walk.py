@@ -41,7 +41,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from bench.results import LOCKSTEP_IN_PROCESS, REALTIME_COMMAND_SYNC, Run, add_results_flags, write_results
+from bench.results import LOCKSTEP_IN_PROCESS, REALTIME_COMMAND_SYNC, Run, add_results_flags
 from mulebot.apps.simloop import run_chain
 from mulebot.schemas.commands import GaitName
 from mulebot.services.analysis.summary import WalkAnalyzer
@@ -185,9 +185,7 @@ def _row(name: str, s: dict[str, Any], fails: list[str], wall_s: float) -> str:
     )
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the scenarios and write the results file; exit code 0 whether or not they pass (a measurement)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
+def _parser(stack: bool) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m bench walk", description=__doc__.split("\n")[0])
     parser.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     parser.add_argument(
@@ -198,11 +196,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--stack", action="store_true", help="run through mulebot walk over Zenoh, in real time")
     parser.add_argument("--repeats", type=int, default=1, help="with --stack: runs of each scenario (default: 1)")
     parser.add_argument("--seed", type=int, default=0)
-    add_results_flags(
-        parser, "walk_stack" if "--stack" in argv else "walk"
-    )  # the stack's runs have a file of their own
-    args = parser.parse_args(argv)
-    chosen = [s for s in SCENARIOS if not args.only or s.name in args.only.split(",")]
+    add_results_flags(parser, "walk_stack" if stack else "walk")  # the stack's runs have a file of their own
+    return parser
+
+
+def _starts(parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[float]:
     try:
         starts = [float(s) for s in args.starts.split(",")]
     except ValueError:
@@ -213,28 +211,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--starts is for the in-process chain; the stack's start is its own")
     if args.repeats < 1 or (args.repeats > 1 and not args.stack):
         parser.error("--repeats is for --stack (the in-process chain is deterministic), and at least 1")
-    run, bench_started = Run(), time.monotonic()
+    return starts
+
+
+def run_one(sc: Scenario, args: argparse.Namespace, start_s: float, label: str) -> dict[str, Any]:
+    """One run of ``sc``, printed as a row; its summary, checks and wall time."""
+    started = time.monotonic()
+    summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed, start_s)
+    fails = sc.check(summary)
+    wall_s = time.monotonic() - started
+    print(_row(label, summary, fails, wall_s), flush=True)
+    return {"scenario": sc.name, "start_s": start_s, "pass": not fails, "failures": fails,
+            "wall_s": round(wall_s, 1), "summary": summary}  # fmt: skip
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the scenarios and write the results file; exit code 0 whether or not they pass (a measurement)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = _parser("--stack" in argv)
+    args = parser.parse_args(argv)
+    starts = _starts(parser, args)
+    chosen = [s for s in SCENARIOS if not args.only or s.name in args.only.split(",")]
+    run = Run("walk", argv, args)
     runs = []
     for sc in chosen:
         for start_s in starts:
             for repeat in range(args.repeats):
-                started = time.monotonic()
-                summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed, start_s)
-                fails = sc.check(summary)
-                wall_s = time.monotonic() - started
                 label = sc.name if starts == [0.0] else f"{sc.name}@{start_s:g}"
-                print(_row(label if args.repeats == 1 else f"{label}#{repeat}", summary, fails, wall_s), flush=True)
-                runs.append(
-                    {
-                        "scenario": sc.name,
-                        "start_s": start_s,
-                        "repeat": repeat,
-                        "pass": not fails,
-                        "failures": fails,
-                        "wall_s": round(wall_s, 1),
-                        "summary": summary,
-                    }
-                )
+                runs.append(run_one(sc, args, start_s, label if args.repeats == 1 else f"{label}#{repeat}"))
     figures = {
         "stack": args.stack,
         "seed": args.seed,
@@ -243,10 +247,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "scenarios": {sc.name: scenario_figures(sc) for sc in chosen},
         "runs": runs,
     }
-    pacing = REALTIME_COMMAND_SYNC if args.stack else LOCKSTEP_IN_PROCESS
     notes = [] if not args.only else [f"a subset of the scenarios: {args.only}"]
-    write_results(args, "walk", argv, figures, run=run, wall_s=time.monotonic() - bench_started, pacing=pacing,
-                  notes=notes)  # fmt: skip
+    run.write(figures, pacing=REALTIME_COMMAND_SYNC if args.stack else LOCKSTEP_IN_PROCESS, notes=notes)
     return 0
 
 

@@ -9,12 +9,11 @@ machine behind it.
 
 A bench uses it in three calls::
 
-    parser = argparse.ArgumentParser(...)
-    add_results_flags(parser, "sim")            # --results FILE (default bench/results/sim.json), --no-results
-    ...
-    started = time.monotonic()
-    ...                                          # measure
-    write_results(args, "sim", argv, figures, wall_s=time.monotonic() - started, pacing=FREE_RUNNING)
+    add_results_flags(parser, "sim")    # --results FILE (default bench/results/sim.json), --no-results
+    args = parser.parse_args(argv)
+    run = Run("sim", argv, args)        # the commit, machine, date and command, as the bench starts
+    ...                                 # measure
+    run.write(figures, pacing=FREE_RUNNING)
 """
 
 from __future__ import annotations
@@ -26,6 +25,7 @@ import os
 import platform
 import shlex
 import subprocess
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -108,45 +108,41 @@ def command_line(name: str, argv: Sequence[str]) -> str:
 
 
 class Run:
-    """What to record before the bench measures: the code, the machine and the date at the start."""
+    """One bench run: made when the bench starts (code, machine, date, command), written when it ends."""
 
-    def __init__(self) -> None:
+    def __init__(self, name: str, argv: Sequence[str], args: argparse.Namespace) -> None:
+        self.name = name
+        self.command = command_line(name, argv)
+        self.path: Path | None = None if args.no_results else args.results
         self.commit = commit()
         self.machine = machine()
         self.date_utc = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+        self.started_s = time.monotonic()
 
+    def document(self, figures: dict[str, Any], pacing: Pacing, notes: Sequence[str] = ()) -> dict[str, Any]:
+        """The results file's contents: provenance, wall time so far, pacing, notes and ``figures``."""
+        return {
+            "format": FORMAT,
+            "bench": self.name,
+            "command": self.command,
+            "date_utc": self.date_utc,
+            "commit": self.commit,
+            "machine": {**self.machine, "load_avg_1m_end": round(os.getloadavg()[0], 2)},
+            "wall_s": round(time.monotonic() - self.started_s, 1),
+            "pacing": pacing,
+            "notes": list(notes),
+            "figures": figures,
+        }
 
-def write_results(
-    args: argparse.Namespace,
-    name: str,
-    argv: Sequence[str],
-    figures: dict[str, Any],
-    *,
-    run: Run,
-    wall_s: float,
-    pacing: Pacing,
-    notes: Sequence[str] = (),
-) -> Path | None:
-    """Write ``figures`` with their provenance to ``args.results`` (unless ``--no-results``); the path."""
-    if args.no_results:
-        return None
-    document = {
-        "format": FORMAT,
-        "bench": name,
-        "command": command_line(name, argv),
-        "date_utc": run.date_utc,
-        "commit": run.commit,
-        "machine": {**run.machine, "load_avg_1m_end": round(os.getloadavg()[0], 2)},
-        "wall_s": round(wall_s, 1),
-        "pacing": pacing,
-        "notes": list(notes),
-        "figures": figures,
-    }
-    path: Path = args.results
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(document, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
-    print(f"results: {path}", flush=True)
-    return path
+    def write(self, figures: dict[str, Any], pacing: Pacing, notes: Sequence[str] = ()) -> Path | None:
+        """Write the results file (unless ``--no-results``); its path."""
+        if self.path is None:
+            return None
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(self.document(figures, pacing, notes), indent=1, ensure_ascii=False)
+        self.path.write_text(text + "\n", encoding="utf-8")
+        print(f"results: {self.path}", flush=True)
+        return self.path
 
 
 def load(name: str, directory: Path = RESULTS_DIR) -> dict[str, Any]:
