@@ -15,9 +15,10 @@ answered), feeds the messages into :mod:`mulebot.services.analysis.summary`, and
   without a fall.
 
 The feet are the spec's compliant pads (``LegSpec.foot_contact_stiffness_n_m``, ``..._damping_n_s_m``);
-docs/walking.md says why. ``--stack`` runs each scenario through ``mulebot walk`` (Zenoh, the sim in real time
-with command sync: it waits for each leg command, so that run is lock-step too whenever the services lag a
-tick) instead, ``--repeats`` times, since its timing varies from run to run.
+docs/walking.md says why. ``--stack`` runs each scenario through ``mulebot walk`` (Zenoh, the sim in true real
+time, each late leg command a deadline miss; with ``--sync-wait-ms`` the sim waits for its controller instead,
+which is lock-step whenever the services lag a tick) instead, ``--repeats`` times, since its timing varies
+from run to run.
 
 The in-process chain is deterministic, so one run says nothing of how a result depends on small changes.
 ``--starts 0,0.06,0.3`` runs each scenario once per start: the robot stands for that many sim seconds before
@@ -26,7 +27,8 @@ after the sim starts, and a start time can decide between a pass and a fail).
 
 Results: ``bench/results/walk.json``, or ``walk_stack.json`` with ``--stack`` (:mod:`bench.results`).
 
-``python -m bench walk [--only NAME,...] [--starts S,...] [--stack [--repeats N]] [--results FILE]``
+``python -m bench walk [--only NAME,...] [--starts S,...] [--stack [--repeats N] [--sync-wait-ms MS]]
+[--results FILE]``
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from bench.results import LOCKSTEP_IN_PROCESS, REALTIME_COMMAND_SYNC, Run, add_results_flags
+from bench.results import LOCKSTEP_IN_PROCESS, REALTIME, REALTIME_COMMAND_SYNC, Pacing, Run, add_results_flags
 from mulebot.apps.simloop import run_chain
 from mulebot.schemas.commands import GaitName
 from mulebot.services.analysis.summary import WalkAnalyzer
@@ -160,12 +162,12 @@ def run_in_process(sc: Scenario, seed: int, start_s: float = 0.0) -> dict[str, A
         return WalkAnalyzer(start_s=start_s + 1.0).feed_all(chain).summary().to_dict()
 
 
-def run_on_stack(sc: Scenario, seed: int) -> dict[str, Any]:
-    """The scenario through ``mulebot walk --json`` (Zenoh, real time)."""
+def run_on_stack(sc: Scenario, seed: int, sync_wait_ms: float = 0.0) -> dict[str, Any]:
+    """The scenario through ``mulebot walk --json`` (Zenoh, real time unless ``sync_wait_ms`` > 0)."""
     command = [
         sys.executable, "-m", "mulebot.cli", "walk", "--json", "--gait", sc.gait, "--speed", str(sc.speed_m_s),
         "--yaw-rate", str(sc.yaw_rate_rad_s), "--duration", str(sc.duration_s + 1.0), "--terrain", sc.terrain,
-        "--seed", str(seed),
+        "--seed", str(seed), "--sync-wait-ms", str(sync_wait_ms),
     ]  # fmt: skip
     done = subprocess.run(command, capture_output=True, check=True, timeout=20 * sc.duration_s + 120)
     result: dict[str, Any] = json.loads(done.stdout)
@@ -195,6 +197,12 @@ def _parser(stack: bool) -> argparse.ArgumentParser:
     )
     parser.add_argument("--stack", action="store_true", help="run through mulebot walk over Zenoh, in real time")
     parser.add_argument("--repeats", type=int, default=1, help="with --stack: runs of each scenario (default: 1)")
+    parser.add_argument(
+        "--sync-wait-ms",
+        type=float,
+        default=0.0,
+        help="with --stack: let the sim wait this long for late leg commands (lock-step then; default 0: real time)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     add_results_flags(parser, "walk_stack" if stack else "walk")  # the stack's runs have a file of their own
     return parser
@@ -211,18 +219,27 @@ def _starts(parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[f
         parser.error("--starts is for the in-process chain; the stack's start is its own")
     if args.repeats < 1 or (args.repeats > 1 and not args.stack):
         parser.error("--repeats is for --stack (the in-process chain is deterministic), and at least 1")
+    if args.sync_wait_ms != 0.0 and not args.stack:
+        parser.error("--sync-wait-ms is for --stack (the in-process chain is lock-step already)")
     return starts
 
 
 def run_one(sc: Scenario, args: argparse.Namespace, start_s: float, label: str) -> dict[str, Any]:
     """One run of ``sc``, printed as a row; its summary, checks and wall time."""
     started = time.monotonic()
-    summary = run_on_stack(sc, args.seed) if args.stack else run_in_process(sc, args.seed, start_s)
+    summary = run_on_stack(sc, args.seed, args.sync_wait_ms) if args.stack else run_in_process(sc, args.seed, start_s)
     fails = sc.check(summary)
     wall_s = time.monotonic() - started
     print(_row(label, summary, fails, wall_s), flush=True)
     return {"scenario": sc.name, "start_s": start_s, "pass": not fails, "failures": fails,
             "wall_s": round(wall_s, 1), "summary": summary}  # fmt: skip
+
+
+def _pacing(args: argparse.Namespace) -> Pacing:
+    """How the sim was paced: lock-step in process; through the stack real time, or synced to the controller."""
+    if not args.stack:
+        return LOCKSTEP_IN_PROCESS
+    return REALTIME_COMMAND_SYNC if args.sync_wait_ms > 0.0 else REALTIME
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -248,7 +265,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "runs": runs,
     }
     notes = [] if not args.only else [f"a subset of the scenarios: {args.only}"]
-    run.write(figures, pacing=REALTIME_COMMAND_SYNC if args.stack else LOCKSTEP_IN_PROCESS, notes=notes)
+    run.write(figures, pacing=_pacing(args), notes=notes)
     return 0
 
 

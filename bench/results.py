@@ -42,10 +42,16 @@ LOCKSTEP_IN_PROCESS: Pacing = {
     "mode": "lockstep",
     "note": "in process: the sim steps only after the controller's command for the tick; sim time, no wall clock",
 }
+REALTIME: Pacing = {
+    "lockstep": False,
+    "mode": "realtime",
+    "note": "true real time: the sim paces to the wall clock and never waits for its controller; a late leg "
+    "command is a deadline miss",
+}
 REALTIME_COMMAND_SYNC: Pacing = {
     "lockstep": True,
     "mode": "realtime with command sync",
-    "note": "the sim runs at wall-clock pace but waits after each tick (up to --sync-wait-ms in all) for the "
+    "note": "the sim paces to the wall clock but waits after each tick (up to --sync-wait-ms in all) for the "
     "leg command that answers its last state: lock-step whenever the controller is slower than a tick, "
     "not true real time",
 }
