@@ -271,57 +271,71 @@ def frames_in_base(joints_rad: Mapping[str, float], spec: RobotSpec = DEFAULT_SP
 # --- inverse kinematics ----------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True, slots=True)
+class BranchChoice:
+    """Which of a limb's two IK answers to return: ``branch`` if named; otherwise the feasible one nearest
+    ``current_rad`` (the limb's joint angles by name, rad, any subset); otherwise the limb's default branch if
+    feasible, else the other."""
+
+    branch: KneeBranch | ElbowBranch | None = None
+    current_rad: Mapping[str, float] | None = None
+
+
 def leg_ik(
-    leg: LegName,
-    foot_in_base_m: Vec3,
-    branch: KneeBranch | None = None,
-    current_rad: Mapping[str, float] | None = None,
-    spec: RobotSpec = DEFAULT_SPEC,
+    leg: LegName, foot_in_base_m: Vec3, choice: BranchChoice = BranchChoice(), spec: RobotSpec = DEFAULT_SPEC
 ) -> LimbSolution:
     """Joint angles that put ``leg``'s foot centre at ``foot_in_base_m``.
 
-    ``branch`` picks the knee branch; otherwise the feasible branch nearest ``current_rad`` (hip and
-    knee by joint name), otherwise ``"forward"`` if feasible, else ``"backward"``.
+    ``choice`` picks the knee branch (hip and knee by joint name in its ``current_rad``); the default is
+    ``"forward"``.
     """
-    return _solve(_leg_chain(leg, spec), foot_in_base_m, None, branch, current_rad)
+    return _solve(_leg_chain(leg, spec), foot_in_base_m, None, choice)
 
 
 def arm_ik(
     arm: ArmName,
     tool_in_base_m: Vec3,
     pitch_rad: float | None = None,
-    branch: ElbowBranch | None = None,
-    current_rad: Mapping[str, float] | None = None,
+    choice: BranchChoice = BranchChoice(),
     spec: RobotSpec = DEFAULT_SPEC,
 ) -> LimbSolution:
     """Joint angles that put ``arm``'s tool at ``tool_in_base_m`` with pitch ``pitch_rad`` about +y.
 
-    Branch choice as in :func:`leg_ik`, with ``"up"`` as the default.
+    ``choice`` picks the elbow branch as in :func:`leg_ik`, with ``"up"`` as the default.
     """
     pitch = spec.arm.default_tool_pitch_rad if pitch_rad is None else pitch_rad
-    return _solve(_arm_chain(arm, spec), tool_in_base_m, pitch, branch, current_rad)
+    return _solve(_arm_chain(arm, spec), tool_in_base_m, pitch, choice)
 
 
-def _solve(
-    chain: _Chain,
-    target: Vec3,
-    pitch: float | None,
-    branch: str | None,
-    current_rad: Mapping[str, float] | None,
-) -> LimbSolution:
-    limb = chain.limb
+def _solve(chain: _Chain, target: Vec3, pitch: float | None, choice: BranchChoice) -> LimbSolution:
+    """Build the problem (checked inputs, both branches' angles for the target), then pick the branch that fits."""
+    _check_inputs(chain, target, pitch, choice)
+    return _pick(chain, _candidates(chain, target, pitch), choice)
+
+
+def _check_inputs(chain: _Chain, target: Vec3, pitch: float | None, choice: BranchChoice) -> None:
+    """Raise unless the target, the pitch and the current angles are finite and the branch is the limb's."""
     x, y, z = target
+    current_rad = choice.current_rad
     check = x + y + z + (0.0 if pitch is None else pitch) + (sum(current_rad.values()) if current_rad else 0.0)
     if not math.isfinite(check) and not all(
         math.isfinite(c) for c in (x, y, z, *([] if pitch is None else [pitch]), *(current_rad or {}).values())
     ):
         raise NonFiniteInputError(
-            f"{limb.name}: target, pitch and current angles must be finite",
+            f"{chain.limb.name}: target, pitch and current angles must be finite",
             **chain.where,
             target=[repr(c) for c in target],
         )
-    _check_branch(chain, branch)
-    oy = limb.origin_in_base_m[1]
+    _check_branch(chain, choice.branch)
+
+
+def _candidates(chain: _Chain, target: Vec3, pitch: float | None) -> dict[str, tuple[float, ...]]:
+    """Both branches' joint angles for ``target`` (with ``pitch``: for its wrist point, and the wrist angle).
+
+    Raises when the target is off the limb's plane or out of its reach.
+    """
+    limb = chain.limb
+    y, oy = target[1], limb.origin_in_base_m[1]
     if abs(y - oy) > PLANE_TOLERANCE_M:
         raise OutOfPlaneError(
             f"{limb.name}: target y = {y:.6f} m is {abs(y - oy):.6f} m off the limb plane y = {oy:.6f} m "
@@ -335,38 +349,45 @@ def _solve(
         l3 = limb.lengths_m[2]
         u -= l3 * math.cos(pitch)
         v -= l3 * math.sin(pitch)
-    r = math.hypot(u, v)
+    _check_reach(chain, math.hypot(u, v), pitch is not None)
+    positive, negative = solve_two_link(u, v, chain.l1, chain.l2)
+    if pitch is None:
+        return {chain.branches[0]: positive, chain.branches[1]: negative}
+    return {
+        name: (q1, q2, wrap_angle_rad(pitch - q1 - q2))
+        for name, (q1, q2) in zip(chain.branches, (positive, negative), strict=True)
+    }
+
+
+def _check_reach(chain: _Chain, r: float, wrist: bool) -> None:
+    """Raise unless the point ``r`` metres from the first joint (the wrist point if ``wrist``) is within reach."""
     r_min, r_max = chain.reach_m
     if r > r_max + REACH_EPS_M or r < r_min - REACH_EPS_M:
         distance = r - r_max if r > r_max else r_min - r
-        point = "wrist point" if pitch is not None else "target"
+        point = "wrist point" if wrist else "target"
         raise UnreachableTargetError(
-            f"{limb.name}: {point} is {r:.6f} m from the first joint, {distance:.6f} m outside the reach "
+            f"{chain.limb.name}: {point} is {r:.6f} m from the first joint, {distance:.6f} m outside the reach "
             f"[{r_min:.6f}, {r_max:.6f}] m",
             **chain.where,
             distance_m=distance,
             reach_min_m=r_min,
             reach_max_m=r_max,
         )
-    positive, negative = solve_two_link(u, v, chain.l1, chain.l2)
-    if pitch is None:
-        candidates: dict[str, tuple[float, ...]] = {chain.branches[0]: positive, chain.branches[1]: negative}
-    else:
-        candidates = {
-            name: (q1, q2, wrap_angle_rad(pitch - q1 - q2))
-            for name, (q1, q2) in zip(chain.branches, (positive, negative), strict=True)
-        }
-    order = _branch_order(chain, candidates, branch, current_rad)
+
+
+def _pick(chain: _Chain, candidates: dict[str, tuple[float, ...]], choice: BranchChoice) -> LimbSolution:
+    """The first branch in the choice's order that is within the joint limits; raises naming the nearest miss."""
+    order = _branch_order(chain, candidates, choice)
     for name in order:
         angles = candidates[name]
         if _within_limits(chain, angles):
-            return LimbSolution(limb.name, chain.joint_names, angles, name, sum(angles))
+            return LimbSolution(chain.limb.name, chain.joint_names, angles, name, sum(angles))
     excess = {name: _limit_excess(chain, candidates[name]) for name in order}
     best = min(order, key=lambda n: excess[n][0])
     amount, joint, value, limit = excess[best]
     raise JointLimitError(
-        f"{limb.name}: {joint} = {value:.4f} rad on the {best!r} branch is {amount:.4f} rad beyond its limit "
-        f"[{limit.lower:.4f}, {limit.upper:.4f}]" + ("" if branch else " (and no other branch fits)"),
+        f"{chain.limb.name}: {joint} = {value:.4f} rad on the {best!r} branch is {amount:.4f} rad beyond its limit "
+        f"[{limit.lower:.4f}, {limit.upper:.4f}]" + ("" if choice.branch else " (and no other branch fits)"),
         **chain.where,
         branch=best,
         joint=joint,
@@ -405,14 +426,10 @@ def _limit_excess(chain: _Chain, angles: tuple[float, ...]) -> tuple[float, str,
     return worst
 
 
-def _branch_order(
-    chain: _Chain,
-    candidates: dict[str, tuple[float, ...]],
-    branch: str | None,
-    current_rad: Mapping[str, float] | None,
-) -> list[str]:
-    if branch is not None:
-        return [branch]
+def _branch_order(chain: _Chain, candidates: dict[str, tuple[float, ...]], choice: BranchChoice) -> list[str]:
+    if choice.branch is not None:
+        return [choice.branch]
+    current_rad = choice.current_rad
     if current_rad:
         unknown = sorted(set(current_rad) - set(chain.joint_names))
         if unknown:
@@ -454,20 +471,43 @@ def arm_ik_batch(
     return _solve_batch(_arm_chain(arm, spec), tools, pitches, branch)
 
 
+@dataclass(frozen=True)
+class _BatchProblem:
+    """A batch IK problem in the limb's plane: the targets (N, 3) with non-finite rows zeroed and which rows were
+    finite, the plane coordinates (m) of each target or wrist point and its pitch (rad), how far each lies
+    beyond the reach (m)."""
+
+    targets: FloatArray
+    finite: np.ndarray
+    u: FloatArray
+    v: FloatArray
+    pitches: FloatArray | None
+    beyond_m: FloatArray
+
+
 def _solve_batch(chain: _Chain, targets: FloatArray, pitches: FloatArray | None, branch: str | None) -> BatchSolution:
-    limb = chain.limb
+    """Build the problem in the limb's plane, solve both branches where needed, then grade every item."""
     if targets.ndim != 2 or targets.shape[1] != 3:
         raise KinematicsError(
-            f"{limb.name}: targets must have shape (N, 3), got {targets.shape}", shape=list(targets.shape)
+            f"{chain.limb.name}: targets must have shape (N, 3), got {targets.shape}", shape=list(targets.shape)
         )
     _check_branch(chain, branch)
-    n = targets.shape[0]
+    problem = _batch_problem(chain, targets, pitches)
+    angles, excess = _batch_angles(chain, problem, branch)
+    status, distance = _batch_status(chain, problem, excess)
+    angles[status != IkStatus.OK] = 0.0
+    return BatchSolution(chain.joint_names, angles, status, distance)
+
+
+def _batch_problem(chain: _Chain, targets: FloatArray, pitches: FloatArray | None) -> _BatchProblem:
+    """Every target (or, with pitches, its wrist point) in the limb's plane, non-finite items zeroed."""
+    limb = chain.limb
     finite = np.asarray(np.isfinite(targets).all(axis=1))
     if pitches is not None:
         finite &= np.isfinite(pitches)
     all_finite = bool(finite.all())
     safe = targets if all_finite else np.where(finite[:, None], targets, 0.0)
-    ox, oy, oz = limb.origin_in_base_m
+    ox, _oy, oz = limb.origin_in_base_m
     (ux, uz), (vx, vz) = limb.zero_direction, limb.v_direction
     dx, dz = safe[:, 0] - ox, safe[:, 2] - oz
     u, v = dx * ux + dz * uz, dx * vx + dz * vz
@@ -478,32 +518,43 @@ def _solve_batch(chain: _Chain, targets: FloatArray, pitches: FloatArray | None,
         u, v = u - l3 * np.cos(safe_pitch), v - l3 * np.sin(safe_pitch)
     r = np.hypot(u, v)
     r_min, r_max = chain.reach_m
-    beyond = np.maximum(r - r_max, r_min - r)
-    q1_pos, q1_neg, q2_abs = solve_two_link_batch(u, v, chain.l1, chain.l2)
+    return _BatchProblem(safe, finite, u, v, safe_pitch, np.maximum(r - r_max, r_min - r))
+
+
+def _batch_angles(chain: _Chain, problem: _BatchProblem, branch: str | None) -> tuple[FloatArray, FloatArray]:
+    """Angles (N, n) on ``branch`` (default: the first, else the other where it breaks a limit), and the excess."""
+    q1_pos, q1_neg, q2_abs = solve_two_link_batch(problem.u, problem.v, chain.l1, chain.l2)
     branches = {chain.branches[0]: (q1_pos, q2_abs), chain.branches[1]: (q1_neg, -q2_abs)}
     names = list(chain.branches) if branch is None else [branch]
-    angles, excess = _batch_branch(chain, *branches[names[0]], safe_pitch)
+    pitches = problem.pitches
+    angles, excess = _batch_branch(chain, *branches[names[0]], pitches)
     need = excess > LIMIT_EPS_RAD
     if len(names) == 2 and need.any():  # the other branch, only where the first breaks a limit
         alt_q1, alt_q2 = (a[need] for a in branches[names[1]])
-        alt_angles, alt_excess = _batch_branch(chain, alt_q1, alt_q2, None if safe_pitch is None else safe_pitch[need])
+        alt_angles, alt_excess = _batch_branch(chain, alt_q1, alt_q2, None if pitches is None else pitches[need])
         use_alt = alt_excess < excess[need]
         rows = np.flatnonzero(need)[use_alt]
         angles[rows] = alt_angles[use_alt]
         excess[rows] = alt_excess[use_alt]
+    return angles, excess
+
+
+def _batch_status(chain: _Chain, problem: _BatchProblem, excess: FloatArray) -> tuple[np.ndarray, FloatArray]:
+    """Each item's status and how far it missed; later checks take precedence, as in the scalar form."""
+    n = problem.targets.shape[0]
+    off_plane = np.abs(problem.targets[:, 1] - chain.limb.origin_in_base_m[1])
     status = np.zeros(n, dtype=np.int8)
     distance = np.zeros(n)
     checks = (
         (excess > LIMIT_EPS_RAD, IkStatus.JOINT_LIMIT, excess),
-        (beyond > REACH_EPS_M, IkStatus.UNREACHABLE, beyond),
-        (np.abs(safe[:, 1] - oy) > PLANE_TOLERANCE_M, IkStatus.OUT_OF_PLANE, np.abs(safe[:, 1] - oy)),
-        (~finite, IkStatus.NON_FINITE, np.zeros(n)),
+        (problem.beyond_m > REACH_EPS_M, IkStatus.UNREACHABLE, problem.beyond_m),
+        (off_plane > PLANE_TOLERANCE_M, IkStatus.OUT_OF_PLANE, off_plane),
+        (~problem.finite, IkStatus.NON_FINITE, np.zeros(n)),
     )
-    for mask, code, amount in checks:  # later checks take precedence, as in the scalar form
+    for mask, code, amount in checks:
         status[mask] = code
         distance[mask] = amount[mask]
-    angles[status != IkStatus.OK] = 0.0
-    return BatchSolution(chain.joint_names, angles, status, distance)
+    return status, distance
 
 
 def _batch_branch(

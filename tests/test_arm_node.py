@@ -10,7 +10,7 @@ import pytest
 import zenoh
 
 from mulebot.bus import ServiceContext, started_service
-from mulebot.robot.kinematics import arm_ik
+from mulebot.robot.kinematics import BranchChoice, arm_ik
 from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS
 from mulebot.schemas.arms import ArmGoal, ArmStatus, ToolTarget
 from mulebot.schemas.commands import JointCommand
@@ -82,7 +82,9 @@ def test_goal_streams_joint_commands_to_the_ik_answer(arms: ServiceContext, zeno
     statuses = Inbox(zenoh_client, key_for(STATE_ARM_STATUS, robot=ROBOT), ArmStatus)
     publish_joints(zenoh_client, dict.fromkeys(ARM_JOINTS, 0.3))
     start = {n: 0.3 for n in ARM_JOINTS}
-    expected = arm_ik("left", (0.25, 0.125, -0.05), current_rad={n: start[n] for n in ARM_JOINTS[:3]}).joints()
+    expected = arm_ik(
+        "left", (0.25, 0.125, -0.05), choice=BranchChoice(current_rad={n: start[n] for n in ARM_JOINTS[:3]})
+    ).joints()
     first = first_planned_status(zenoh_client, statuses, "reach", 0.25, -0.05)
     assert first.state == "moving" and first.duration_s > 0.0
     done = statuses.wait_for(lambda s: s.goal_id == first.goal_id and s.state != "moving")

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mulebot.errors import ConfigError
-from mulebot.robot.kinematics import arm_ik, tool_in_base
+from mulebot.robot.kinematics import BranchChoice, arm_ik, tool_in_base
 from mulebot.robot.names import ARM_JOINTS, ArmName, arm_joints
 from mulebot.services.arms.errors import TrajectoryError
 from mulebot.services.arms.limits import JointBounds, arm_joint_bounds, inertia_and_gravity
@@ -124,7 +124,7 @@ def test_segments_chain_and_sample_across_joins() -> None:
     """A move then a line join without a gap; sampling crosses the join continuously."""
     bounds = arm_joint_bounds("left")
     start = dict(zip(arm_joints("left"), (-1.0, 1.5, 0.5), strict=True))
-    via = arm_ik("left", (0.25, 0.125, 0.0), math.pi / 2, branch="up").joints()
+    via = arm_ik("left", (0.25, 0.125, 0.0), math.pi / 2, BranchChoice("up")).joints()
     first = joint_move(start, via, bounds)
     second = line_move(via, {"left": ToolGoal((0.25, 0.125, -0.1), math.pi / 2)}, bounds)
     traj = Trajectory(first.joint_names, (first, second))
@@ -146,7 +146,7 @@ def test_segments_that_do_not_join_are_refused() -> None:
 
 def test_unreachable_line_names_the_failure() -> None:
     """A line that leaves the workspace fails with where (s, point) and why (unreachable) in the details."""
-    start = arm_ik("left", (0.25, 0.125, 0.0), math.pi / 2, branch="up").joints()
+    start = arm_ik("left", (0.25, 0.125, 0.0), math.pi / 2, BranchChoice("up")).joints()
     with pytest.raises(TrajectoryError) as info:
         line_move(start, {"left": ToolGoal((0.60, 0.125, 0.0), math.pi / 2)}, arm_joint_bounds("left"))
     assert info.value.details["error"] == "unreachable"

@@ -13,7 +13,15 @@ import zenoh
 
 from mulebot.bus import ServiceContext, query_json, started_service
 from mulebot.errors import ServiceError
-from mulebot.robot.kinematics import arm_ik, arm_ik_batch, foot_in_base_m, leg_ik, leg_ik_batch, tool_in_base
+from mulebot.robot.kinematics import (
+    BranchChoice,
+    arm_ik,
+    arm_ik_batch,
+    foot_in_base_m,
+    leg_ik,
+    leg_ik_batch,
+    tool_in_base,
+)
 from mulebot.robot.names import ARMS, LEGS
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.schemas.commands import FootTargets, JointCommand
@@ -84,7 +92,7 @@ def test_leg_query_honours_branch_and_current(ik: ServiceContext, zenoh_client: 
     current = {"right_rear_hip": 0.2, "right_rear_knee": -0.6}
     near = query_json(zenoh_client, IK_LEG, {"leg": "right_rear", "foot": foot, "current": current})
     assert isinstance(near, IkLegReply)
-    assert near.branch == leg_ik("right_rear", foot, current_rad=current).branch == "backward"
+    assert near.branch == leg_ik("right_rear", foot, BranchChoice(current_rad=current)).branch == "backward"
 
 
 @pytest.mark.integration

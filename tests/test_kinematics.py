@@ -18,6 +18,7 @@ from mulebot.errors import (
     UnreachableTargetError,
 )
 from mulebot.robot.kinematics import (
+    BranchChoice,
     IkStatus,
     arm_ik,
     arm_ik_batch,
@@ -52,7 +53,7 @@ def test_leg_ik_round_trip_both_branches(leg: str, hip_rad: float, knee_rad: flo
     """FK → IK (requesting the branch the angles lie on) → FK reproduces the foot within 1e-9 m."""
     foot = foot_in_base_m(leg, hip_rad, knee_rad)  # type: ignore[arg-type]
     branch = "forward" if knee_rad >= 0 else "backward"
-    solution = leg_ik(leg, foot, branch=branch)  # type: ignore[arg-type]
+    solution = leg_ik(leg, foot, BranchChoice(branch))  # type: ignore[arg-type]
     assert solution.branch == branch
     assert math.dist(foot_in_base_m(leg, *solution.angles_rad), foot) <= TOL_M  # type: ignore[arg-type]
     assert abs(math.remainder(solution.angles_rad[0] - hip_rad, math.tau)) < 1e-6 or abs(knee_rad) < 1e-4
@@ -67,7 +68,7 @@ def test_leg_ik_over_workspace(leg: str, radius_fraction: float, angle: float, b
     hx, hy, hz = DEFAULT_SPEC.hip_in_base_m(leg)  # type: ignore[arg-type]
     target = (hx + r * math.sin(angle), hy, hz - r * math.cos(angle))
     try:
-        solution = leg_ik(leg, target, branch=branch)  # type: ignore[arg-type]
+        solution = leg_ik(leg, target, BranchChoice(branch))  # type: ignore[arg-type]
     except JointLimitError as exc:
         assert exc.details["excess_rad"] > 0.0
         return
@@ -87,7 +88,7 @@ def test_arm_ik_round_trip_both_branches(arm: str, q1: float, q2: float, q3: flo
     """Arm FK → IK with the same pitch and branch → FK reproduces the tool within 1e-9 m and the pitch."""
     tool, pitch = tool_in_base(arm, (q1, q2, q3))  # type: ignore[arg-type]
     branch = "up" if q2 >= 0 else "down"
-    solution = arm_ik(arm, tool, pitch_rad=pitch, branch=branch)  # type: ignore[arg-type]
+    solution = arm_ik(arm, tool, pitch, BranchChoice(branch))  # type: ignore[arg-type]
     back, back_pitch = tool_in_base(arm, solution.angles_rad)  # type: ignore[arg-type]
     assert math.dist(back, tool) <= TOL_M
     assert abs(math.remainder(back_pitch - pitch, math.tau)) <= 1e-9
@@ -98,7 +99,7 @@ def test_nearest_branch_follows_current() -> None:
     leg = "left_front"
     foot = foot_in_base_m(leg, 0.2, -1.0)
     current = dict(zip(leg_joints(leg), (0.2, -1.0), strict=True))
-    assert leg_ik(leg, foot, current_rad=current).branch == "backward"
+    assert leg_ik(leg, foot, BranchChoice(current_rad=current)).branch == "backward"
     assert leg_ik(leg, foot).branch == "forward"
 
 
@@ -139,7 +140,7 @@ def test_joint_limit_says_which_and_how_much() -> None:
     """A foot that needs the knee folded past 150° raises JointLimitError naming the knee."""
     hx, hy, hz = DEFAULT_SPEC.hip_in_base_m("left_front")
     with pytest.raises(JointLimitError) as info:
-        leg_ik("left_front", (hx, hy, hz - 0.05), branch="forward")
+        leg_ik("left_front", (hx, hy, hz - 0.05), BranchChoice("forward"))
     assert info.value.details["joint"] == "left_front_knee"
     assert info.value.details["excess_rad"] > 0
 
@@ -152,7 +153,7 @@ def test_non_finite_input(bad: float) -> None:
     with pytest.raises(NonFiniteInputError):
         arm_ik("left", (0.3, 0.125, -0.1), pitch_rad=bad)
     with pytest.raises(NonFiniteInputError):
-        leg_ik("left_front", (0.1016, 0.1038, -0.16), current_rad={"left_front_hip": bad})
+        leg_ik("left_front", (0.1016, 0.1038, -0.16), BranchChoice(current_rad={"left_front_hip": bad}))
 
 
 def test_unknown_names() -> None:
@@ -163,7 +164,7 @@ def test_unknown_names() -> None:
     with pytest.raises(UnknownNameError):
         arm_ik("third", (0.0, 0.0, 0.0))  # type: ignore[arg-type]
     with pytest.raises(KinematicsError):
-        leg_ik("left_front", (0.1016, 0.1038, -0.16), branch="sideways")  # type: ignore[arg-type]
+        leg_ik("left_front", (0.1016, 0.1038, -0.16), BranchChoice("sideways"))  # type: ignore[arg-type]
     with pytest.raises(UnknownNameError):
         frames_in_base({"left_front_hipp": 0.0})
 

@@ -14,7 +14,7 @@ import random
 import sys
 from dataclasses import asdict, dataclass
 
-from mulebot.robot.kinematics import arm_ik, foot_in_base_m, leg_ik, tool_in_base
+from mulebot.robot.kinematics import BranchChoice, arm_ik, foot_in_base_m, leg_ik, tool_in_base
 from mulebot.robot.names import ARMS, LEGS, ArmName, LegName, arm_joints, foot_frame, leg_joints, tool_frame
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.sim.fk_check import PybulletKinematics, position_error_m
@@ -51,7 +51,7 @@ def _leg_row(pb: PybulletKinematics, leg: LegName, case: str, angles: tuple[floa
     pb.set_joints(dict(zip(names, angles, strict=True)))
     ours = foot_in_base_m(leg, *angles)
     theirs = pb.frame_pose(foot_frame(leg))[0]
-    solution = leg_ik(leg, ours, current_rad=dict(zip(names, angles, strict=True)))
+    solution = leg_ik(leg, ours, BranchChoice(current_rad=dict(zip(names, angles, strict=True))))
     back = foot_in_base_m(leg, solution.angles_rad[0], solution.angles_rad[1])
     return Row(
         leg,
@@ -70,7 +70,7 @@ def _arm_row(pb: PybulletKinematics, arm: ArmName, case: str, angles: tuple[floa
     pb.set_joints(dict(zip(names, angles, strict=True)))
     ours, pitch = tool_in_base(arm, angles)
     theirs = pb.frame_pose(tool_frame(arm))[0]
-    solution = arm_ik(arm, ours, pitch_rad=pitch, current_rad=dict(zip(names, angles, strict=True)))
+    solution = arm_ik(arm, ours, pitch, BranchChoice(current_rad=dict(zip(names, angles, strict=True))))
     back, _ = tool_in_base(arm, (solution.angles_rad[0], solution.angles_rad[1], solution.angles_rad[2]))
     return Row(
         f"{arm}_arm",

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mulebot.errors import MulebotError
-from mulebot.robot.kinematics import arm_ik
+from mulebot.robot.kinematics import BranchChoice, arm_ik
 from mulebot.robot.names import ARMS, GRIPPER_JOINTS, arm_joints, gripper_joint
 from mulebot.schemas.arms import ArmGoal, ArmStatus
 from mulebot.services.arms.errors import GraspSlipError, TrajectoryError
@@ -101,7 +101,9 @@ class ArmController:
         for arm in arms:
             target = goal.tools[arm]
             current = {n: measured[n] for n in arm_joints(arm)}
-            final.update(arm_ik(arm, target.tool_in_base_m, target.pitch_rad, current_rad=current).joints())
+            final.update(
+                arm_ik(arm, target.tool_in_base_m, target.pitch_rad, BranchChoice(current_rad=current)).joints()
+            )
         return joint_move(start, final, bounds)
 
     def _progress(self, now_ns: int) -> float:

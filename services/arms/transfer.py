@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mulebot.errors import KinematicsError
-from mulebot.robot.kinematics import arm_ik, tool_in_base_batch
+from mulebot.robot.kinematics import BranchChoice, arm_ik, tool_in_base_batch
 from mulebot.robot.limb import FloatArray
 from mulebot.robot.names import ARMS, ArmName, arm_joints
 from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
@@ -105,7 +105,7 @@ def _solve_family(pad_xz: XZ, pitch: float, spec: RobotSpec) -> tuple[Joints, fl
         margin = math.inf
         for arm in ARMS:
             try:
-                solution = arm_ik(arm, tool_for_pad_centre(arm, pad_xz, pitch, spec), pitch, branch, spec=spec)
+                solution = arm_ik(arm, tool_for_pad_centre(arm, pad_xz, pitch, spec), pitch, BranchChoice(branch), spec)
             except KinematicsError:
                 break
             if abs(sum(solution.angles_rad) - pitch) > 1e-6:

@@ -14,6 +14,7 @@ import numpy as np
 
 from mulebot.robot.kinematics import (
     BatchSolution,
+    BranchChoice,
     IkStatus,
     arm_ik,
     arm_ik_batch,
@@ -38,7 +39,7 @@ from mulebot.schemas.kinematics import (
 
 def solve_leg(request: IkLegRequest) -> IkLegReply:
     """Hip and knee for the request's foot target, with the FK residual of the answer."""
-    solution = leg_ik(request.leg, request.foot, branch=request.branch, current_rad=request.current)
+    solution = leg_ik(request.leg, request.foot, BranchChoice(request.branch, request.current))
     hip_rad, knee_rad = solution.angles_rad
     residual_m = math.dist(foot_in_base_m(request.leg, hip_rad, knee_rad), request.foot)
     return IkLegReply(leg=request.leg, joints=solution.joints(), branch=solution.branch, residual_m=residual_m)  # type: ignore[arg-type]
@@ -46,9 +47,7 @@ def solve_leg(request: IkLegRequest) -> IkLegReply:
 
 def solve_arm(request: IkArmRequest) -> IkArmReply:
     """Shoulder, elbow and wrist for the request's tool target and pitch, with the FK residual."""
-    solution = arm_ik(
-        request.arm, request.tool, pitch_rad=request.pitch_rad, branch=request.branch, current_rad=request.current
-    )
+    solution = arm_ik(request.arm, request.tool, request.pitch_rad, BranchChoice(request.branch, request.current))
     shoulder, elbow, wrist = solution.angles_rad
     tool_m, _pitch = tool_in_base(request.arm, (shoulder, elbow, wrist))
     return IkArmReply(

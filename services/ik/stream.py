@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from mulebot.errors import KinematicsError
-from mulebot.robot.kinematics import leg_ik
+from mulebot.robot.kinematics import BranchChoice, leg_ik
 from mulebot.robot.names import LegName
 from mulebot.schemas.commands import FootTargets, JointCommand
 
@@ -36,7 +36,7 @@ class FootStream:
         failures: list[StreamFailure] = []
         for leg, foot in targets.feet_in_base_m.items():
             try:
-                solution = leg_ik(leg, foot, branch=targets.branch, current_rad=self.last_rad.get(leg))
+                solution = leg_ik(leg, foot, BranchChoice(targets.branch, self.last_rad.get(leg)))
             except KinematicsError as exc:
                 failures.append(StreamFailure(leg, exc.to_dict()))
                 continue
