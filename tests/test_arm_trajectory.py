@@ -84,6 +84,8 @@ def test_joint_move_respects_limits_and_rests_on_the_poses(
 reach_x = st.floats(0.22, 0.30)
 reach_z = st.floats(-0.13, 0.06)
 pitch = st.floats(math.pi / 2 - 0.6, math.pi / 2 + 0.6)
+tool_xz_pitch = st.tuples(reach_x, reach_z, pitch)
+"""A tool pose in the arm's plane: x (m), z (m) and pitch (rad)."""
 
 
 def tools(arm: ArmName, x: float, z: float) -> tuple[float, float, float]:
@@ -91,11 +93,12 @@ def tools(arm: ArmName, x: float, z: float) -> tuple[float, float, float]:
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(reach_x, reach_z, pitch, reach_x, reach_z, pitch, payload, fraction)
+@given(tool_xz_pitch, tool_xz_pitch, payload, fraction)
 def test_tool_line_is_straight_within_limits_and_synchronised(
-    x0: float, z0: float, a0: float, x1: float, z1: float, a1: float, payload_kg: float, speed: float
+    start_pose: tuple[float, float, float], goal_pose: tuple[float, float, float], payload_kg: float, speed: float
 ) -> None:
     """Both tools follow their straight lines together (a rigid clamp), within every joint bound, rest to rest."""
+    (x0, z0, a0), (x1, z1, a1) = start_pose, goal_pose
     bounds = both_bounds(payload_kg, speed)
     start = {
         **arm_ik("left", tools("left", x0, z0), a0).joints(),

@@ -92,8 +92,7 @@ def plan_carry(
     free_mask = np.zeros(candidate.shape, dtype=bool)
     free_mask[candidate] = free(grid[candidate])
     for band in TILT_BANDS_RAD:
-        allowed = free_mask & (tilt <= band)
-        path = _wave(grid, allowed, axes, start, goal, pitch_rad, band, free)
+        path = _wave(_Search(grid, axes, free_mask & (tilt <= band), free, pitch_rad, band), start, goal)
         if path is not None:
             poses = _shorten(path, free, pitch_rad, band)
             return CarryPath(poses, band, _max_tilt(poses, pitch_rad))
@@ -108,40 +107,38 @@ def _max_tilt(poses: FloatArray, pitch_rad: float) -> float:
     return float(np.abs(poses.sum(axis=1) - pitch_rad).max())
 
 
-def _attach(
-    grid: FloatArray,
-    allowed: np.ndarray,
-    q: FloatArray,
-    axes: tuple[FloatArray, ...],
-    free: FreeFn,
-    pitch: float,
-    band: float,
-) -> tuple[int, int, int] | None:
+@dataclass(frozen=True)
+class _Search:
+    """One tilt band's search: the joint grid (I, J, K, 3) and its axes, which nodes are free and within the band,
+    the free check, the grasp pitch and the band (rad)."""
+
+    grid: FloatArray
+    axes: tuple[FloatArray, ...]
+    allowed: np.ndarray
+    free: FreeFn
+    pitch_rad: float
+    band_rad: float
+
+
+def _attach(search: _Search, q: FloatArray) -> tuple[int, int, int] | None:
     """The nearest allowed grid node around ``q`` that a straight free move reaches, as an index."""
+    grid, axes = search.grid, search.axes
     near = [np.clip(np.searchsorted(ax, v) + np.array([-1, 0]), 0, len(ax) - 1) for ax, v in zip(axes, q, strict=True)]
     options = sorted(
         {(int(i), int(j), int(k)) for i in near[0] for j in near[1] for k in near[2]},
         key=lambda idx: float(np.abs(grid[idx] - q).sum()),
     )
     for idx in options:
-        if allowed[idx] and segment_free(free, q, grid[idx], pitch, band):
+        if search.allowed[idx] and segment_free(search.free, q, grid[idx], search.pitch_rad, search.band_rad):
             return idx
     return None
 
 
-def _wave(
-    grid: FloatArray,
-    allowed: np.ndarray,
-    axes: tuple[FloatArray, ...],
-    start: FloatArray,
-    goal: FloatArray,
-    pitch: float,
-    band: float,
-    free: FreeFn,
-) -> list[FloatArray] | None:
+def _wave(search: _Search, start: FloatArray, goal: FloatArray) -> list[FloatArray] | None:
     """Breadth-first wave from the start's node; the node path back from the goal's node, or None."""
-    a = _attach(grid, allowed, start, axes, free, pitch, band)
-    b = _attach(grid, allowed, goal, axes, free, pitch, band)
+    grid, allowed = search.grid, search.allowed
+    a = _attach(search, start)
+    b = _attach(search, goal)
     if a is None or b is None:
         return None
     distance = np.full(allowed.shape, -1, dtype=np.int32)

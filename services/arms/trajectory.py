@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mulebot.robot.kinematics import IkStatus, arm_ik_batch, tool_in_base
+from mulebot.robot.kinematics import ElbowBranch, IkStatus, arm_ik_batch, tool_in_base
 from mulebot.robot.limb import FloatArray, Vec3, wrap_angle_rad
 from mulebot.robot.names import ARMS, ArmName, arm_joints
 from mulebot.services.arms.errors import TrajectoryError
@@ -181,54 +181,81 @@ def line_move(
 
     The tool pitch moves linearly by the wrapped difference from the start pitch to the goal pitch.
     """
+    names, q0, lines = _build_lines(start_rad, goals, bounds)
+
+    def path(s: FloatArray) -> FloatArray:
+        return np.hstack([line.angles(s) for line in lines])
+
+    grid = path(np.linspace(0.0, 1.0, GRID_POINTS))
+    _check_grid(grid, q0, names)
+    if np.abs(grid - q0).max() <= STILL_RAD:  # the tools stay put: hold the start, free of IK rounding
+        return Segment("line", names, max(min_duration_s, 0.0), _hold(q0), tuple(q0), tuple(q0))
+    duration = max(min_duration_s, duration_s(*_grid_derivatives(grid), bounds))
+    return Segment("line", names, duration, path, tuple(q0), tuple(grid[-1]))
+
+
+@dataclass(frozen=True)
+class _ToolLine:
+    """One arm's straight tool line: from ``p0_m`` to ``p1_m`` (base frame, m), the pitch from ``pitch0_rad`` to
+    ``pitch1_rad``, solved on the start's elbow branch."""
+
+    arm: ArmName
+    p0_m: FloatArray
+    p1_m: FloatArray
+    pitch0_rad: float
+    pitch1_rad: float
+    branch: ElbowBranch
+
+    def angles(self, s: FloatArray) -> FloatArray:
+        """The arm's joint angles (N, 3) at path parameters ``s`` (N,); raises where a point does not solve."""
+        points = self.p0_m + np.outer(s, self.p1_m - self.p0_m)
+        pitches = self.pitch0_rad + s * (self.pitch1_rad - self.pitch0_rad)
+        solution = arm_ik_batch(self.arm, points, pitches, branch=self.branch)
+        if not solution.ok.all():
+            bad = int(np.flatnonzero(~solution.ok)[0])
+            status = IkStatus(int(solution.status[bad]))
+            raise TrajectoryError(
+                f"{self.arm} arm: the tool line fails at s = {s[bad]:.3f}, point {points[bad].round(4).tolist()} m: "
+                f"{status.code} by {solution.distance_m[bad]:.4f} on the {self.branch!r} branch",
+                arm=self.arm,
+                s=float(s[bad]),
+                point_m=points[bad].tolist(),
+                error=status.code,
+                amount=float(solution.distance_m[bad]),
+                branch=self.branch,
+            )
+        return solution.angles_rad
+
+
+def _build_lines(
+    start_rad: Mapping[str, float], goals: Mapping[ArmName, ToolGoal], bounds: Sequence[JointBounds]
+) -> tuple[tuple[str, ...], FloatArray, tuple[_ToolLine, ...]]:
+    """The joints of the goal arms, the checked start angles over them, and each arm's tool line."""
     arms = tuple(arm for arm in ARMS if arm in goals)
     names = tuple(n for arm in arms for n in arm_joints(arm))
     if tuple(b.name for b in bounds) != names:
         raise TrajectoryError("bounds must list the joints of the goal arms, in order", expected=list(names))
     q0 = _vector(start_rad, names, "start")
     _check_range(q0, bounds, "start")
-    lines: list[tuple[ArmName, FloatArray, FloatArray, float, float, str]] = []
-    for i, arm in enumerate(arms):
-        angles = (float(q0[3 * i]), float(q0[3 * i + 1]), float(q0[3 * i + 2]))
-        p0, pitch0 = tool_in_base(arm, angles)
-        goal = goals[arm]
-        if not all(math.isfinite(c) for c in (*goal.position_m, goal.pitch_rad)):
-            raise TrajectoryError(f"{arm} arm: the tool goal must be finite", arm=arm)
-        pitch1 = pitch0 + wrap_angle_rad(goal.pitch_rad - pitch0)
-        branch = "up" if angles[1] >= 0.0 else "down"
-        lines.append((arm, np.asarray(p0), np.asarray(goal.position_m, dtype=np.float64), pitch0, pitch1, branch))
+    return names, q0, tuple(_tool_line(arm, q0[3 * i : 3 * i + 3], goals[arm]) for i, arm in enumerate(arms))
 
-    def path(s: FloatArray) -> FloatArray:
-        columns = []
-        for arm, p0, p1, pitch0, pitch1, branch in lines:
-            points = p0 + np.outer(s, p1 - p0)
-            solution = arm_ik_batch(arm, points, pitch0 + s * (pitch1 - pitch0), branch=branch)  # type: ignore[arg-type]
-            if not solution.ok.all():
-                bad = int(np.flatnonzero(~solution.ok)[0])
-                status = IkStatus(int(solution.status[bad]))
-                raise TrajectoryError(
-                    f"{arm} arm: the tool line fails at s = {s[bad]:.3f}, point {points[bad].round(4).tolist()} m: "
-                    f"{status.code} by {solution.distance_m[bad]:.4f} on the {branch!r} branch",
-                    arm=arm,
-                    s=float(s[bad]),
-                    point_m=points[bad].tolist(),
-                    error=status.code,
-                    amount=float(solution.distance_m[bad]),
-                    branch=branch,
-                )
-            columns.append(solution.angles_rad)
-        return np.hstack(columns)
 
-    grid = path(np.linspace(0.0, 1.0, GRID_POINTS))
+def _tool_line(arm: ArmName, start_rad: FloatArray, goal: ToolGoal) -> _ToolLine:
+    """The line from the tool at the arm's start angles to ``goal``, the pitch turning the short way round."""
+    angles = (float(start_rad[0]), float(start_rad[1]), float(start_rad[2]))
+    p0, pitch0 = tool_in_base(arm, angles)
+    if not all(math.isfinite(c) for c in (*goal.position_m, goal.pitch_rad)):
+        raise TrajectoryError(f"{arm} arm: the tool goal must be finite", arm=arm)
+    pitch1 = pitch0 + wrap_angle_rad(goal.pitch_rad - pitch0)
+    branch: ElbowBranch = "up" if angles[1] >= 0.0 else "down"
+    return _ToolLine(arm, np.asarray(p0), np.asarray(goal.position_m, dtype=np.float64), pitch0, pitch1, branch)
+
+
+def _check_grid(grid: FloatArray, q0: FloatArray, names: tuple[str, ...]) -> None:
+    """Raise unless the grid starts on the start angles and no joint jumps between neighbouring points."""
     start_gap = float(np.abs(grid[0] - q0).max())
     if start_gap > 1e-6:
         raise TrajectoryError("the start joints are not the IK of the start tool pose", gap_rad=start_gap)
-    if np.abs(grid - q0).max() <= STILL_RAD:  # the tools stay put: hold the start, free of IK rounding
-
-        def hold(s: FloatArray) -> FloatArray:
-            return np.broadcast_to(q0, (s.shape[0], q0.shape[0])).copy()
-
-        return Segment("line", names, max(min_duration_s, 0.0), hold, tuple(q0), tuple(q0))
     steps = np.abs(np.diff(grid, axis=0))
     if steps.max(initial=0.0) > MAX_GRID_STEP_RAD:
         row, col = np.unravel_index(int(steps.argmax()), steps.shape)
@@ -238,8 +265,20 @@ def line_move(
             joint=names[col],
             s=row / (GRID_POINTS - 1),
         )
+
+
+def _grid_derivatives(grid: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per joint ``max|q'|`` and ``max|q''|`` over the grid, inflated by :data:`ESTIMATE_MARGIN`."""
     ds = 1.0 / (GRID_POINTS - 1)
-    speed = ESTIMATE_MARGIN * steps.max(axis=0) / ds
+    speed = ESTIMATE_MARGIN * np.abs(np.diff(grid, axis=0)).max(axis=0) / ds
     curvature = ESTIMATE_MARGIN * np.abs(np.diff(grid, n=2, axis=0)).max(axis=0, initial=0.0) / ds**2
-    duration = max(min_duration_s, duration_s(speed, curvature, bounds))
-    return Segment("line", names, duration, path, tuple(q0), tuple(grid[-1]))
+    return speed, curvature
+
+
+def _hold(q0: FloatArray) -> PathFn:
+    """The path that stays at ``q0``."""
+
+    def hold(s: FloatArray) -> FloatArray:
+        return np.broadcast_to(q0, (s.shape[0], q0.shape[0])).copy()
+
+    return hold

@@ -140,8 +140,9 @@ class _Candidate:
     margin_rad: float
 
 
-def _candidate(pick: Vec3, place: Vec3, pitch: float, dx: float, dz: float, spec: RobotSpec) -> _Candidate | None:
-    """The waypoints (pads, joints) and joint margin of one (pitch, offset), or None when one is out of reach."""
+def _candidate(pick: Vec3, place: Vec3, pitch: float, offset_xz_m: XZ, spec: RobotSpec) -> _Candidate | None:
+    """The waypoints (pads, joints) and joint margin of one (pitch, pad offset), or None when one is out of reach."""
+    dx, dz = offset_xz_m
     grasp = (pick[0] + dx, pick[2] + dz)
     place_pad = (place[0] + dx, place[2] + dz + DROP_M)
     fixed = {"grasp": _solve_family(grasp, pitch, spec), "place": _solve_family(place_pad, pitch, spec)}
@@ -178,7 +179,7 @@ def plan_transfer(
     for pitch in np.arange(-math.pi, math.pi, PITCH_STEP_RAD):
         for offset in ((dx, dz) for dx in (0.0, -room_x, room_x) for dz in (0.0, -room_z, room_z)):
             total += 1
-            found = _candidate(pick_centre_m, place_centre_m, float(pitch), *offset, spec)
+            found = _candidate(pick_centre_m, place_centre_m, float(pitch), offset, spec)
             if found is not None:
                 ranked.append((float(pitch), offset, found))
     ranked.sort(key=lambda r: (round(math.hypot(*r[1]), 4), -r[2].margin_rad))  # pads near the CoM, then margin
