@@ -22,6 +22,7 @@ the feet's friction coefficient of 1.0 (see :mod:`mulebot.sim.world`) no longer 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Final, Literal
 
@@ -94,24 +95,33 @@ def _number(text: str, part: str, name: str) -> float:
 def parse_terrain(text: str) -> Terrain:
     """The :class:`Terrain` of a ``--terrain`` string; :class:`ConfigError` naming the valid forms otherwise."""
     kind, *params = text.strip().split(":")
-    expected = {"flat": (0, 0), "slope": (1, 1), "steps": (1, 1), "rough": (1, 2)}
-    if kind not in expected:
+    if kind not in _PARSERS:
         raise _error(text, f"unknown kind {kind!r}")
-    low, high = expected[kind]
+    low, high, parse = _PARSERS[kind]
     if not low <= len(params) <= high:
         raise _error(text, f"{kind} takes {low if low == high else f'{low} or {high}'} parameter(s)")
-    if kind == "flat":
-        return Terrain("flat")
-    if kind == "slope":
-        deg = _number(text, params[0], "DEG")
-        if not 0.0 < deg < MAX_SLOPE_DEG:
-            raise _error(text, f"DEG must be in (0, {MAX_SLOPE_DEG:g})")
-        return Terrain("slope", deg)
-    if kind == "steps":
-        height = _number(text, params[0], "HEIGHT_M")
-        if not 0.0 < height <= MAX_STEP_HEIGHT_M:
-            raise _error(text, f"HEIGHT_M must be in (0, {MAX_STEP_HEIGHT_M:g}]")
-        return Terrain("steps", height)
+    return parse(text, params)
+
+
+def _flat(_text: str, _params: list[str]) -> Terrain:
+    return Terrain("flat")
+
+
+def _slope(text: str, params: list[str]) -> Terrain:
+    deg = _number(text, params[0], "DEG")
+    if not 0.0 < deg < MAX_SLOPE_DEG:
+        raise _error(text, f"DEG must be in (0, {MAX_SLOPE_DEG:g})")
+    return Terrain("slope", deg)
+
+
+def _steps(text: str, params: list[str]) -> Terrain:
+    height = _number(text, params[0], "HEIGHT_M")
+    if not 0.0 < height <= MAX_STEP_HEIGHT_M:
+        raise _error(text, f"HEIGHT_M must be in (0, {MAX_STEP_HEIGHT_M:g}]")
+    return Terrain("steps", height)
+
+
+def _rough(text: str, params: list[str]) -> Terrain:
     amplitude = _number(text, params[0], "AMPLITUDE_M")
     if not 0.0 < amplitude <= MAX_ROUGH_AMPLITUDE_M:
         raise _error(text, f"AMPLITUDE_M must be in (0, {MAX_ROUGH_AMPLITUDE_M:g}]")
@@ -121,6 +131,15 @@ def parse_terrain(text: str) -> Terrain:
             raise _error(text, f"SEED {params[1]!r} is not an integer ≥ 0")
         seed = int(params[1])
     return Terrain("rough", amplitude, seed)
+
+
+_PARSERS: Final[dict[str, tuple[int, int, Callable[[str, list[str]], Terrain]]]] = {
+    "flat": (0, 0, _flat),
+    "slope": (1, 1, _slope),
+    "steps": (1, 1, _steps),
+    "rough": (1, 2, _rough),
+}
+"""Each kind's fewest and most parameters and its parser (given the whole text, for the error, and the parameters)."""
 
 
 def feature_boxes(terrain: Terrain) -> list[Box]:
