@@ -12,7 +12,7 @@ from mulebot.robot.rotations import Quat, Vec3, quat_conjugate, rotate
 from mulebot.schemas.state import rpy_from_xyzw
 from mulebot.sim.contacts import ContactReadout
 
-__all__ = ["BaseReadout", "ClockReadout", "JointReadout", "Quat", "SimState", "Vec3", "base_readout"]
+__all__ = ["BaseReadout", "BaseSample", "ClockReadout", "JointReadout", "Quat", "SimState", "Vec3", "base_readout"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,29 +78,35 @@ class SimState:
     objects: tuple[ObjectReadout, ...] = ()
 
 
+@dataclass(frozen=True, slots=True)
+class BaseSample:
+    """The base as the physics engine gives it at one instant, all in the world frame: position (m), orientation
+    (x, y, z, w), linear velocity (m/s) and angular velocity (rad/s)."""
+
+    stamp_ns: int
+    position_m: Vec3
+    orientation_xyzw: Quat
+    velocity_world_m_s: Vec3
+    angular_velocity_world_rad_s: Vec3
+
+
 def base_readout(
-    stamp_ns: int,
-    position_m: Vec3,
-    orientation_xyzw: Quat,
-    velocity_world_m_s: Vec3,
-    angular_velocity_world_rad_s: Vec3,
-    previous_velocity_world_m_s: Vec3,
-    dt_s: float,
-    gravity_world_m_s2: Vec3,
+    now: BaseSample, previous_velocity_world_m_s: Vec3, dt_s: float, gravity_world_m_s2: Vec3
 ) -> BaseReadout:
-    """The base readout from the world-frame pose and twist and the velocity one step of ``dt_s`` earlier."""
+    """The base readout from the world-frame sample and the velocity one step of ``dt_s`` earlier."""
     fx, fy, fz = (
         (v - v0) / dt_s - g
-        for v, v0, g in zip(velocity_world_m_s, previous_velocity_world_m_s, gravity_world_m_s2, strict=True)
+        for v, v0, g in zip(now.velocity_world_m_s, previous_velocity_world_m_s, gravity_world_m_s2, strict=True)
     )
+    orientation_xyzw = now.orientation_xyzw
     roll, pitch, yaw = rpy_from_xyzw(orientation_xyzw)
     world_to_base = quat_conjugate(orientation_xyzw)
     return BaseReadout(
-        stamp_ns=stamp_ns,
-        position_m=position_m,
+        stamp_ns=now.stamp_ns,
+        position_m=now.position_m,
         orientation_xyzw=orientation_xyzw,
-        linear_velocity_m_s=velocity_world_m_s,
-        angular_velocity_rad_s=rotate(world_to_base, angular_velocity_world_rad_s),
+        linear_velocity_m_s=now.velocity_world_m_s,
+        angular_velocity_rad_s=rotate(world_to_base, now.angular_velocity_world_rad_s),
         linear_acceleration_m_s2=rotate(world_to_base, (fx, fy, fz)),
         roll_rad=roll,
         pitch_rad=pitch,

@@ -8,14 +8,10 @@ picks a rough terrain's noise; the physics has no randomness). :meth:`SimWorld.r
 world, so a reset world replays exactly like a new one.
 
 Joints: every actuated joint (8 leg, 6 arm, 2 gripper) is under pybullet POSITION_CONTROL with force =
-its effort limit from the spec (legs 4 N·m, arms 3/2/1 N·m, grippers 30 N), ``velocityGain`` 1.0 and
-``positionGain`` 0.5 for the arms and grippers, 0.3 for the legs (pybullet's motor gains: the motor's velocity
-target grows with positionGain times the position error per time step, so the joint is a stiff servo up to
-its force limit). Measured: the stand holds within 0.02 mm; a 2 Hz, ±2 cm body bounce is tracked within
-0.0084 rad by the legs' gain, 0.0037 rad at 0.5 (pybullet's default gains 0.1 / 1.0 lag 0.03 rad on it).
-The legs are softer because at 0.5 a foot landing in the bound and the gallop bounced off the ground for
-30-80 ms; at 0.3 the bound steps its planned cycle (docs/walking.md), and every other gait keeps its
-results. Constructor arguments ``position_gain``, ``leg_position_gain`` and ``velocity_gain`` change them.
+its effort limit from the spec, ``velocityGain`` 1.0 and ``positionGain`` 0.5 for the arms and grippers, 0.3
+for the legs (pybullet's motor gains: the motor's velocity target grows with positionGain times the position
+error per time step, so the joint is a stiff servo up to its force limit). The legs are softer so that a
+landing foot gives instead of bouncing off the ground. :class:`PhysicsConfig` changes the gains.
 
 Friction: lateral μ = 1.0 for the feet (:data:`.robot_body.FOOT_LATERAL_FRICTION`, with Bullet's
 friction anchors) and every terrain body (:data:`.terrain_bodies.GROUND_LATERAL_FRICTION`); Bullet
@@ -33,6 +29,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from types import ModuleType
 from typing import Final
 
@@ -43,7 +40,15 @@ from mulebot.robot.rotations import Vec3
 from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
 from mulebot.sim.contacts import ContactReadout, foot_contacts
 from mulebot.sim.pybullet_quiet import import_pybullet
-from mulebot.sim.readouts import BaseReadout, ClockReadout, JointReadout, ObjectReadout, SimState, base_readout
+from mulebot.sim.readouts import (
+    BaseReadout,
+    BaseSample,
+    ClockReadout,
+    JointReadout,
+    ObjectReadout,
+    SimState,
+    base_readout,
+)
 from mulebot.sim.robot_body import RobotBody, load_robot
 from mulebot.sim.terrain_bodies import build_terrain
 from mulebot.sim.watchdog import COMMAND_TIMEOUT_NS, CommandWatchdog
@@ -65,12 +70,10 @@ RAY_TOP_M: Final = 100.0
 CONTACT_BREAKING_THRESHOLD_M: Final = 0.2
 """Bullet drops a contact point whose two ends drift further apart than this (its default is 0.02 m). With
 the feet's friction anchors (``mulebot.sim.robot_body``) the anchored ends stay where the foot first touched, and a
-stance foot rolls and creeps about that far in a long stance: Bullet then dropped the point for one physics
-step, although the foot still sank 0.3-0.9 mm into the ground, and the foot carried no load in that step.
-Measured in the first 6 s of a crawl: 56 such foot-steps at the default (at 1 kHz), so that a foot read "not
-in contact" at some 250 Hz samples and the total foot force dipped to 9.5 N of the 20.7 N weight; 5 at
-0.05 m; none at 0.2 m, with the dips at 17.2 N. A lifted foot's point then lives on at a positive distance
-and carries no load; the contact flags need a distance <= 0 or a force (``mulebot.sim.contacts``)."""
+stance foot rolls and creeps about that far in a long stance: at the default Bullet drops the point for a
+physics step while the foot still presses into the ground, and the foot carries no load in that step. A lifted
+foot's point then lives on at a positive distance and carries no load; the contact flags need a distance <= 0
+or a force (``mulebot.sim.contacts``)."""
 STATIC_COLLISION_GROUP: Final = 2
 """Bullet's StaticFilter: pybullet puts every mass-0 body (all terrain) in it, and the robot's links not."""
 
@@ -79,11 +82,30 @@ WatchdogCallback = Callable[[bool, int], None]
 _log = logging.getLogger(__name__)
 
 
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """The world's fixed physics and control: the physics rate (Hz; it must divide 1e9 so that sim time is an exact
+    integer of nanoseconds), the robot, pybullet's motor gains (arms and grippers, legs, velocity) and the
+    watchdog's command timeout (ns of sim time)."""
+
+    physics_hz: int = DEFAULT_PHYSICS_HZ
+    spec: RobotSpec = DEFAULT_SPEC
+    position_gain: float = POSITION_GAIN
+    leg_position_gain: float = LEG_POSITION_GAIN
+    velocity_gain: float = VELOCITY_GAIN
+    command_timeout_ns: int = COMMAND_TIMEOUT_NS
+
+    def __post_init__(self) -> None:
+        hz = self.physics_hz
+        if not 1 <= hz <= NS_PER_S or NS_PER_S % hz:
+            raise ConfigError(f"physics_hz must divide 1e9 (e.g. 1000), got {hz}", physics_hz=hz)
+
+
 class SimWorld:
     """One simulated robot on a terrain; see the module docstring for physics, gains, friction and watchdog.
 
     ``terrain`` is a :class:`mulebot.terrain.Terrain` or a ``--terrain`` string (``"flat"``, ``"slope:10"``,
-    ...). ``physics_hz`` must divide 1e9 so that sim time is an exact integer of nanoseconds.
+    ...); ``physics`` the rate, robot, gains and watchdog timeout.
     """
 
     def __init__(
@@ -91,26 +113,20 @@ class SimWorld:
         terrain: Terrain | str = "flat",
         seed: int = 0,
         gui: bool = False,
-        physics_hz: int = DEFAULT_PHYSICS_HZ,
-        spec: RobotSpec = DEFAULT_SPEC,
-        position_gain: float = POSITION_GAIN,
-        leg_position_gain: float = LEG_POSITION_GAIN,
-        velocity_gain: float = VELOCITY_GAIN,
-        command_timeout_ns: int = COMMAND_TIMEOUT_NS,
+        physics: PhysicsConfig = PhysicsConfig(),
         on_watchdog: WatchdogCallback | None = None,
     ) -> None:
-        if not 1 <= physics_hz <= NS_PER_S or NS_PER_S % physics_hz:
-            raise ConfigError(f"physics_hz must divide 1e9 (e.g. 1000), got {physics_hz}", physics_hz=physics_hz)
         self.terrain = parse_terrain(terrain) if isinstance(terrain, str) else terrain
         self.seed = seed
-        self.spec = spec
-        self.physics_hz = physics_hz
-        self.dt_ns = NS_PER_S // physics_hz
+        self.spec = physics.spec
+        self.physics_hz = physics.physics_hz
+        self.dt_ns = NS_PER_S // physics.physics_hz
         self.dt_s = self.dt_ns / NS_PER_S
-        self.position_gains = {n: leg_position_gain if n in LEG_JOINTS else position_gain for n in ALL_JOINTS}
-        self.velocity_gain = velocity_gain
+        leg_gain, gain = physics.leg_position_gain, physics.position_gain
+        self.position_gains = {n: leg_gain if n in LEG_JOINTS else gain for n in ALL_JOINTS}
+        self.velocity_gain = physics.velocity_gain
         self.on_watchdog = self._log_watchdog if on_watchdog is None else on_watchdog
-        self._watchdog = CommandWatchdog(command_timeout_ns)
+        self._watchdog = CommandWatchdog(physics.command_timeout_ns)
         self._p: ModuleType = import_pybullet()
         self._client: int = self._p.connect(self._p.GUI if gui else self._p.DIRECT)
         self._steps = 0
@@ -311,16 +327,8 @@ class SimWorld:
         p, client, body = self._p, self._client, self.robot.body_id
         position, orientation = p.getBasePositionAndOrientation(body, physicsClientId=client)
         velocity, angular_velocity = p.getBaseVelocity(body, physicsClientId=client)
-        return base_readout(
-            self.time_ns,
-            position,
-            orientation,
-            velocity,
-            angular_velocity,
-            self._previous_velocity,
-            self.dt_s,
-            (0.0, 0.0, -GRAVITY_M_S2),
-        )
+        now = BaseSample(self.time_ns, position, orientation, velocity, angular_velocity)
+        return base_readout(now, self._previous_velocity, self.dt_s, (0.0, 0.0, -GRAVITY_M_S2))
 
     def foot_contacts(self) -> ContactReadout:
         """Contact flag and total normal force (N) of each foot with the terrain, from the last step."""
