@@ -17,7 +17,7 @@ from mulebot.robot.urdf import urdf_text
 FOOT_LATERAL_FRICTION: Final = 1.0
 """Lateral friction coefficient of the foot spheres (the other links keep pybullet's 0.5). The feet also
 get Bullet's friction anchors (positional friction correction): without them a standing robot that is
-yawed off the world axes creeps about 1 mm/s and its accelerometer jitters by ±0.3 m/s²."""
+yawed off the world axes creeps and its accelerometer jitters (docs/decisions/foot-friction-anchors.md)."""
 
 
 @dataclass(frozen=True)

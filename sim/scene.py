@@ -7,8 +7,8 @@ Friction (Bullet multiplies the two surfaces' lateral coefficients): a parcel ha
 :data:`PARCEL_LATERAL_FRICTION` (0.8); the gripper pads keep pybullet's default 0.5, so pad on parcel is
 μ = 0.4; the ground and a doorstep have 1.0 (as the terrain), so parcel on ground is μ = 0.8. A parcel also has
 a spinning (torsional) friction of :data:`PARCEL_SPINNING_FRICTION_M`, standing for the torsion a pad's 4 cm
-contact patch resists (Bullet's contact points resist little): without it a clamped parcel turned 5–15° about
-the pad axis during a carry.
+contact patch resists (Bullet's contact points resist little): without it a clamped parcel turns about the pad
+axis during a carry (docs/decisions/parcel-spinning-friction.md).
 
 Grip modes. ``"friction"`` (the default) holds a parcel only by the pads' squeeze and friction, as the real
 robot would. ``"constraint"`` is a fallback for experiments that must not depend on contact physics: it welds

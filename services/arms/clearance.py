@@ -28,7 +28,7 @@ MARGIN_M = 0.01
 """Clearance demanded between a carried parcel and every obstacle along a planned carry."""
 ARM_MARGIN_M = 0.004
 """Clearance demanded between an arm and the ground or a doorstep: pads beside a low parcel come close to
-the ground (an 8 cm parcel leaves a 4 cm pad 2 cm of room), and the arms track their targets to ~1 mm."""
+the ground (an 8 cm parcel leaves a 4 cm pad 2 cm of room), and the arms' tracking error must fit inside it."""
 WIDE_Y_M = 10.0
 
 
@@ -68,8 +68,8 @@ def standing_scene(spec: RobotSpec = DEFAULT_SPEC) -> Scene:
 def measured_scene(joint_positions_rad: Mapping[str, float], spec: RobotSpec = DEFAULT_SPEC) -> Scene:
     """The robot with its legs at ``joint_positions_rad`` (e.g. the measured joints; other names are ignored).
 
-    After a walk the legs are not at the nominal stand (the stand keeps the gait's CoM offset for a payload:
-    measured, the front knees sat 1 cm further forward), and a parcel set down in front passes close to them.
+    After a walk the legs are not at the nominal stand (the stand keeps the gait's CoM offset for a payload, so
+    the front knees sit further forward), and a parcel set down in front passes close to them.
     Raises :class:`ConfigError` when a leg joint is missing or not finite.
     """
     b = spec.body

@@ -5,39 +5,26 @@ phase in ``[0, duty)`` and swings for ``[duty, 1)``, so an offset is the leg's t
 in cycles after the left front leg's. The patterns follow the report's section 9 (legs numbered
 1 left_front, 2 right_front, 3 right_rear, 4 left_rear, as ``mulebot.robot.names.LEGS``):
 
-* walk: footfalls in the 1-3-2-4 order a quarter cycle apart, three or four feet always down
-  (duty ≥ 0.75; 0.9 leaves the four-foot phases in which the body shifts, see ``crawl.py``);
-* trot: diagonal pairs (1+3, 2+4) half a cycle apart, duty 0.65 (short four-foot phases);
-* pace: lateral pairs, bound: front pair then rear pair; both support the body on a line 0.10 m from the
-  CoM, so they only survive stepping fast (0.2 s cycle) with low clearance; the bound keeps contact
-  (``keep_m``, ``legs.py``) and lifts 1.5 cm: without keeping its hops grew until it fell in 3 s; with it
-  2 cm of clearance pitched it to 25° and hardly moved it, and of 9 runs (0.25, 0.3, 0.35 m/s × keeping
-  8, 10, 12 mm) 1.5 cm passed 7, 1.2 cm 5 and 1.8 cm 4; after the sim's contact fix (``mulebot.sim.world``) and
-  the start at phase 0 it passed 2 of 3 start times, and 1.0-1.3 cm of clearance ranged from 0 to 3 of 3;
-  with the sim's softer leg servos (``mulebot.sim.world``) and faster keeping (``legs.py``) it stepped its cycle at
-  5 of 6 start times at duty 0.6; duty 0.55 (a 90 ms swing, longer than the analysis' 60 ms footfall filter)
-  passes 7 of 7 and 5 of 5 through the stack, at 0.11-0.14 m/s (docs/walking.md);
+* walk (the crawl): footfalls in the 1-3-2-4 order a quarter cycle apart, three or four feet always down.
+  Duty must exceed 0.75: the order needs the body shifted across a diagonal before every swing, and only
+  the four-foot phases between swings leave time for it (``crawl.py``);
+* trot: diagonal pairs (1+3, 2+4) half a cycle apart, with short four-foot phases;
+* pace: lateral pairs; bound: the front pair, then the rear pair. Both support the body on a line 0.10 m
+  from the CoM, so they stay up only stepping fast with low clearance. The bound's swing must outlast the
+  analysis' footfall filter, or its early touchdowns go uncounted; it keeps contact (``keep_m``,
+  ``legs.py``), without which its hops grow;
 * canter (three-beat): the right rear strikes off, then the left rear + right front diagonal, then the
-  left front lead, each a quarter cycle after the last. Duty 0.7 at a 0.3 s cycle, with contact keeping:
-  at the report's duty 0.6 (0.25 s) the pattern has two single-foot phases of 0.15 cycle, the body hopped
-  (at moments all four feet off), and the contacts showed nearly twice the planned footfalls; at 0.7 those
-  phases shrink to 0.05 cycle, and keeping holds down the tripod's third foot, which otherwise rocks off
-  during a single-leg swing;
+  left front lead, each a quarter cycle after the last. Its duty is above the report's so the single-foot
+  phases stay short enough that the body does not hop, and it keeps contact so the tripod's third foot
+  stays down during a single-leg swing;
 * gallop (four-beat, transverse): right rear, left rear a split later, right front, then the left front
-  lead. Duty 0.6 at a 0.5 s cycle, with 20 mm of contact keeping: there is no suspension, which the report's
-  gallop has (duty 0.35 gave 0.15 cycle of it, and the body bounced off the ground in the middle of stances;
-  duty 0.4 kept 0.1 cycle of it, but missed its offsets at 2 of 6 start times). At duty 0.5 every landing
-  bounced off the ground for 30-80 ms and the right front touched down twice a cycle (measured cycle
-  0.35-0.40 s); at 0.6, with the sim's softer leg servos and keeping 20 mm at 0.3 m/s, the measured cycle is
-  0.500 s at 7 of 7 start times. The feet land 0.09-0.12 cycle early (the body sinks ~13 mm on two feet),
-  except the right front. Against the left front, it lands 0.08-0.09 cycle late, so the front split nearly
-  closes: 5-9 ms where the plan has 50 (docs/walking.md).
+  lead, with contact keeping. It has no suspension, which the report's gallop has: these position-servo
+  legs cannot vault the body.
 
-``keep_m`` (contact keeping) is on only where it was measured to help: on the stiff legs the pace went slower
-with it, and on the soft ones three times faster but veering (up to 1.5 rad of heading in 30 s); the crawl
-and the trot keep the behaviour they were tuned with. ``press_m`` (the press after an early touchdown) is
-the crawl's: it took the crawl's margin from 2 of 6 start times to 6 of 6, and with it the gallop's offsets
-(duty 0.5, stiff legs) went from 0.084-0.095 to 0.117-0.133 cycle off.
+``keep_m`` (contact keeping) is on only for the gaits it was measured to help, and ``press_m`` (the press
+after an early touchdown) only for the crawl. What was tried and measured for each choice is in
+docs/decisions/ (``bound.md``, ``canter.md``, ``gallop.md``, ``pace.md``, ``contact-keeping.md``,
+``touchdown-press.md``, ``crawl-statics.md``).
 """
 
 from __future__ import annotations

@@ -35,11 +35,10 @@ STEP_EDGE_AHEAD_M: Final = 0.19
 """How far ahead of the stop point the doorstep's near edge is (the parcel's goal: :data:`PLACE_AHEAD_M`)."""
 STAND_OFF_M: Final = 0.03
 """The route's last waypoint is this far short of the stop point the doorstep is laid out from, so the parcel
-goes down about 0.28 m ahead of the base with its near face 4 cm clear of the front knees. At 0.25 m it passed
-them by 1 cm or less (after a walk the knees stand 1 cm further forward than in the nominal stand), and a
-parcel turned a few degrees in the pads caught a knee and came to rest tilted on the step's edge. The arms
-place anywhere from about 0.255 m (the knees, measured) to beyond 0.38 m ahead, so the walk's stopping error
-(measured: 12 mm long to 48 mm short) stays inside that window."""
+goes down about 0.28 m ahead of the base with its near face 4 cm clear of the front knees: nearer, a parcel
+turned a few degrees in the pads can catch a knee (after a walk the knees stand further forward than in the
+nominal stand). The arms reach far enough beyond that point to cover the walk's stopping error.
+docs/decisions/delivery-placement.md has what was measured."""
 DOOR_DISTANCE_M: Final = (0.5, 0.9)
 STEP_HEIGHT_M: Final = (0.03, 0.06)
 DEFAULT_PARCEL: Final = Parcel(length_m=0.10, width_m=0.20, height_m=0.12, mass_kg=0.5)

@@ -3,7 +3,7 @@
 ``grasp_and_lift``: open pads to ``approach`` and ``grasp``, centre and clamp, lift. ``carry_and_release``:
 carry to ``place``, let go, centre the parcel on its support, retract and stow. Why the centring: the two
 pads push with the same saturated 30 N, so nothing holds the parcel in the middle and it slides sideways
-during a carry until it meets an arm link (measured: 1.5 cm, every doorstep carry); the arms move only in
+during a carry until it meets an arm link (docs/decisions/delivery-placement.md); the arms move only in
 their planes, but once the parcel rests on its support both pads moved together push it to any y within
 their stroke (:meth:`SimArms.centre`).
 """
