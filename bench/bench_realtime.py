@@ -1,0 +1,423 @@
+"""Real-time benchmark: the whole stack, exactly as ``mulebot up`` runs it (plus the recorder), in true real time
+through a trot that an outside client commands, each figure beside its anchor from the same run.
+
+1. Anchor, bare physics: a :class:`mulebot.sim.world.SimWorld` scene stepped by ``pybullet.stepSimulation`` at
+   its 1 kHz, with the stand's joint-control call every 4 steps, in this process: CPU seconds per sim second.
+2. Anchor, bare Zenoh chain: three processes with the stack's hops and payload sizes: this one publishes a
+   base-sized and a contacts-sized message at 250 Hz, an echo standing in for the gait answers each pair with
+   a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one, back
+   here; all through a router process opened as ``mulebot up`` opens it. Its round-trip percentiles.
+3. The stack: ``mulebot up`` (router, sim, ik, fk, gait, arms, viz; the sim without a sync wait) and
+   ``mulebot record``; this process sends ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over
+   ``--seconds`` of wall time measures the real-time factor (``clock`` stamps against the wall clock), each
+   process's CPU (``/proc``), each key's messages and bytes per second (a subscriber on ``mulebot/**``), and
+   the sim's own deadline record (``sim/control`` status: ticks without their leg command, and the sense →
+   act latency of every leg command against the publication of the state it answers, on the sim's clock).
+
+The bars (issue #15): stack CPU per sim second ≤ 2.0× the bare physics'; gait + IK ≤ 0.6× it; sense → act
+p99 ≤ 1.5× the bare chain's and within one 4 ms tick; real-time factor ≥ 0.98 with < 1 % of ticks missed.
+
+Results: ``bench/results/realtime.json`` (:mod:`bench.results`).
+
+``python -m bench realtime [--seconds S] [--speed V] [--results FILE]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import Counter
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import psutil
+import zenoh
+
+from bench.results import Run, add_results_flags
+from mulebot.bus import free_loopback_endpoint, query_json, router_config
+from mulebot.robot.pose import stand_leg_targets
+from mulebot.schemas.commands import GaitCommand, VelocityCommand
+from mulebot.schemas.registry import CLOCK, CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_for
+from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimTiming
+from mulebot.sim.world import SimWorld
+
+ROOT = Path(__file__).resolve().parent.parent
+ROBOT = "mule1"
+TICK_S = 0.004
+PHYSICS_STEPS_PER_TICK = 4
+READY_S = 60.0
+WARMUP_S = 5.0
+VELOCITY_EVERY_S = 0.1
+STACK_SERVICES = ("sim", "ik", "fk", "gait", "arms", "viz", "recorder")
+PAYLOAD_BYTES = {"base": 580, "contacts": 305, "feet": 450, "legs": 365}
+"""Payload sizes of the chain's messages, as the stack's JSON messages are on the wire (rounded)."""
+BARS = {"cpu_over_bare": 2.0, "control_over_bare": 0.6, "latency_p99_over_chain": 1.5, "latency_p99_ms": 4.0,
+        "real_time_factor": 0.98, "deadline_miss_fraction": 0.01}  # fmt: skip
+REAL_TIME = {"lockstep": False, "mode": "realtime", "note": "true real time: the sim never waits for its controller"}
+Figures = dict[str, Any]
+
+
+def bare_physics_cpu_per_sim_s(sim_s: float) -> float:
+    """CPU seconds per sim second of the bare scene: stepSimulation at 1 kHz, the stand's control call per tick."""
+    with SimWorld() as world:
+        p, client, stand = world.pybullet, world.client, stand_leg_targets()
+        steps = round(sim_s / world.dt_ns * 1e9)
+        start = time.process_time()
+        for i in range(steps):
+            if i % PHYSICS_STEPS_PER_TICK == 0:
+                world.set_joint_targets(stand)
+            p.stepSimulation(physicsClientId=client)
+        return (time.process_time() - start) / sim_s
+
+
+# --- the bare chain ---------------------------------------------------------------------------------------
+
+
+def serve_router(endpoint: str) -> int:
+    """Child mode: a router as ``mulebot up`` opens it, on ``endpoint``, until SIGTERM."""
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    with zenoh.open(router_config([endpoint])):
+        stop.wait()
+    return 0
+
+
+def serve_hop(args: argparse.Namespace) -> int:
+    """Child mode: answer every message on ``--hop-in`` (every second one with ``--pairs``) with a message of
+    ``--hop-bytes`` on ``--hop-out`` that carries the same leading sequence number, until SIGTERM."""
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    conf = _client_config(args.connect)
+    with zenoh.open(conf) as session:
+        publisher = session.declare_publisher(args.hop_out, express=True)
+        filler = b" " * args.hop_bytes
+
+        def on(sample: zenoh.Sample) -> None:
+            body = sample.payload.to_bytes()
+            if args.pairs and not body.startswith(b"C"):
+                return  # the gait answers once it has the contacts of the base it holds
+            sequence = body[1:].split(b" ", 1)[0]
+            publisher.put(b"F" + sequence + b" " + filler[: args.hop_bytes - len(sequence) - 2])
+
+        subscriber = session.declare_subscriber(args.hop_in, on)
+        token = session.liveliness().declare_token(f"{args.hop_out}/alive")
+        stop.wait()
+        token.undeclare()  # type: ignore[no-untyped-call]
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        publisher.undeclare()  # type: ignore[no-untyped-call]
+    return 0
+
+
+def chain_latencies_ms(session: zenoh.Session, endpoint: str, seconds: float) -> list[float]:
+    """Round trips (ms) of the three-process chain, at the stack's 250 Hz, for ``seconds``."""
+    hops = [("bench/chain/state", "bench/chain/feet", PAYLOAD_BYTES["feet"], True),
+            ("bench/chain/feet", "bench/chain/legs", PAYLOAD_BYTES["legs"], False)]  # fmt: skip
+    sent: dict[bytes, int] = {}
+    rtt_ms: list[float] = []
+
+    def on_legs(sample: zenoh.Sample) -> None:
+        sequence = sample.payload.to_bytes()[1:].split(b" ", 1)[0]
+        if sequence in sent:
+            rtt_ms.append((time.monotonic_ns() - sent.pop(sequence)) / 1e6)
+
+    subscriber = session.declare_subscriber("bench/chain/legs", on_legs)
+    with _hops(session, endpoint, hops):
+        publisher = session.declare_publisher("bench/chain/state", express=True)
+        base, contacts = (b" " * PAYLOAD_BYTES[k] for k in ("base", "contacts"))
+        start = time.monotonic()
+        for i in range(round(seconds / TICK_S)):
+            time.sleep(max(0.0, start + i * TICK_S - time.monotonic()))
+            sequence = str(i).encode()
+            sent[sequence] = time.monotonic_ns()
+            publisher.put(b"B" + sequence + b" " + base)
+            publisher.put(b"C" + sequence + b" " + contacts)
+        time.sleep(0.2)
+        publisher.undeclare()  # type: ignore[no-untyped-call]
+    subscriber.undeclare()  # type: ignore[no-untyped-call]
+    return rtt_ms
+
+
+@contextmanager
+def _hops(session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int, bool]]) -> Iterator[None]:
+    processes = []
+    try:
+        for hop_in, hop_out, size, pairs in hops:
+            command = [sys.executable, "-m", "bench", "realtime", "--connect", endpoint, "--hop-in", hop_in,
+                       "--hop-out", hop_out, "--hop-bytes", str(size), *(["--pairs"] if pairs else [])]  # fmt: skip
+            processes.append(subprocess.Popen(command, cwd=ROOT))
+            _wait_token(session, f"{hop_out}/alive")
+        yield
+    finally:
+        for process in processes:
+            _stop(process)
+
+
+# --- the stack --------------------------------------------------------------------------------------------
+
+
+class Traffic:
+    """Messages and bytes per key, and (wall, sim) samples of the clock, from a subscriber on ``mulebot/**``."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.messages: Counter[str] = Counter()
+        self.bytes: Counter[str] = Counter()
+        self.clock: list[tuple[float, int]] = []
+        self._clock_key = key_for(CLOCK, robot=ROBOT)
+        self._subscriber = session.declare_subscriber("mulebot/**", self._on)
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        key, body = str(sample.key_expr), sample.payload.to_bytes()
+        self.messages[key] += 1
+        self.bytes[key] += len(body)
+        if key == self._clock_key:
+            self.clock.append((time.monotonic(), json.loads(body)["stamp_ns"]))
+
+    def clear(self) -> None:
+        self.messages.clear()
+        self.bytes.clear()
+        self.clock.clear()
+
+    def close(self) -> None:
+        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+def _cpu_s(pids: dict[str, int]) -> dict[str, float]:
+    times = {}
+    for name, pid in pids.items():
+        cpu = psutil.Process(pid).cpu_times()
+        times[name] = cpu.user + cpu.system
+    return times
+
+
+def _stack_pids(up: subprocess.Popen[bytes], recorder: subprocess.Popen[bytes]) -> dict[str, int]:
+    """Each service's pid (the children of ``mulebot up``, by their module), the router's (``up``) and the
+    recorder's."""
+    pids = {"router (mulebot up)": up.pid, "recorder": recorder.pid}
+    for child in psutil.Process(up.pid).children():
+        module = next((w for w in child.cmdline() if w.startswith("mulebot.services.")), "")
+        pids[module.rsplit(".", 1)[-1]] = child.pid
+    return pids
+
+
+def stack_run(endpoint: str, args: argparse.Namespace, out: Path) -> Figures:
+    """The stack in real time through the commanded trot; its figures over ``args.seconds`` of wall time."""
+    command = [sys.executable, "-m", "mulebot.cli", "up", "--listen", endpoint, "--log-level", "warning"]
+    up = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL)
+    try:
+        with zenoh.open(_client_config(endpoint)) as session:
+            return _trot(session, endpoint, args, [up], out)
+    finally:
+        _stop(up)
+
+
+def _trot(
+    session: zenoh.Session, endpoint: str, args: argparse.Namespace, processes: list[subprocess.Popen[bytes]], out: Path
+) -> Figures:
+    traffic = Traffic(session)
+    drive = threading.Event()
+    try:
+        processes.append(subprocess.Popen([sys.executable, "-m", "mulebot.cli", "record", "--connect", endpoint,
+                                           "--out", str(out), "--log-level", "warning"], cwd=ROOT))  # fmt: skip
+        for service in STACK_SERVICES:
+            _wait_token(session, f"mulebot/{ROBOT}/alive/{service}")
+        session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
+        threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True).start()
+        time.sleep(WARMUP_S)
+        pids = _stack_pids(*processes)
+        window = Window(_timing(session), _cpu_s(pids), time.monotonic())
+        traffic.clear()
+        time.sleep(args.seconds)
+        cpu_after, timing_after = _cpu_s(pids), _timing(session)
+        return window.figures(traffic, cpu_after, timing_after)
+    finally:
+        drive.set()
+        traffic.close()
+        for process in processes[1:]:
+            _stop(process)
+
+
+@dataclass(frozen=True)
+class Window:
+    """The start of the measured window: the sim's deadline record, each process's CPU, the wall clock."""
+
+    timing: SimTiming
+    cpu_s: dict[str, float]
+    started_s: float
+
+    def figures(self, traffic: Traffic, cpu_s: dict[str, float], timing: SimTiming) -> Figures:
+        """The window's figures, given what was seen and counted by its end."""
+        wall_s = time.monotonic() - self.started_s
+        clock = list(traffic.clock)
+        sim_s = (clock[-1][1] - clock[0][1]) / 1e9
+        ticks = timing.ticks - self.timing.ticks
+        misses = timing.deadline_misses - self.timing.deadline_misses
+        keys = {key: {"msg_per_s": round(count / wall_s, 1), "kB_per_s": round(traffic.bytes[key] / wall_s / 1e3, 1)}
+                for key, count in sorted(traffic.messages.items())}  # fmt: skip
+        return {
+            "wall_s": round(wall_s, 2),
+            "sim_s": round(sim_s, 3),
+            "real_time_factor": round(sim_s / (clock[-1][0] - clock[0][0]), 4),
+            "cpu_s_per_sim_s": {name: round((cpu_s[name] - self.cpu_s[name]) / sim_s, 4) for name in sorted(cpu_s)},
+            "ticks": ticks,
+            "deadline_misses": misses,
+            "deadline_miss_fraction": round(misses / ticks, 5) if ticks else None,
+            "latency_ms": {q: getattr(timing, f"latency_{q}_ms") for q in ("p50", "p90", "p99", "max")},
+            "latency_samples": timing.latency_samples,
+            "keys": keys,
+        }
+
+
+def _drive(session: zenoh.Session, speed_m_s: float, stop: threading.Event) -> None:
+    key = key_for(CMD_VELOCITY, robot=ROBOT)
+    while not stop.wait(VELOCITY_EVERY_S):
+        session.put(key, VelocityCommand(stamp_ns=0, vx_m_s=speed_m_s, yaw_rate_rad_s=0.0).model_dump_json())
+
+
+def _timing(session: zenoh.Session) -> SimTiming:
+    request = SimControlRequest(op="status")
+    return query_json(session, key_for(SIM_CONTROL, robot=ROBOT), request, reply_model=SimControlReply).timing
+
+
+# --- plumbing ---------------------------------------------------------------------------------------------
+
+
+def _client_config(endpoint: str) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("connect/timeout_ms", str(int(READY_S * 1000)))  # the router may still be starting
+    return conf
+
+
+def _wait_token(session: zenoh.Session, key: str, timeout_s: float = READY_S) -> None:
+    seen = threading.Event()
+    subscriber = session.liveliness().declare_subscriber(
+        key, lambda s: seen.set() if s.kind == zenoh.SampleKind.PUT else None, history=True
+    )
+    try:
+        if not seen.wait(timeout_s):
+            raise TimeoutError(f"no liveliness token {key!r} within {timeout_s} s")
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+def _stop(process: subprocess.Popen[bytes]) -> None:
+    process.terminate()
+    try:
+        process.wait(15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
+def _percentiles(values: list[float]) -> dict[str, float]:
+    ordered = sorted(values)
+    cut = statistics.quantiles(ordered, n=100)
+    return {"p50": round(cut[49], 3), "p90": round(cut[89], 3), "p99": round(cut[98], 3), "max": round(ordered[-1], 3)}
+
+
+def verdict(figures: Figures) -> dict[str, bool]:
+    """Each bar of the issue, met or not."""
+    stack, ratios = figures["stack"], figures["ratios"]
+    return {
+        "cpu": ratios["cpu_over_bare"] <= BARS["cpu_over_bare"],
+        "control": ratios["control_over_bare"] <= BARS["control_over_bare"],
+        "latency": ratios["latency_p99_over_chain"] <= BARS["latency_p99_over_chain"]
+        and stack["latency_ms"]["p99"] <= BARS["latency_p99_ms"],
+        "real_time": stack["real_time_factor"] >= BARS["real_time_factor"]
+        and (stack["deadline_miss_fraction"] or 0.0) < BARS["deadline_miss_fraction"],
+    }
+
+
+def measure(args: argparse.Namespace) -> Figures:
+    """The anchors, then the stack, on one router endpoint of a ``mulebot up`` for the chain."""
+    bare = bare_physics_cpu_per_sim_s(args.bare_sim_s)
+    endpoint = free_loopback_endpoint()
+    router = subprocess.Popen([sys.executable, "-m", "bench", "realtime", "--serve-router", endpoint], cwd=ROOT)
+    try:
+        with zenoh.open(_client_config(endpoint)) as session:
+            chain = chain_latencies_ms(session, endpoint, args.chain_seconds)
+    finally:
+        _stop(router)
+    with tempfile.TemporaryDirectory() as tmp:
+        stack = stack_run(free_loopback_endpoint(), args, Path(tmp) / "realtime.mcap")
+    chain_p = _percentiles(chain)
+    cpu = stack["cpu_s_per_sim_s"]
+    ratios = {
+        "cpu_over_bare": round(sum(cpu.values()) / bare, 3),
+        "control_over_bare": round((cpu.get("gait", 0.0) + cpu.get("ik", 0.0)) / bare, 3),
+        "latency_p99_over_chain": round(stack["latency_ms"]["p99"] / chain_p["p99"], 3),
+    }
+    figures: Figures = {"bare_physics_cpu_s_per_sim_s": round(bare, 4), "chain_rtt_ms": chain_p,
+                        "chain_samples": len(chain), "stack": stack, "ratios": ratios, "bars": BARS}  # fmt: skip
+    figures["met"] = verdict(figures)
+    return figures
+
+
+def _met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def _quantiles(values: dict[str, float]) -> str:
+    return "  ".join(f"{q} {values[q]:.2f}" for q in ("p50", "p90", "p99", "max"))
+
+
+def report(figures: Figures) -> None:
+    """One table on stdout."""
+    stack, ratios, met = figures["stack"], figures["ratios"], figures["met"]
+    misses = 100 * (stack["deadline_miss_fraction"] or 0.0)
+    print(f"real-time factor {stack['real_time_factor']:.3f} over {stack['wall_s']:.0f} s of wall time")
+    print(f"ticks {stack['ticks']}, without their leg command {stack['deadline_misses']} ({misses:.2f} %)")
+    print(f"  real time: {_met(met['real_time'])}")
+    print(f"{'process':24s} {'CPU s / sim s':>14s}")
+    for name, value in stack["cpu_s_per_sim_s"].items():
+        print(f"{name:24s} {value:14.3f}")
+    print(f"{'bare physics (anchor)':24s} {figures['bare_physics_cpu_s_per_sim_s']:14.3f}")
+    print(f"stack / bare {ratios['cpu_over_bare']:.2f} (bar {BARS['cpu_over_bare']}): {_met(met['cpu'])}")
+    control = ratios["control_over_bare"]
+    print(f"gait + ik / bare {control:.2f} (bar {BARS['control_over_bare']}): {_met(met['control'])}")
+    print(f"sense → act ms  {_quantiles(stack['latency_ms'])}")
+    print(f"bare chain ms   {_quantiles(figures['chain_rtt_ms'])}")
+    bar = f"bar {BARS['latency_p99_over_chain']}, and p99 ≤ {BARS['latency_p99_ms']} ms"
+    print(f"p99 / chain p99 {ratios['latency_p99_over_chain']:.2f} ({bar}): {_met(met['latency'])}")
+    print(f"{'key':44s} {'msg/s':>8s} {'kB/s':>8s}")
+    for key, rate in stack["keys"].items():
+        print(f"{key:44s} {rate['msg_per_s']:8.1f} {rate['kB_per_s']:8.1f}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench realtime", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=60.0, help="wall seconds of the measured trot (default 60)")
+    parser.add_argument("--speed", type=float, default=0.25, help="commanded trot speed, m/s (default 0.25)")
+    parser.add_argument("--bare-sim-s", type=float, default=20.0, help="sim seconds of the bare physics anchor")
+    parser.add_argument("--chain-seconds", type=float, default=20.0, help="wall seconds of the bare chain anchor")
+    hop = parser.add_argument_group("child modes (the bare chain's router and hops)")
+    hop.add_argument("--serve-router", metavar="ENDPOINT", help=argparse.SUPPRESS)
+    hop.add_argument("--connect", help=argparse.SUPPRESS)
+    hop.add_argument("--hop-in", help=argparse.SUPPRESS)
+    hop.add_argument("--hop-out", help=argparse.SUPPRESS)
+    hop.add_argument("--hop-bytes", type=int, default=0, help=argparse.SUPPRESS)
+    hop.add_argument("--pairs", action="store_true", help=argparse.SUPPRESS)
+    add_results_flags(parser, "realtime")
+    args = parser.parse_args(argv)
+    if args.serve_router:
+        return serve_router(args.serve_router)
+    if args.hop_in:
+        return serve_hop(args)
+    run = Run("realtime", list(argv or []), args)
+    figures = measure(args)
+    report(figures)
+    run.write(figures, pacing=REAL_TIME, notes=[f"machine load: {os.getloadavg()}"])
+    return 0 if all(figures["met"].values()) else 1
