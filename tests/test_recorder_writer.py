@@ -25,7 +25,7 @@ from mulebot.services.recorder.provenance import provenance
 from mulebot.services.recorder.reader import extent, iter_messages
 from mulebot.services.recorder.session import RecorderSession, default_path
 from mulebot.services.recorder.stats import RecorderStats
-from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy
+from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy, WriterPolicy
 
 MS = 1_000_000
 CLOCK = "mulebot/mule1/clock"
@@ -99,7 +99,7 @@ def test_unregistered_key_is_reported_once_with_a_permissive_schema(tmp_path: Pa
 def test_split_by_size_gives_several_valid_files(tmp_path: Path) -> None:
     """With a 20 kB limit every part is a valid numbered file and together they hold every message once."""
     base = tmp_path / "big.mcap"
-    writer = _write_three_channels(base, n=3000, split=SplitPolicy(max_bytes=20_000))
+    writer = _write_three_channels(base, n=3000, policy=WriterPolicy(SplitPolicy(max_bytes=20_000)))
     assert len(writer.parts) >= 3
     assert writer.parts == [part_path(base, i, True) for i in range(len(writer.parts))]
     assert not base.exists()
@@ -115,7 +115,9 @@ def test_split_by_size_gives_several_valid_files(tmp_path: Path) -> None:
 
 def test_split_by_duration_and_by_hand(tmp_path: Path) -> None:
     """A 100 ms duration limit splits 300 ms of messages into 3 parts; a manual split opens the next number."""
-    writer = _write_three_channels(tmp_path / "d.mcap", n=300, split=SplitPolicy(max_duration_ns=100 * MS))
+    writer = _write_three_channels(
+        tmp_path / "d.mcap", n=300, policy=WriterPolicy(SplitPolicy(max_duration_ns=100 * MS))
+    )
     assert [p.name for p in writer.parts] == ["d-000.mcap", "d-001.mcap", "d-002.mcap"]
     manual = RecordingWriter(tmp_path / "m.mcap", PROVENANCE, 0)
     manual.write(CLOCK, _clock(1), 1, 1)
@@ -139,7 +141,7 @@ def test_bad_split_limits_and_existing_files_are_refused(tmp_path: Path) -> None
 def test_unfinished_file_reads_up_to_the_last_flush(tmp_path: Path) -> None:
     """A copy taken before finish() fails make_reader but iter_messages reads every flushed message."""
     path, copy = tmp_path / "live.mcap", tmp_path / "copy.mcap"
-    writer = RecordingWriter(path, PROVENANCE, 0, flush_interval_ns=100 * MS)
+    writer = RecordingWriter(path, PROVENANCE, 0, WriterPolicy(flush_interval_ns=100 * MS))
     for i in range(250):
         writer.write(CLOCK, _clock(i), i * MS, i)
     shutil.copy(path, copy)
@@ -156,7 +158,7 @@ def test_unfinished_file_reads_up_to_the_last_flush(tmp_path: Path) -> None:
 def test_any_cut_of_the_file_reads_a_prefix_of_the_messages(tmp_path: Path) -> None:
     """Truncating a recording anywhere yields a prefix of its messages (never an error, never garbage)."""
     path = tmp_path / "full.mcap"
-    writer = RecordingWriter(path, PROVENANCE, 0, flush_interval_ns=20 * MS)
+    writer = RecordingWriter(path, PROVENANCE, 0, WriterPolicy(flush_interval_ns=20 * MS))
     for i in range(200):
         writer.write(CLOCK, _clock(i), i * MS, i)
     writer.close()

@@ -24,7 +24,7 @@ from mulebot.schemas.state import SimClock
 from mulebot.services.recorder.provenance import provenance
 from mulebot.services.recorder.reader import extent, iter_messages
 from mulebot.services.recorder.recover import recover
-from mulebot.services.recorder.writer import RecordingWriter
+from mulebot.services.recorder.writer import RecordingWriter, WriterPolicy
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_process
 
 pytestmark = pytest.mark.integration
@@ -59,7 +59,7 @@ class SteadyPublisher:
     def close(self) -> None:
         self.stop.set()
         self._thread.join()
-        self._publisher.undeclare()
+        self._publisher.undeclare()  # type: ignore[no-untyped-call]
 
 
 @contextmanager
@@ -154,7 +154,7 @@ def test_sigterm_finishes_the_file(
 def test_recover_of_a_cut_file_and_its_refusals(tmp_path: Path) -> None:
     """A file cut mid-chunk recovers to an indexed file with every complete message; bad inputs are refused."""
     path = tmp_path / "cut-src.mcap"
-    writer = RecordingWriter(path, provenance(["t"], "mule1"), 0, flush_interval_ns=10_000_000)
+    writer = RecordingWriter(path, provenance(["t"], "mule1"), 0, WriterPolicy(flush_interval_ns=10_000_000))
     for i in range(500):
         writer.write(
             "mulebot/mule1/clock",

@@ -16,7 +16,7 @@ from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
 from mulebot.services.recorder.channels import payload_stamp_ns
 from mulebot.services.recorder.provenance import Provenance
 from mulebot.services.recorder.stats import RecorderStats
-from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy
+from mulebot.services.recorder.writer import RecordingWriter, SplitPolicy, WriterPolicy
 
 
 def default_path(directory: Path, robot: str, now_ns: int) -> Path:
@@ -92,7 +92,7 @@ class RecorderSession:
                 raise RecordingError(f"already recording to {str(writer.path)!r}; stop first", path=str(writer.path))
             target = path if path is not None else self.path_for_start(now_ns)
             self._writer = RecordingWriter(
-                target, self.provenance, now_ns, split=self.split_policy, on_unknown_key=self.on_unknown_key
+                target, self.provenance, now_ns, WriterPolicy(split=self.split_policy), self.on_unknown_key
             )
             self.stats = RecorderStats(now_ns)
             return self._writer.path

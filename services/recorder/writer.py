@@ -4,7 +4,7 @@ File I/O only, no Zenoh. Each part is a :class:`~.part.McapPart`; ``close`` fini
 the open one (call it in ``finally``). Sequence numbers count per key from 1 and run on across parts.
 
 Durability: :meth:`RecordingWriter.tick` (and every write) closes the current chunk and flushes the file
-object (no fsync) once ``flush_interval_ns`` has passed since the last flush, so a process killed with
+object (no fsync) once the policy's ``flush_interval_ns`` has passed since the last flush, so a process killed with
 SIGKILL leaves a file whose complete chunks hold all but the last interval of messages;
 :mod:`.reader` reads such a file and ``mulebot recover`` re-indexes it.
 
@@ -53,6 +53,19 @@ class SplitPolicy:
         return self.max_bytes is not None or self.max_duration_ns is not None
 
 
+@dataclass(frozen=True)
+class WriterPolicy:
+    """How a recording is written: when a part splits, and the longest a message waits before its chunk is
+    flushed (ns)."""
+
+    split: SplitPolicy = SplitPolicy()
+    flush_interval_ns: int = FLUSH_INTERVAL_NS
+
+    def __post_init__(self) -> None:
+        if self.flush_interval_ns <= 0:
+            raise ConfigError(f"flush interval must be positive, got {self.flush_interval_ns} ns")
+
+
 class RecordingWriter:
     """Writes messages into a recording of one or more MCAP parts. Not thread-safe: the caller serialises."""
 
@@ -61,16 +74,14 @@ class RecordingWriter:
         base_path: Path,
         provenance: Provenance,
         start_ns: int,
-        split: SplitPolicy = SplitPolicy(),
-        flush_interval_ns: int = FLUSH_INTERVAL_NS,
+        policy: WriterPolicy = WriterPolicy(),
         on_unknown_key: Callable[[str], None] | None = None,
     ) -> None:
-        if flush_interval_ns <= 0:
-            raise ConfigError(f"flush interval must be positive, got {flush_interval_ns} ns")
+        split = policy.split
         self.base_path = base_path
         self.provenance = provenance
         self.split_policy = split
-        self.flush_interval_ns = flush_interval_ns
+        self.flush_interval_ns = policy.flush_interval_ns
         self.chunk_size = CHUNK_SIZE_BYTES
         if split.max_bytes is not None:
             self.chunk_size = max(MIN_CHUNK_SIZE_BYTES, min(CHUNK_SIZE_BYTES, split.max_bytes // 8))
