@@ -63,7 +63,7 @@ def _counting(kind: str, call: Callable[..., Any]) -> Callable[..., Any]:
 
 zenoh.open = _counting("zenoh", zenoh.open)
 pybullet = import_pybullet()
-pybullet.connect = _counting("pybullet", pybullet.connect)
+pybullet.connect = _counting("pybullet", pybullet.connect)  # type: ignore[attr-defined]
 
 ZENOH_FIXTURES = {"router", "zenoh_client", "tokens"}
 NEEDS: dict[str, set[str]] = {"zenoh": {"integration"}, "pybullet": {"sim"}}

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 import zenoh
+from pydantic import BaseModel
 
 from mulebot.bus import ServiceContext, started_service
 from mulebot.robot.kinematics import BranchChoice, arm_ik
@@ -27,8 +28,8 @@ WAIT_S = 20.0
 class Inbox:
     """Collects validated samples of one key and lets a test wait for one that matches."""
 
-    def __init__(self, session: zenoh.Session, key: str, model: type) -> None:  # type: ignore[type-arg]
-        self.items: list = []  # type: ignore[type-arg]
+    def __init__(self, session: zenoh.Session, key: str, model: type[BaseModel]) -> None:
+        self.items: list[BaseModel] = []
         self.changed = threading.Condition()
         self.model = model
         self.subscriber = session.declare_subscriber(key, self._on)
@@ -92,8 +93,8 @@ def test_goal_streams_joint_commands_to_the_ik_answer(arms: ServiceContext, zeno
     final = commands.wait_for(lambda c: all(abs(c.position_rad[n] - v) < 1e-9 for n, v in expected.items()))
     assert final.group == "arms" and final.source == "arms"
     assert {n: final.position_rad[n] for n in expected} == pytest.approx(expected)
-    commands.subscriber.undeclare()
-    statuses.subscriber.undeclare()
+    commands.subscriber.undeclare()  # type: ignore[no-untyped-call]
+    statuses.subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 def test_unreachable_goal_fails_with_its_code(arms: ServiceContext, zenoh_client: zenoh.Session) -> None:
@@ -103,7 +104,7 @@ def test_unreachable_goal_fails_with_its_code(arms: ServiceContext, zenoh_client
     status = first_planned_status(zenoh_client, statuses, "far", 0.7, 0.0)
     assert status.state == "failed" and status.error == "unreachable"
     assert "outside the reach" in status.message
-    statuses.subscriber.undeclare()
+    statuses.subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 def test_slipping_clamp_fails_with_grasp_slipped(arms: ServiceContext, zenoh_client: zenoh.Session) -> None:
@@ -114,7 +115,7 @@ def test_slipping_clamp_fails_with_grasp_slipped(arms: ServiceContext, zenoh_cli
     assert first.state == "moving"
     failed = statuses.wait_for(lambda s: s.goal_id == first.goal_id and s.state != "moving")
     assert failed.state == "failed" and failed.error == "grasp_slipped" and failed.progress < 1.0
-    statuses.subscriber.undeclare()
+    statuses.subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 def test_documented_command_starts_the_node(router: str, tokens: TokenWatch) -> None:

@@ -92,8 +92,8 @@ class Loop:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(5)
-        self._subscriber.undeclare()
-        self._publisher.undeclare()
+        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
+        self._publisher.undeclare()  # type: ignore[no-untyped-call]
 
 
 @pytest.fixture(scope="module")

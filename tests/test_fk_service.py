@@ -95,4 +95,4 @@ def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client:
         assert got.frames.keys() == local.keys()
         assert all(np.abs(np.subtract(got.frames[f].position_m, p)).max() <= EXACT for f, (p, _q) in local.items())
     finally:
-        subscriber.undeclare()
+        subscriber.undeclare()  # type: ignore[no-untyped-call]

@@ -200,7 +200,7 @@ def test_foot_targets_stream_into_leg_commands(ik: ServiceContext, zenoh_client:
         assert held.position_rad["left_front_hip"] == command.position_rad["left_front_hip"]
         assert ik.counters["stream_error:unreachable"] == errors_before + 1
     finally:
-        subscriber.undeclare()
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 @pytest.mark.integration

@@ -30,7 +30,7 @@ from mulebot.robot.kinematics import (
     tool_in_base,
     tool_in_base_batch,
 )
-from mulebot.robot.names import ARMS, LEGS, arm_joints, leg_joints
+from mulebot.robot.names import ARMS, LEGS, LegName, arm_joints, leg_joints
 from mulebot.robot.spec import DEFAULT_SPEC
 
 LEG = DEFAULT_SPEC.leg
@@ -96,7 +96,7 @@ def test_arm_ik_round_trip_both_branches(arm: str, q1: float, q2: float, q3: flo
 
 def test_nearest_branch_follows_current() -> None:
     """With no branch asked, the solution nearest the current angles wins."""
-    leg = "left_front"
+    leg: LegName = "left_front"
     foot = foot_in_base_m(leg, 0.2, -1.0)
     current = dict(zip(leg_joints(leg), (0.2, -1.0), strict=True))
     assert leg_ik(leg, foot, BranchChoice(current_rad=current)).branch == "backward"
@@ -179,7 +179,7 @@ def test_frames_need_whole_limbs() -> None:
 def test_batch_matches_scalar() -> None:
     """Batch leg and arm IK/FK agree with the scalar forms item by item, statuses included."""
     rng = np.random.default_rng(7)
-    leg = "right_front"
+    leg: LegName = "right_front"
     hx, hy, hz = DEFAULT_SPEC.hip_in_base_m(leg)
     feet = np.column_stack([hx + rng.uniform(-0.25, 0.25, 500), np.full(500, hy), hz + rng.uniform(-0.25, 0.1, 500)])
     feet[0, 1] += 0.05  # out of plane
@@ -187,7 +187,7 @@ def test_batch_matches_scalar() -> None:
     batch = leg_ik_batch(leg, feet)
     for i, foot in enumerate(feet):
         try:
-            solution = leg_ik(leg, tuple(foot))  # type: ignore[arg-type]
+            solution = leg_ik(leg, tuple(foot))
         except KinematicsError as exc:
             assert IkStatus(batch.status[i]).code == exc.code
             continue
@@ -201,10 +201,10 @@ def test_batch_matches_scalar() -> None:
     tools, pitches = tool_in_base_batch("left", angles)
     arm_batch = arm_ik_batch("left", tools, pitches)
     for i in range(300):
-        expected, _ = tool_in_base("left", tuple(angles[i]))  # type: ignore[arg-type]
+        expected, _ = tool_in_base("left", tuple(angles[i]))
         np.testing.assert_allclose(tools[i], expected, atol=1e-15)
         if arm_batch.status[i] == IkStatus.OK:
-            back_tool, _ = tool_in_base("left", tuple(arm_batch.angles_rad[i]))  # type: ignore[arg-type]
+            back_tool, _ = tool_in_base("left", tuple(arm_batch.angles_rad[i]))
             assert math.dist(back_tool, expected) <= TOL_M
 
 

@@ -79,5 +79,5 @@ def test_nothing_imports_a_folder_by_its_bare_name() -> None:
             modules = [a.name for a in node.names] if isinstance(node, ast.Import) else []
             if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 modules = [node.module]
-            found += [f"{name}:{node.lineno} {m}" for m in modules if m.split(".")[0] in bare]
+            found += [f"{name}:{getattr(node, 'lineno', 0)} {m}" for m in modules if m.split(".")[0] in bare]
     assert found == []

@@ -83,7 +83,7 @@ class Streams:
 
     def close(self) -> None:
         for subscriber in self._subscribers:
-            subscriber.undeclare()
+            subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 @pytest.fixture(scope="module")
