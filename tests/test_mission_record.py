@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from mulebot.apps.delivery.walker import walk_waypoints
+from mulebot.apps.delivery.walker import WalkPlan, walk_waypoints
 from mulebot.schemas.registry import model_for_key
 from mulebot.sim.world import SimWorld
 from tests.zenoh_fixtures import REPO, python_env
@@ -106,9 +106,7 @@ def test_the_walk_hands_the_gait_commands_to_the_sink() -> None:
     seen: list[tuple[str, int]] = []
     with SimWorld() as world:
         world.step(300)
-        result = walk_waypoints(
-            world, ((0.05, 0.0),), "walk", 0.0, (0.0, 0.0, 0.0), 20.0, lambda k, _m, t: seen.append((k, t))
-        )
+        result = walk_waypoints(world, WalkPlan(((0.05, 0.0),), "walk", 20.0), lambda k, _m, t: seen.append((k, t)))
     assert result.arrived
     keys = {k for k, _ in seen}
     assert keys == {ROBOT + "cmd/feet", ROBOT + "cmd/gait", ROBOT + "cmd/velocity"}

@@ -168,19 +168,17 @@ class DeliveryRun:
         if gait is None:
             self._add_doorstep()
             return {"skipped": True, "message": "no gait chosen: the doorstep work runs in place"}
-        from mulebot.apps.delivery.walker import walk_waypoints  # the gait cores, only when walking
+        from mulebot.apps.delivery.walker import WalkPlan, walk_waypoints  # the gait cores, only when walking
 
         sink, robot = (None, DEFAULT_ROBOT) if self.recorder is None else (self.recorder.write, self.recorder.robot)
-        result = walk_waypoints(
-            self.world,
+        plan = WalkPlan(
             self.scenario.waypoints_m,
             gait,
+            self.options.walk_timeout_s,
             self.scenario.parcel.mass_kg,
             self._parcel_in_base(),
-            self.options.walk_timeout_s,
-            sink,
-            robot,
         )
+        result = walk_waypoints(self.world, plan, sink, robot)
         if not result.arrived:
             raise MulebotError(f"the walk did not reach the door within {self.options.walk_timeout_s} s")
         return {

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel
 
-from mulebot.apps.simloop import run_chain
+from mulebot.apps.simloop import ChainOptions, run_chain
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.schemas.base import DEFAULT_ROBOT
@@ -48,6 +48,18 @@ SPEEDS_M_S: dict[GaitName, float] = {"trot": 0.12, "walk": 0.04}
 
 
 @dataclass(frozen=True)
+class WalkPlan:
+    """Where and how to walk: the waypoints (world x, y, m), the gait, the sim-time bound on the whole walk (s),
+    and the parcel carried: its mass (kg) and its centre in the base frame (m)."""
+
+    waypoints_m: tuple[tuple[float, float], ...]
+    gait: GaitName
+    timeout_s: float
+    payload_kg: float = 0.0
+    payload_in_base_m: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class WalkResult:
     """Where the walk ended (world frame) and how long it took (s of sim time)."""
 
@@ -58,27 +70,19 @@ class WalkResult:
     com_x_m: float
 
 
-def walk_waypoints(
-    world: SimWorld,
-    waypoints_m: tuple[tuple[float, float], ...],
-    gait: GaitName,
-    payload_kg: float,
-    payload_in_base_m: Vec3,
-    timeout_s: float,
-    sink: Sink | None = None,
-    robot: str = DEFAULT_ROBOT,
-) -> WalkResult:
-    """Walk through ``waypoints_m`` (world x, y) with ``gait``, stand, and turn in place to the last leg's heading.
+def walk_waypoints(world: SimWorld, plan: WalkPlan, sink: Sink | None = None, robot: str = DEFAULT_ROBOT) -> WalkResult:
+    """Walk through the plan's waypoints with its gait, stand, and turn in place to the last leg's heading.
 
     The turn is retried (up to :data:`ALIGN_ATTEMPTS`) because settling into the stand can turn the body again.
-    Everything is bounded by ``timeout_s`` of sim time. ``sink`` (if given) gets the chain's command messages
+    Everything is bounded by the plan's timeout of sim time. ``sink`` (if given) gets the chain's command messages
     on ``robot``'s keys; the state messages are left to the world (:mod:`mulebot.apps.delivery.recorded_world`).
     """
+    waypoints_m, gait = plan.waypoints_m, plan.gait
     robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
-    shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, payload_kg, payload_in_base_m)
+    shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, plan.payload_kg, plan.payload_in_base_m)
     config = PlannerConfig(com_x_m=stand_com_x_m() + shift[0])
     start_s = world.time_ns / 1e9
-    deadline_s = start_s + timeout_s
+    chain = _Chain(world, config, start_s + plan.timeout_s, sink, robot)
     (x0, y0), (x1, y1) = (waypoints_m[-2] if len(waypoints_m) > 1 else (0.0, 0.0)), waypoints_m[-1]
     final_heading = math.atan2(y1 - y0, x1 - x0)
     progress = {"index": 0}
@@ -101,12 +105,12 @@ def walk_waypoints(
             return None
         return Command(gait, 0.0, _yaw_rate(final_heading, base.yaw_rad))
 
-    arrived = _drive(world, route, config, deadline_s, sink, robot)
+    arrived = _drive(chain, route)
     for _ in range(ALIGN_ATTEMPTS):
         error = math.remainder(final_heading - world.base_state().yaw_rad, math.tau)
         if not arrived or abs(error) <= HEADING_TOLERANCE_RAD:
             break
-        arrived = _drive(world, align, config, deadline_s, sink, robot)
+        arrived = _drive(chain, align)
     base = world.base_state()
     return WalkResult(arrived, base.position_m, base.yaw_rad, world.time_ns / 1e9 - start_s, config.com_x_m)
 
@@ -137,15 +141,26 @@ def _yaw_rate(heading_rad: float, yaw_rad: float) -> float:
     return max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, HEADING_GAIN * error))
 
 
-def _drive(
-    world: SimWorld, steer: Steer, config: PlannerConfig, deadline_s: float, sink: Sink | None, robot: str
-) -> bool:
+@dataclass(frozen=True)
+class _Chain:
+    """What every drive of one walk shares: the world, the planner's config, the sim-time deadline (s), and where
+    the chain's command messages go (``sink``, on ``robot``'s keys)."""
+
+    world: SimWorld
+    config: PlannerConfig
+    deadline_s: float
+    sink: Sink | None
+    robot: str
+
+
+def _drive(chain: _Chain, steer: Steer) -> bool:
     """Run the gait chain with ``steer``'s commands until it returns None, then stand for :data:`SETTLE_S`.
 
-    False when ``deadline_s`` (sim time) comes first. The chain's command messages go to ``sink``.
+    False when the deadline (sim time) comes first. The chain's command messages go to its sink.
     """
+    world, sink = chain.world, chain.sink
     done_s = [-1.0]
-    command_keys = frozenset(key_for(name, robot=robot) for name in COMMAND_KEYS)
+    command_keys = frozenset(key_for(name, robot=chain.robot) for name in COMMAND_KEYS)
 
     def command_at(t_s: float) -> Command:
         if done_s[0] < 0.0:
@@ -155,10 +170,12 @@ def _drive(
             done_s[0] = t_s
         return Command("stand")
 
-    remaining = deadline_s - world.time_ns / 1e9
+    remaining = chain.deadline_s - world.time_ns / 1e9
     if remaining <= 0.0:
         return False
-    for key, message, stamp_ns in run_chain(world, command_at, remaining, config, robot=robot):
+    for key, message, stamp_ns in run_chain(
+        world, command_at, remaining, chain.config, ChainOptions(robot=chain.robot)
+    ):
         if sink is not None and key in command_keys:
             sink(key, message, stamp_ns)
         if 0.0 <= done_s[0] <= world.time_ns / 1e9 - SETTLE_S:
