@@ -68,8 +68,7 @@ def step_messages(step: int) -> list[Message]:
         "state/joints": JointState(stamp_ns=stamp, position_rad=joints, velocity_rad_s=joints, effort_nm=joints),
         "state/base": BaseState.build(
             stamp_ns=stamp,
-            position_m=(0.001 * step, 0.0, 0.17),
-            orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
+            pose=Pose(position_m=(0.001 * step, 0.0, 0.17), orientation_xyzw=(0.0, 0.0, 0.0, 1.0)),
             linear_velocity_m_s=(0.1, 0.0, 0.0),
             angular_velocity_rad_s=(0.0, 0.0, 0.0),
             linear_acceleration_m_s2=(0.0, 0.0, 9.81),

@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 from pydantic_core import PydanticCustomError
 
 from mulebot.robot.names import LEGS, LegName
-from mulebot.schemas.base import FramePoses, JointPositions, Quat, StampNs, StrictModel, Vec3
+from mulebot.schemas.base import FramePoses, JointPositions, Pose, Quat, StampNs, StrictModel, Vec3
 
 RPY_TOLERANCE_RAD = 1e-6
 """How far (as a rotation angle) roll/pitch/yaw may disagree with the quaternion of a BaseState."""
@@ -105,18 +105,17 @@ class BaseState(StrictModel):
         cls,
         *,
         stamp_ns: int,
-        position_m: Vec3,
-        orientation_xyzw: Quat,
+        pose: Pose,
         linear_velocity_m_s: Vec3,
         angular_velocity_rad_s: Vec3,
         linear_acceleration_m_s2: Vec3,
     ) -> BaseState:
-        """A BaseState whose roll/pitch/yaw are computed from ``orientation_xyzw``."""
-        roll, pitch, yaw = rpy_from_xyzw(orientation_xyzw)
+        """A BaseState at ``pose`` (the base in the world frame), roll/pitch/yaw computed from its orientation."""
+        roll, pitch, yaw = rpy_from_xyzw(pose.orientation_xyzw)
         return cls(
             stamp_ns=stamp_ns,
-            position_m=position_m,
-            orientation_xyzw=orientation_xyzw,
+            position_m=pose.position_m,
+            orientation_xyzw=pose.orientation_xyzw,
             linear_velocity_m_s=linear_velocity_m_s,
             angular_velocity_rad_s=angular_velocity_rad_s,
             linear_acceleration_m_s2=linear_acceleration_m_s2,

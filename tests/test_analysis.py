@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from mulebot.robot.names import LEGS, LegName
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.base import Pose
 from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState, xyzw_from_rpy
@@ -57,11 +58,10 @@ def test_measured_offsets_and_duty_match_a_synthetic_gait(
         assert measured.duty[leg] == pytest.approx(pattern.duty, abs=max(0.05, samples_cycles))
 
 
-def _base(t: float, x: float, y: float, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> BaseState:
+def _base(t: float, x: float, y: float, roll: float = 0.0, yaw: float = 0.0) -> BaseState:
     return BaseState.build(
         stamp_ns=round(t * NS),
-        position_m=(x, y, DEFAULT_SPEC.stand_height_m),
-        orientation_xyzw=xyzw_from_rpy(roll, pitch, yaw),
+        pose=Pose(position_m=(x, y, DEFAULT_SPEC.stand_height_m), orientation_xyzw=xyzw_from_rpy(roll, 0.0, yaw)),
         linear_velocity_m_s=(0.2, 0.0, 0.0),
         angular_velocity_rad_s=(0.0, 0.0, 0.0),
         linear_acceleration_m_s2=(0.0, 0.0, 9.81),

@@ -16,6 +16,7 @@ import zenoh
 from mulebot.bus import ServiceContext, started_service
 from mulebot.robot.names import LEGS
 from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.base import Pose
 from mulebot.schemas.commands import FootTargets, GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, key_for
 from mulebot.schemas.state import BaseState, FootContact, FootContacts
@@ -45,8 +46,7 @@ def gait(router: str, tokens: TokenWatch) -> Iterator[tuple[ServiceContext, Gait
 def _base(stamp_ns: int) -> BaseState:
     return BaseState.build(
         stamp_ns=stamp_ns,
-        position_m=(0.0, 0.0, DEFAULT_SPEC.stand_height_m),
-        orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
+        pose=Pose(position_m=(0.0, 0.0, DEFAULT_SPEC.stand_height_m), orientation_xyzw=(0.0, 0.0, 0.0, 1.0)),
         linear_velocity_m_s=(0.0, 0.0, 0.0),
         angular_velocity_rad_s=(0.0, 0.0, 0.0),
         linear_acceleration_m_s2=(0.0, 0.0, 9.81),

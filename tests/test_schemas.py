@@ -121,8 +121,7 @@ SAMPLES: list[StrictModel] = [
     ),
     BaseState.build(
         stamp_ns=10,
-        position_m=(0.0, 0.0, 0.3),
-        orientation_xyzw=Q_YAW_90,
+        pose=Pose(position_m=(0.0, 0.0, 0.3), orientation_xyzw=Q_YAW_90),
         linear_velocity_m_s=(0.2, 0.0, 0.0),
         angular_velocity_rad_s=(0.0, 0.0, 0.1),
         linear_acceleration_m_s2=(0.0, 0.0, 9.81),
@@ -409,8 +408,7 @@ def test_base_state_build_accepts_any_orientation(raw: tuple[float, float, float
     q = (raw[0] / norm, raw[1] / norm, raw[2] / norm, raw[3] / norm)
     BaseState.build(
         stamp_ns=0,
-        position_m=(0, 0, 0),
-        orientation_xyzw=q,
+        pose=Pose(position_m=(0, 0, 0), orientation_xyzw=q),
         linear_velocity_m_s=(0, 0, 0),
         angular_velocity_rad_s=(0, 0, 0),
         linear_acceleration_m_s2=(0, 0, 9.81),
@@ -424,8 +422,7 @@ def test_base_state_build_near_gimbal_lock(offset: float, sign: float) -> None:
     q = xyzw_from_rpy(0.7, sign * (math.pi / 2 - offset), -1.2)
     state = BaseState.build(
         stamp_ns=0,
-        position_m=(0, 0, 0),
-        orientation_xyzw=q,
+        pose=Pose(position_m=(0, 0, 0), orientation_xyzw=q),
         linear_velocity_m_s=(0, 0, 0),
         angular_velocity_rad_s=(0, 0, 0),
         linear_acceleration_m_s2=(0, 0, 9.81),

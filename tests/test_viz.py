@@ -11,6 +11,7 @@ from mulebot.robot.kinematics import frames_in_base
 from mulebot.robot.model import build_model
 from mulebot.robot.names import ALL_JOINTS, LEGS
 from mulebot.robot.rotations import compose
+from mulebot.schemas.base import Pose
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
 from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState
@@ -27,8 +28,7 @@ def _joint_state(stamp_ns: int, rng: np.random.Generator) -> JointState:
 def _base(stamp_ns: int) -> BaseState:
     return BaseState.build(
         stamp_ns=stamp_ns,
-        position_m=(1.0, 2.0, 0.17),
-        orientation_xyzw=(0.0, 0.0, 0.3826834, 0.9238795),
+        pose=Pose(position_m=(1.0, 2.0, 0.17), orientation_xyzw=(0.0, 0.0, 0.3826834, 0.9238795)),
         linear_velocity_m_s=(0.0, 0.0, 0.0),
         angular_velocity_rad_s=(0.0, 0.0, 0.0),
         linear_acceleration_m_s2=(0.0, 0.0, 9.81),
