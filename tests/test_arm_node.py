@@ -120,6 +120,6 @@ def test_slipping_clamp_fails_with_grasp_slipped(arms: ServiceContext, zenoh_cli
 
 def test_documented_command_starts_the_node(router: str, tokens: TokenWatch) -> None:
     """``python -m mulebot.services.arms`` comes up with its liveliness token and stops cleanly on SIGTERM."""
-    with service_process("mulebot.services.arms", router, tokens, NAME, robot="armcli") as process:
+    with service_process(NAME, router, tokens, robot="armcli") as process:
         assert process.poll() is None
     tokens.wait_gone("mulebot/armcli/alive/arms")

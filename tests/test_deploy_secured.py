@@ -268,8 +268,8 @@ def chain(secured: Secured, tokens: TokenWatch) -> Iterator[None]:
     sim_extra = ["--config", str(secured.config("sim")), "--sim-mode", "lockstep", "--log-level", "warning"]
     ik_extra = ["--config", str(secured.config("ik")), "--log-level", "warning"]
     with (
-        service_process("mulebot.services.sim", secured.endpoint, tokens, "sim", sim_extra, robot=ROBOT),
-        service_process("mulebot.services.ik", secured.endpoint, tokens, "ik", ik_extra, robot=ROBOT),
+        service_process("sim", secured.endpoint, tokens, sim_extra, robot=ROBOT),
+        service_process("ik", secured.endpoint, tokens, ik_extra, robot=ROBOT),
     ):
         yield
 

@@ -96,9 +96,7 @@ def _answer(session: zenoh.Session, key: str, payload: bytes) -> str:
 def test_ik_survives_ten_thousand_fuzzed_payloads(router: str, tokens: TokenWatch, zenoh_client: zenoh.Session) -> None:
     """10,000 random, JSON and near-valid payloads each get one reply or error reply; the service lives on."""
     codes: Counter[str] = Counter()
-    with service_process(
-        "mulebot.services.ik", router, tokens, "ik", extra=("--log-level", "error"), robot=ROBOT
-    ) as ik:
+    with service_process("ik", router, tokens, extra=("--log-level", "error"), robot=ROBOT) as ik:
         process = psutil.Process(ik.pid)
         rss_before = process.memory_info().rss
 

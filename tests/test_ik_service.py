@@ -208,7 +208,7 @@ def test_ik_module_runs_as_a_process(
     ik: ServiceContext, router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
 ) -> None:
     """python -m mulebot.services.ik becomes ready (liveliness) and answers a leg query."""
-    with service_process("mulebot.services.ik", router, tokens, "ik", robot="ikproc"):
+    with service_process("ik", router, tokens, robot="ikproc"):
         tokens.wait("mulebot/ikproc/alive/ik")
         request = json.dumps({"leg": "left_rear", "foot": [-0.1, 0.1038, -0.15]})
         no_merge = zenoh.ConsolidationMode.NONE

@@ -14,6 +14,8 @@ import signal
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -87,73 +89,123 @@ def test_every_command_is_accounted_for() -> None:
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, stock-client IK query, record, info, replay, plot,
     recover, urdf, walk, deliver (recorded), info, validate."""
-    session_dir = tmp_path  # the user's working directory
     commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
-    endpoint = free_endpoint()
-    up: subprocess.Popen[bytes] | None = None
-    recorder: subprocess.Popen[bytes] | None = None
+    session = _Session(cwd=tmp_path, endpoint=free_endpoint())  # tmp_path: the user's working directory
     try:
         for command in commands:
             words = shlex.split(command)
-            if command == "mulebot up":
-                up = subprocess.Popen(
-                    _mulebot(command, endpoint),
-                    cwd=session_dir,
-                    env=python_env(),
-                    stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
-                )
-                _wait_health(endpoint, session_dir)
-            elif words[0] == "zenoh":
-                argv = shlex.split(command.replace(DEFAULT_ENDPOINT, endpoint))
-                argv[0] = str(Path(sys.executable).parent / "zenoh")
-                reply = json.loads(_run(argv, session_dir).stdout.strip().splitlines()[-1])
-                assert set(reply["joints"]) == {"left_front_hip", "left_front_knee"}
-            elif words[1] == "record":
-                recorder = subprocess.Popen(
-                    _mulebot(command, endpoint),
-                    cwd=session_dir,
-                    env=python_env(),
-                    stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
-                )
-                _wait_recorded(endpoint, messages=3000)
-                recorder.send_signal(signal.SIGTERM)
-                assert recorder.wait(WAIT_S) == 0
-            elif words[1] == "info":
-                out = _run(_mulebot(command, endpoint), session_dir).stdout
-                assert "state/joints" in out and ("mission/stage" in out) == (words[2] == "delivery.mcap")
-            elif words[1] == "replay":
-                assert up is not None
-                stop_process(up)  # replay onto a bus without the sim, which would publish the same keys
-                replay_endpoint = free_endpoint()
-                with router_session(replay_endpoint):
-                    _run(_mulebot(command, replay_endpoint), session_dir)
-            elif words[1] == "plot":
-                _run(_mulebot(command, endpoint), session_dir)
-                assert len(list((session_dir / "plots").glob("*.png"))) >= 3
-            elif words[1] == "recover":
-                data = (session_dir / "session.mcap").read_bytes()
-                (session_dir / "broken.mcap").write_bytes(data[: len(data) * 2 // 3])
-                _run(_mulebot(command, endpoint), session_dir)
-                assert "state/joints" in _run(_mulebot("mulebot info fixed.mcap", endpoint), session_dir).stdout
-            elif words[1] == "urdf":
-                _run(["sh", "-c", f"{shlex.quote(sys.executable)} -m mulebot.cli urdf > mulebot.urdf"], session_dir)
-                assert (session_dir / "mulebot.urdf").read_text().startswith("<?xml")
-            elif words[1] == "walk":
-                summary = json.loads(_run(_mulebot(command, endpoint), session_dir).stdout)
-                assert summary["command"]["gait"] == "trot" and "mean_speed_m_s" in summary and not summary["fell"]
-            elif words[1] == "deliver":
-                summary = json.loads(_run(_mulebot(command, endpoint), session_dir).stdout)
-                assert summary["success"] and (session_dir / summary["recording"]).is_file()
-            elif words[1] == "validate":
-                assert "Largest errors" in _run(_mulebot(command, endpoint), session_dir).stdout
-            else:
+            step = _STEPS.get(words[0] if words[0] == "zenoh" else words[1])
+            if step is None:
                 pytest.fail(f"README command not run by this test: {command}")
+            step(session, command)
     finally:
-        for process in (recorder, up):
+        session.close()
+
+
+@dataclass
+class _Session:
+    """A user's README session: the working directory, the endpoint, and the processes left running."""
+
+    cwd: Path
+    endpoint: str
+    up: subprocess.Popen[bytes] | None = None
+    recorder: subprocess.Popen[bytes] | None = None
+
+    def mulebot(self, command: str) -> str:
+        """Run a README ``mulebot`` command against the session's endpoint; its stdout."""
+        return _run(_mulebot(command, self.endpoint), self.cwd).stdout
+
+    def start(self, command: str) -> subprocess.Popen[bytes]:
+        """Start a long-running README ``mulebot`` command against the session's endpoint."""
+        argv = _mulebot(command, self.endpoint)
+        return subprocess.Popen(
+            argv, cwd=self.cwd, env=python_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
+
+    def close(self) -> None:
+        """Stop what is still running."""
+        for process in (self.recorder, self.up):
             if process is not None:
                 stop_process(process)
+
+
+def _up(session: _Session, command: str) -> None:
+    session.up = session.start(command)
+    _wait_health(session.endpoint, session.cwd)
+
+
+def _zenoh(session: _Session, command: str) -> None:
+    argv = shlex.split(command.replace(DEFAULT_ENDPOINT, session.endpoint))
+    argv[0] = str(Path(sys.executable).parent / "zenoh")
+    reply = json.loads(_run(argv, session.cwd).stdout.strip().splitlines()[-1])
+    assert set(reply["joints"]) == {"left_front_hip", "left_front_knee"}
+
+
+def _record(session: _Session, command: str) -> None:
+    session.recorder = session.start(command)
+    _wait_recorded(session.endpoint, messages=3000)
+    session.recorder.send_signal(signal.SIGTERM)
+    assert session.recorder.wait(WAIT_S) == 0
+
+
+def _info(session: _Session, command: str) -> None:
+    out = session.mulebot(command)
+    assert "state/joints" in out and ("mission/stage" in out) == (shlex.split(command)[2] == "delivery.mcap")
+
+
+def _replay(session: _Session, command: str) -> None:
+    assert session.up is not None
+    stop_process(session.up)  # replay onto a bus without the sim, which would publish the same keys
+    replay_endpoint = free_endpoint()
+    with router_session(replay_endpoint):
+        _run(_mulebot(command, replay_endpoint), session.cwd)
+
+
+def _plot(session: _Session, command: str) -> None:
+    session.mulebot(command)
+    assert len(list((session.cwd / "plots").glob("*.png"))) >= 3
+
+
+def _recover(session: _Session, command: str) -> None:
+    data = (session.cwd / "session.mcap").read_bytes()
+    (session.cwd / "broken.mcap").write_bytes(data[: len(data) * 2 // 3])
+    session.mulebot(command)
+    assert "state/joints" in session.mulebot("mulebot info fixed.mcap")
+
+
+def _urdf(session: _Session, _command: str) -> None:
+    _run(["sh", "-c", f"{shlex.quote(sys.executable)} -m mulebot.cli urdf > mulebot.urdf"], session.cwd)
+    assert (session.cwd / "mulebot.urdf").read_text().startswith("<?xml")
+
+
+def _walk(session: _Session, command: str) -> None:
+    summary = json.loads(session.mulebot(command))
+    assert summary["command"]["gait"] == "trot" and "mean_speed_m_s" in summary and not summary["fell"]
+
+
+def _deliver(session: _Session, command: str) -> None:
+    summary = json.loads(session.mulebot(command))
+    assert summary["success"] and (session.cwd / summary["recording"]).is_file()
+
+
+def _validate(session: _Session, command: str) -> None:
+    assert "Largest errors" in session.mulebot(command)
+
+
+_STEPS: dict[str, Callable[[_Session, str], None]] = {
+    "up": _up,
+    "zenoh": _zenoh,
+    "record": _record,
+    "info": _info,
+    "replay": _replay,
+    "plot": _plot,
+    "recover": _recover,
+    "urdf": _urdf,
+    "walk": _walk,
+    "deliver": _deliver,
+    "validate": _validate,
+}
+"""How the session runs each README command (by its subcommand, or ``zenoh`` for the stock client) and checks it."""
 
 
 def _wait_health(endpoint: str, cwd: Path) -> None:

@@ -89,7 +89,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
 
     subscriber = zenoh_client.declare_subscriber(key_for(STATE_FRAMES, robot=REPLAYED), on_frames)
     try:
-        with service_process("mulebot.services.fk", router, tokens, "fk", robot=REPLAYED):
+        with service_process("fk", router, tokens, robot=REPLAYED):
             subprocess.run(
                 [
                     sys.executable,

@@ -97,9 +97,7 @@ def test_sigkill_keeps_every_flushed_message_and_recover_reindexes(
     path = tmp_path / "crash.mcap"
     with (
         steady(zenoh_client, "crash") as publisher,
-        service_process(
-            "mulebot.services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="crash"
-        ) as recorder,
+        service_process("recorder", router, tokens, ["--out", str(path)], robot="crash") as recorder,
     ):
         _wait_until(lambda: _on_disk(path) > 0)
         first_flush = _on_disk(path)
@@ -136,9 +134,7 @@ def test_sigterm_finishes_the_file(
     """SIGTERM after 200 messages: exit code 0 and a finished, indexed file holding exactly those 200."""
     path = tmp_path / "term.mcap"
     status = RecorderControlRequest(op="status")
-    with service_process(
-        "mulebot.services.recorder", router, tokens, "recorder", ["--out", str(path)], robot="term"
-    ) as rec:
+    with service_process("recorder", router, tokens, ["--out", str(path)], robot="term") as rec:
         with steady(zenoh_client, "term", count=200):
             control = "mulebot/term/recorder/control"
             _wait_until(lambda: query_json(zenoh_client, control, status, reply_model=RecorderStatus).messages == 200)

@@ -10,6 +10,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -145,13 +146,21 @@ def collecting(session: zenoh.Session, expr: str) -> Iterator[Collector]:
         collector.close()
 
 
-def _record(
-    router: str, tokens: TokenWatch, session: zenoh.Session, robot: str, path: Path, puts: list[tuple[float, str, str]]
-) -> None:
-    """Record ``puts`` (seconds after start, key, payload), published on ``session`` with their timing."""
+@dataclass(frozen=True)
+class _Bus:
+    """The test's bus: the router's endpoint, its liveliness watch and a client session on it."""
+
+    router: str
+    tokens: TokenWatch
+    session: zenoh.Session
+
+
+def _record(bus: _Bus, robot: str, path: Path, puts: list[tuple[float, str, str]]) -> None:
+    """Record ``puts`` (seconds after start, key, payload), published on the bus's session with their timing."""
+    tokens, session = bus.tokens, bus.session
     parser = argparse.ArgumentParser()
     configure_recorder(parser)
-    args = parser.parse_args(["--connect", router, "--robot", robot, "--out", str(path)])
+    args = parser.parse_args(["--connect", bus.router, "--robot", robot, "--out", str(path)])
     node = RecorderNode(args)
     control = f"mulebot/{robot}/recorder/control"
     with started_service("recorder", args, node.setup, follow_clock=False):
@@ -195,7 +204,7 @@ def test_round_trip_reproduces_keys_payloads_and_order(
     not asserted: on a loaded machine a stall delays some, and the schedule itself is tested above."""
     path = tmp_path / "rt.mcap"
     puts = _known_sequence("rt")
-    _record(router, tokens, zenoh_client, "rt", path, puts)
+    _record(_Bus(router, tokens, zenoh_client), "rt", path, puts)
     recorded = list(iter_messages(path))
     assert [(m.key, m.payload.decode()) for m in recorded] == [(k, p) for _, k, p in puts]
     with collecting(zenoh_client, "mulebot/rt/**") as collector:
@@ -224,7 +233,7 @@ def test_remap_and_zero_loss_burst(
     """A 5000-message burst replayed --fast with a remap onto robot bt2 arrives whole, in order, only on bt2."""
     path = tmp_path / "burst.mcap"
     puts = [(0.0, f"mulebot/bt/{('clock', 'state/base')[i % 2]}", f'{{"stamp_ns": {i}}}') for i in range(5000)]
-    _record(router, tokens, zenoh_client, "bt", path, puts)
+    _record(_Bus(router, tokens, zenoh_client), "bt", path, puts)
     with collecting(zenoh_client, "mulebot/bt2/**") as moved, collecting(zenoh_client, "mulebot/bt/**") as original:
         _replay(router, path, "--robot", "bt", "--fast", "--remap", "mulebot/bt/=mulebot/bt2/")
         moved.wait(len(puts))

@@ -90,7 +90,7 @@ class Streams:
 def sim(router: str, tokens: TokenWatch) -> Iterator[subprocess.Popen[bytes]]:
     """`python -m mulebot.services.sim` in lock-step on the module's router, ready (its liveliness token is up)."""
     extra = ["--sim-mode", "lockstep", "--log-level", "warning"]
-    with service_process("mulebot.services.sim", router, tokens, "sim", extra, robot=ROBOT) as process:
+    with service_process("sim", router, tokens, extra, robot=ROBOT) as process:
         yield process
 
 
@@ -217,9 +217,7 @@ def test_watchdog_holds_the_stand_when_commands_stop(streams: Streams, zenoh_cli
 
 def test_sigterm_stops_the_sim_cleanly(router: str, tokens: TokenWatch) -> None:
     """A second sim (own robot id) started in real-time mode exits with code 0 on SIGTERM and drops its token."""
-    with service_process(
-        "mulebot.services.sim", router, tokens, "sim", ["--log-level", "warning"], robot="simterm"
-    ) as process:
+    with service_process("sim", router, tokens, ["--log-level", "warning"], robot="simterm") as process:
         assert stop_process(process) == 0
     tokens.wait_gone("mulebot/simterm/alive/sim")
 

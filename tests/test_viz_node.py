@@ -49,8 +49,8 @@ def test_viz_draws_the_robot_terrain_support_and_parcels(
     sim_flags = ["--sim-mode", "lockstep", "--log-level", "warning"]
     try:
         with (
-            service_process("mulebot.services.sim", router, tokens, "sim", sim_flags, robot=ROBOT),
-            service_process("mulebot.services.viz", router, tokens, "viz", ["--log-level", "warning"], robot=ROBOT),
+            service_process("sim", router, tokens, sim_flags, robot=ROBOT),
+            service_process("viz", router, tokens, ["--log-level", "warning"], robot=ROBOT),
         ):
             control = key_for(SIM_CONTROL, robot=ROBOT)
             spawn = SimControlRequest(

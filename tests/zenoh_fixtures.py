@@ -126,10 +126,11 @@ def stop_process(process: subprocess.Popen[bytes], grace_s: float = STOP_GRACE_S
 
 @contextmanager
 def service_process(
-    module: str, endpoint: str, watch: TokenWatch, service: str, extra: Sequence[str] = (), robot: str = "mule1"
+    service: str, endpoint: str, watch: TokenWatch, extra: Sequence[str] = (), robot: str = "mule1"
 ) -> Iterator[subprocess.Popen[bytes]]:
-    """``python -m module --connect endpoint``, yielded once its token ``mulebot/<robot>/alive/<service>`` is up."""
-    command = [sys.executable, "-m", module, "--connect", endpoint, "--robot", robot, *extra]
+    """``python -m mulebot.services.<service> --connect endpoint``, yielded once its token
+    ``mulebot/<robot>/alive/<service>`` is up."""
+    command = [sys.executable, "-m", f"mulebot.services.{service}", "--connect", endpoint, "--robot", robot, *extra]
     with tempfile.TemporaryFile() as log:
         process = subprocess.Popen(command, cwd=REPO, env=python_env(), stderr=log)
         try:
