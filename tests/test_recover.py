@@ -113,15 +113,19 @@ def test_sigkill_keeps_every_flushed_message_and_recover_reindexes(
     with path.open("rb") as file, pytest.raises(Exception):  # noqa: B017 - no footer: mcap fails variously
         list(make_reader(file).iter_messages())
 
-    out = tmp_path / "fixed.mcap"
+    _recovers_every_message(path, tmp_path / "fixed.mcap", len(steps))
+
+
+def _recovers_every_message(path: Path, out: Path, count: int) -> None:
+    """``mulebot recover`` rewrites the cut file into an indexed one holding its ``count`` messages."""
     command = [sys.executable, "-m", "mulebot.cli", "recover", str(path), "--out", str(out)]
     done = subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, text=True, timeout=60, check=True)
-    assert f"kept {len(steps)} messages on 1 channels" in done.stdout
+    assert f"kept {count} messages on 1 channels" in done.stdout
     with out.open("rb") as file:
         reader = make_reader(file)
         summary = reader.get_summary()
         assert summary is not None and summary.statistics is not None
-        assert summary.statistics.message_count == len(steps)
+        assert summary.statistics.message_count == count
         recovered = [m.data for _, _, m in reader.iter_messages()]
         assert {m.name for m in reader.iter_metadata()} == {"robot_spec", "software", "command_line"}
         assert [a.name for a in reader.iter_attachments()] == ["mulebot.urdf"]

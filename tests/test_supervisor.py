@@ -11,6 +11,7 @@ import tempfile
 
 import psutil
 import pytest
+import zenoh
 
 from mulebot.bus import query_json
 from mulebot.errors import ConfigError, UnknownNameError
@@ -107,6 +108,30 @@ def test_up_fails_clearly_when_a_token_never_appears() -> None:
     assert "no liveliness token from ['ik']" in done.stderr
 
 
+def _health_lists_every_service(endpoint: str) -> None:
+    health = subprocess.run(
+        _mulebot("health", "--connect", endpoint, "--json"),
+        cwd=REPO,
+        env=python_env(),
+        capture_output=True,
+        text=True,
+        timeout=WAIT_S,
+        check=False,
+    )
+    assert health.returncode == 0
+    assert all(f'"service": "{name}"' in health.stdout for name in SERVICES)
+
+
+def _a_killed_ik_comes_back(session: zenoh.Session, tokens: TokenWatch, up_pid: int) -> None:
+    ik_key = f"mulebot/{ROBOT}/alive/ik"
+    old = query_json(session, ik_key, b"", reply_model=ServiceHealth)
+    assert old.pid in {p.pid for p in psutil.Process(up_pid).children()}  # only a process this test started
+    os.kill(old.pid, signal.SIGKILL)
+    tokens.wait(ik_key, WAIT_S, appearances=2)
+    new = query_json(session, ik_key, b"", reply_model=ServiceHealth)
+    assert new.pid != old.pid and new.pid in {p.pid for p in psutil.Process(up_pid).children()}
+
+
 @pytest.mark.integration
 def test_up_supervises_restarts_and_stops_everything() -> None:
     """mulebot up: every token appears, health lists them, a SIGKILLed IK comes back, SIGINT stops all."""
@@ -120,26 +145,8 @@ def test_up_supervises_restarts_and_stops_everything() -> None:
                 for name in SERVICES:
                     tokens.wait(f"mulebot/{ROBOT}/alive/{name}", WAIT_S)
 
-                health = subprocess.run(
-                    _mulebot("health", "--connect", endpoint, "--json"),
-                    cwd=REPO,
-                    env=python_env(),
-                    capture_output=True,
-                    text=True,
-                    timeout=WAIT_S,
-                    check=False,
-                )
-                assert health.returncode == 0
-                assert all(f'"service": "{name}"' in health.stdout for name in SERVICES)
-
-                ik_key = f"mulebot/{ROBOT}/alive/ik"
-                old = query_json(session, ik_key, b"", reply_model=ServiceHealth)
-                children = {p.pid for p in psutil.Process(up.pid).children()}
-                assert old.pid in children  # only a process this test started (through mulebot up)
-                os.kill(old.pid, signal.SIGKILL)
-                tokens.wait(ik_key, WAIT_S, appearances=2)
-                new = query_json(session, ik_key, b"", reply_model=ServiceHealth)
-                assert new.pid != old.pid and new.pid in {p.pid for p in psutil.Process(up.pid).children()}
+                _health_lists_every_service(endpoint)
+                _a_killed_ik_comes_back(session, tokens, up.pid)
                 tokens.close()
 
             children = psutil.Process(up.pid).children()
