@@ -35,6 +35,7 @@ from mulebot.schemas.topology import (
     IK_LEG_BATCH,
     MISSION_STAGE,
     RECORDER_CONTROL,
+    REPLAYERS,
     SIM_CONTROL,
     SPECS,
     STATE_ARM_STATUS,
@@ -176,6 +177,10 @@ def render_doc() -> str:
         "`query`: a get with the request as payload; it answers the reply, or `mulebot.ErrorReply` on any "
         "error. `liveliness`: a token declared while the service runs. Payloads are JSON; each message type "
         "is the JSON schema that `mulebot.schemas.export` writes (`foxglove.*`: Foxglove's official schemas).\n\n"
+        "Each service's declarations are checked against this table both ways (tests/test_topology_nodes.py). "
+        "The recorder subscribes `mulebot/**` and is listed on every `pub` key; "
+        f"{', '.join(REPLAYERS)} puts recorded samples back on their keys, standing in for their publishers, "
+        "and is listed on none.\n\n"
     )
     return header + markdown_table()
 

@@ -1,6 +1,10 @@
 """The one topology of mulebot: each key-expression pattern with its messages, publishers and subscribers.
 
-This module is data; lookups and the generated table are in :mod:`mulebot.schemas.registry`.
+This module is data; lookups and the generated table are in :mod:`mulebot.schemas.registry`. What the nodes
+really declare is checked against it, both ways (:mod:`mulebot.bus.declarations`, tests/test_topology_nodes.py):
+a service listed on a key declares it in that role, and a service declares nothing it is not listed for.
+The recorder subscribes ``mulebot/**``, so it is listed as a subscriber of every ``pub`` key. The clock's
+subscribers are the services that follow it (``Service.follow_clock``), and the recorder.
 """
 
 from __future__ import annotations
@@ -96,24 +100,29 @@ VIZ_TF: Final = "mulebot/<robot>/viz/tf"
 VIZ_SCENE: Final = "mulebot/<robot>/viz/scene"
 ALIVE: Final = "mulebot/<robot>/alive/<service>"
 
-_ALL_BUT_SIM: tuple[ServiceName, ...] = tuple(s for s in SERVICES if s not in ("sim", "client"))
+REPLAYERS: Final[tuple[ServiceName, ...]] = ("replay",)
+"""Services that put recorded samples back on the keys they were recorded on. They stand in for each ``pub`` key's
+publishers and no key lists them as one: which keys they put is the recording's, and the secured deploy lets them
+put nothing (a replay onto a live robot bus would forge its state and commands)."""
+
 _DEPLOYED: tuple[ServiceName, ...] = tuple(s for s in SERVICES if s != "client")
 _OPERATORS: tuple[ServiceName, ...] = ("client", "mission")
 
 # fmt: off
 SPECS: Final[tuple[KeySpec, ...]] = (
-    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("fk", "gait", "arms", "recorder"),
+    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("fk", "arms", "viz", "recorder"),
             "Measured joint positions, velocities and efforts."),
     KeySpec(STATE_BASE, BaseState, "pub", ("sim",), ("gait", "viz", "recorder"),
             "Base pose and velocity in the world frame, IMU-like rates and specific force."),
-    KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "recorder"),
+    KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "viz", "recorder"),
             "Contact flag and normal force of each foot."),
     KeySpec(STATE_OBJECTS, ObjectStates, "pub", ("sim",), ("viz", "recorder"),
             "Free objects the sim tracks (parcels): size and pose in the world."),
-    KeySpec(STATE_FRAMES, FrameStates, "pub", ("fk",), ("gait", "arms", "viz", "recorder"),
+    KeySpec(STATE_FRAMES, FrameStates, "pub", ("fk",), ("recorder",),
             "Foot and tool frames in the base frame, from FK of the measured joints."),
-    KeySpec(CLOCK, SimClock, "pub", ("sim",), _ALL_BUT_SIM,
-            "Sim time; every service takes its time from here, never from the wall clock."),
+    KeySpec(CLOCK, SimClock, "pub", ("sim",), ("arms", "viz", "recorder"),
+            "Sim time; the services that follow it take their time from here, never from the wall clock "
+            "(ik, fk and gait stamp with their inputs' stamps)."),
     KeySpec(CMD_JOINTS["legs"], JointCommand, "pub", ("ik",), ("sim", "recorder"),
             "Leg joint targets (group 'legs')."),
     KeySpec(CMD_JOINTS["arms"], JointCommand, "pub", ("arms",), ("sim", "recorder"),

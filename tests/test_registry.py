@@ -17,7 +17,7 @@ from mulebot.schemas import ErrorReply, FrameTransforms, JointCommand, JointStat
 from mulebot.schemas import registry as reg
 from mulebot.schemas.export import export_json_schemas, schema_for
 from mulebot.schemas.health import SERVICES
-from mulebot.schemas.topology import KeySpec
+from mulebot.schemas.topology import REPLAYERS, KeySpec
 
 ROOT = Path(__file__).parents[1]
 DOC = ROOT / "docs" / "keyexprs.md"
@@ -138,10 +138,14 @@ def test_queries_have_reply_and_error_models() -> None:
         assert spec.error_model is (ErrorReply if spec.kind == "query" else None)
 
 
-def test_clock_goes_to_every_service() -> None:
-    """The sim clock is subscribed by every deployed service but the mulebot.sim."""
-    spec = reg.spec_for_key("mulebot/mule1/clock")
-    assert set(spec.subscribers) == set(SERVICES) - {"sim", "client"}
+def test_the_recorder_is_on_every_publication_and_a_replayer_on_none() -> None:
+    """The recorder (it subscribes mulebot/**) is a subscriber of every pub key; no pub key lists a replayer: it
+    stands in for their publishers (what the nodes declare is checked in tests/test_topology_nodes.py)."""
+    assert REPLAYERS == ("replay",)
+    for spec in reg.all_specs():
+        assert ("recorder" in spec.subscribers) == (spec.kind == "pub"), spec.pattern
+        if spec.kind == "pub":
+            assert not set(REPLAYERS) & set(spec.publishers + spec.subscribers), spec.pattern
 
 
 def test_one_joint_command_key_per_group() -> None:
