@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -22,6 +23,7 @@ from mulebot.schemas.health import ServiceHealth
 from mulebot.schemas.kinematics import FkReply, FkRequest
 from mulebot.schemas.registry import CLOCK, CMD_FEET, STATE_JOINTS, VIZ_TF
 from mulebot.schemas.state import JointState, SimClock
+from mulebot.services.fk.frames import solve_fk
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args, stop_process
 
 WAIT_S = 10.0
@@ -233,3 +235,82 @@ def test_a_closed_context_drops_publishes_and_declares_no_publisher(router: str)
     assert ctx.counters["dropped_closing"] == 2
     with pytest.raises(ServiceError, match="closing"):
         ctx.publisher(CMD_FEET)
+
+
+class _HeldCallback:
+    """A joint-state callback that takes its publisher, then holds until ``go`` before publishing on it."""
+
+    def __init__(self) -> None:
+        self.entered, self.go = threading.Event(), threading.Event()
+
+    def setup(self, ctx: ServiceContext) -> None:
+        publisher = ctx.publisher(VIZ_TF)
+
+        def on_joints(state: JointState) -> None:
+            self.entered.set()
+            self.go.wait(WAIT_S)
+            publisher.put(state.model_dump_json())
+
+        ctx.subscribe(STATE_JOINTS, JointState, on_joints)
+
+
+@pytest.mark.integration
+def test_close_waits_for_a_callback_still_publishing(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """A subscriber callback still running when the service closes keeps its publisher until it returns: what it
+    publishes goes out, and the close is clean."""
+    held, received, failures = _HeldCallback(), threading.Event(), []
+    out = zenoh_client.declare_subscriber("mulebot/frame9/viz/tf", lambda _sample: received.set())
+    state = JointState(stamp_ns=1, position_rad={"left_front_hip": 0.1})
+    try:
+        with started_service("fk", service_args(router, "--robot", "frame9"), held.setup, follow_clock=False) as ctx:
+            tokens.wait("mulebot/frame9/alive/fk", WAIT_S)
+            assert poll_until(lambda: bool(ctx.publisher(VIZ_TF).matching_status.matching), WAIT_S)
+            zenoh_client.put("mulebot/frame9/state/joints", state.model_dump_json())
+            assert held.entered.wait(WAIT_S)
+            closer = threading.Thread(target=lambda: _collect_failure(ctx.close, failures))
+            closer.start()
+            tokens.wait_gone("mulebot/frame9/alive/fk")  # the close has begun: the token goes first
+            held.go.set()
+            closer.join(WAIT_S)
+            assert not closer.is_alive() and failures == []
+            assert received.wait(WAIT_S)
+            assert ctx.counters["callback_error:mulebot/frame9/state/joints"] == 0
+    finally:
+        held.go.set()
+        out.undeclare()  # type: ignore[no-untyped-call]
+
+
+def _collect_failure(call: Callable[[], None], failures: list[BaseException]) -> None:
+    try:
+        call()
+    except BaseException as exc:
+        failures.append(exc)
+
+
+@pytest.mark.integration
+def test_every_declaration_is_recorded_in_order(router: str) -> None:
+    """The context records each subscriber, publisher, queryable and token with its concrete key, once; a cached
+    publisher asked for with another congestion control is refused."""
+
+    def setup(ctx: ServiceContext) -> None:
+        ctx.subscribe(STATE_JOINTS, JointState, lambda _state: None)
+        ctx.declare_subscriber("mulebot/**")
+        ctx.publisher(CMD_FEET)
+        ctx.publisher(CMD_FEET)
+        declare_json_queryable(ctx, "mulebot/fk", FkRequest, solve_fk)
+
+    with started_service("fk", service_args(router, "--robot", "frame10"), setup) as ctx:
+        declared = [(d.role, d.key_expr) for d in ctx.declarations]
+        with pytest.raises(ServiceError, match="is published with"):
+            ctx.publisher(CMD_FEET, congestion_control=zenoh.CongestionControl.DROP)
+    assert declared == [
+        ("subscriber", "mulebot/frame10/clock"),
+        ("subscriber", "mulebot/frame10/state/joints"),
+        ("subscriber", "mulebot/**"),
+        ("publisher", "mulebot/frame10/cmd/feet"),
+        ("queryable", "mulebot/fk"),
+        ("queryable", "mulebot/frame10/alive/fk"),
+        ("liveliness", "mulebot/frame10/alive/fk"),
+    ]

@@ -1,9 +1,9 @@
 """The frame every mulebot service runs in: flags, Zenoh session, context, queries, lifecycle.
 
-A service module provides ``configure(parser)`` and ``run(args) -> int`` (the ``mulebot`` CLI calls them)
-and a ``__main__.py`` so that ``python -m mulebot.services.<name>`` works::
+A service's node module provides ``configure(parser)``, ``service(args) -> Service`` and ``run(args) -> int``
+(the ``mulebot`` CLI calls them) and a ``__main__.py`` so that ``python -m mulebot.services.<name>`` works::
 
-    from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+    from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 
     def configure(parser: argparse.ArgumentParser) -> None:
         add_service_flags(parser)
@@ -11,10 +11,13 @@ and a ``__main__.py`` so that ``python -m mulebot.services.<name>`` works::
     def setup(ctx: ServiceContext) -> None:          # declare everything here; it runs before readiness
         declare_json_queryable(ctx, IK_LEG, IkLegRequest, solve_leg)   # handler: request model -> reply model
         ctx.subscribe(CMD_FEET, FootTargets, on_feet)                    # callback: validated model
-        ctx.publish(CMD_JOINTS["legs"], command)                         # JSON, application/json
+        ctx.publisher(CMD_JOINTS["legs"])                                # declared now, published from on_feet
+
+    def service(args: argparse.Namespace) -> Service:
+        return Service("ik", args, setup, follow_clock=False)          # its commands carry their targets' stamps
 
     def run(args: argparse.Namespace) -> int:
-        return run_service("ik", args, setup)
+        return service(args).run()
 
 Flags (:func:`add_service_flags`): ``--connect ENDPOINT`` and ``--listen ENDPOINT`` (repeatable), ``--mode
 {client,peer,router}``, ``--config FILE`` (Zenoh JSON5; else ``$ZENOH_CONFIG``), ``--robot ID`` (default
@@ -23,14 +26,14 @@ The file is read first and flags override it. Without a file: client mode,
 ``tcp/127.0.0.1:7447``, multicast scouting off (services reach each other through a router; peers with
 gossip off cannot find each other through one).
 
-:func:`run_service` ``(name, args, setup, *, follow_clock=True) -> int``: opens the session (``with``),
-builds the :class:`ServiceContext`, subscribes the sim clock (unless ``follow_clock=False``), calls
-``setup(ctx)``, then declares the liveliness token ``mulebot/<robot>/alive/<name>`` (readiness = token
-present) plus a queryable on the same key answering :class:`mulebot.schemas.health.ServiceHealth`. It waits on
-``ctx.stop`` (set by SIGINT/SIGTERM or ``ctx.shutdown(code)``), undeclares everything, closes the session
-and returns the exit code; an exception while opening or in ``setup`` is logged and returns 1.
-:func:`started_service` is the same as a context manager without signal handling (tests run a service
-in-process with it).
+:func:`run_service` ``(name, args, setup, *, follow_clock=True) -> int`` (what :meth:`Service.run` calls): opens
+the session (``with``), builds the :class:`ServiceContext`, subscribes the sim clock (unless
+``follow_clock=False``), calls ``setup(ctx)``, then declares the liveliness token ``mulebot/<robot>/alive/<name>``
+(readiness = token present) plus a queryable on the same key answering
+:class:`mulebot.schemas.health.ServiceHealth`. It waits on ``ctx.stop`` (set by SIGINT/SIGTERM or
+``ctx.shutdown(code)``), undeclares everything, closes the session and returns the exit code; an exception while
+opening or in ``setup`` is logged and returns 1. :func:`started_service` (:meth:`Service.started`) is the same as
+a context manager without signal handling (tests run a service in-process with it).
 
 :class:`ServiceContext`:
 
@@ -39,14 +42,23 @@ in-process with it).
 - ``key(pattern, **params)``: ``mulebot.schemas.registry.key_for`` with this robot; ``resolve(key)`` fills a pattern
   and leaves a concrete key alone. Every ``key`` argument below takes either.
 - ``publisher(key)``: cached, ``application/json``; congestion control BLOCK on ``/cmd/`` and ``/state/``
-  keys (a lost command or state sample is a wrong robot; a fast burst with DROP lost half), DROP elsewhere.
+  keys (a lost command or state sample is a wrong robot; a fast burst with DROP loses samples), DROP elsewhere
+  (``publisher(key, congestion_control)`` overrides the rule). A node declares its publishers in ``setup``, so
+  that what it declares is known at readiness.
 - ``publish(key, model)``: ``model.model_dump_json()`` on that publisher.
 - ``subscribe(key, model, callback)``: validates each sample into ``model``; invalid samples and callback
   exceptions are logged (rate-limited) and counted in ``counters`` (``invalid:<key>``,
   ``callback_error:<key>``), never raised. Callbacks run on Zenoh's threads.
+- ``declare_subscriber(key_expr[, callback])`` (raw samples; without a callback a FIFO channel),
+  ``declare_queryable(key, callback)``, ``declare_token(key)``: the other declarations, each kept until close.
+- ``declarations``: every declaration so far, as :class:`Declaration` (role and key expression);
+  :func:`check_declarations` compares a service's with the topology, both ways, and raises
+  :class:`TopologyMismatchError` naming the service and each key (:mod:`mulebot.bus.declarations`).
 - ``now_ns()``: the latest ``mulebot/<robot>/clock`` stamp while the sim publishes it, else
   ``time.time_ns()`` (as ROS's use_sim_time; stale after 2 s, see :mod:`mulebot.bus.clock`).
 - ``keep(entity)``: undeclare ``entity`` at close; ``shutdown(code)``: stop the service with ``code``.
+- ``close()``: undeclares every entity, newest first, then, once the subscriber callbacks still running have
+  returned, the publishers they may be publishing on.
 
 Queries (:mod:`mulebot.bus.query`): ``declare_json_queryable(ctx, key, RequestModel, handler)``
 answers every bad request with ``reply_err`` and an ErrorReply (``invalid_json``, ``invalid_request``, the
@@ -67,16 +79,21 @@ from mulebot.bus.config import (
     zenoh_config,
 )
 from mulebot.bus.context import JSON, ServiceContext
+from mulebot.bus.declarations import Declaration, TopologyMismatchError, check_declarations
 from mulebot.bus.log import ServiceLogger
 from mulebot.bus.query import declare_json_queryable, query_json
-from mulebot.bus.service import run_service, started_service
+from mulebot.bus.service import Service, run_service, started_service
 
 __all__ = [
     "DEFAULT_ROUTER",
     "JSON",
+    "Declaration",
+    "Service",
     "ServiceContext",
     "ServiceLogger",
+    "TopologyMismatchError",
     "add_service_flags",
+    "check_declarations",
     "declare_json_queryable",
     "free_loopback_endpoint",
     "open_session",

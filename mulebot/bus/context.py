@@ -1,4 +1,11 @@
-"""The handle a service gets: its session, robot, logger, stop event, keys, publishers, subscribers and clock."""
+"""The handle a service gets: its session, robot, logger, stop event, keys, publishers, subscribers and clock.
+
+Every entity a service declares goes through the context (:meth:`ServiceContext.publisher`,
+:meth:`~ServiceContext.subscribe`, :meth:`~ServiceContext.declare_subscriber`,
+:meth:`~ServiceContext.declare_queryable`, :meth:`~ServiceContext.declare_token`), which undeclares it at close
+and records it in :attr:`ServiceContext.declarations`: the record that :mod:`mulebot.bus.declarations` checks
+against the topology.
+"""
 
 from __future__ import annotations
 
@@ -6,12 +13,13 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 import zenoh
 from pydantic import BaseModel, ValidationError
 
 from mulebot.bus.clock import ServiceClock
+from mulebot.bus.declarations import Declaration, Role
 from mulebot.bus.log import ServiceLogger
 from mulebot.errors import ServiceError
 from mulebot.schemas.registry import CLOCK, key_for
@@ -22,8 +30,12 @@ M = TypeVar("M", bound=BaseModel)
 JSON = zenoh.Encoding.APPLICATION_JSON
 BLOCKING_SEGMENTS = ("/cmd/", "/state/")
 """Keys with these segments are published with congestion control BLOCK: a lost command or state sample is
-a wrong robot, and a measured fast burst with DROP lost about half of it. Other keys (clock, viz) DROP, so
-a slow subscriber cannot stall the publisher."""
+a wrong robot, and a fast burst with DROP loses samples. Other keys (clock, viz) DROP, so a slow subscriber
+cannot stall the publisher."""
+
+CALLBACK_DRAIN_S = 5.0
+"""At close, how long to wait for subscriber callbacks still running before their publishers are undeclared
+(one blocked longer is not waited for)."""
 
 LOGGED_REPEATS = 10
 """Invalid samples of one key logged one by one before logging only every ``LOG_EVERY``-th."""
@@ -48,8 +60,11 @@ class ServiceContext:
         self.clock = ServiceClock()
         self.counters: Counter[str] = Counter()
         self._lock = threading.Lock()
+        self._idle = threading.Condition(self._lock)
+        self._running_callbacks = 0
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._declared: list[Any] = []
+        self._declarations: list[Declaration] = []
         self._closed = False
 
     def key(self, pattern: str, **params: str) -> str:
@@ -72,23 +87,43 @@ class ServiceContext:
             self._declared.append(declared)
         return declared
 
-    def publisher(self, key: str) -> zenoh.Publisher:
-        """The (cached) JSON publisher of ``key``: BLOCK for cmd/ and state/ keys, else DROP.
+    @property
+    def declarations(self) -> tuple[Declaration, ...]:
+        """Every subscriber, publisher, queryable and liveliness token declared so far, in declaration order."""
+        with self._lock:
+            return tuple(self._declarations)
 
-        Raises :class:`ServiceError` once :meth:`close` has begun: a callback still running then must not
-        declare on a session that is being closed (zenoh-python refused that with "Already mutably borrowed").
+    def _record(self, role: Role, key_expr: str) -> None:
+        with self._lock:
+            self._declarations.append(Declaration(role, key_expr))
+
+    def publisher(self, key: str, congestion_control: zenoh.CongestionControl | None = None) -> zenoh.Publisher:
+        """The (cached) JSON publisher of ``key``: by default BLOCK for cmd/ and state/ keys, else DROP.
+
+        ``congestion_control`` overrides that rule (the replay BLOCKs on every key); asking again for a cached
+        key with another one raises :class:`ServiceError`. Also raises once :meth:`close` has begun: a callback
+        still running then must not declare on a session that is being closed (zenoh-python refused that with
+        "Already mutably borrowed").
         """
         concrete = self.resolve(key)
         with self._lock:
             if self._closed:
                 raise ServiceError(f"{self.service}: closing, no publisher for {concrete}", key=concrete)
-            if concrete not in self._publishers:
-                block = any(s in concrete for s in BLOCKING_SEGMENTS)
-                congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
-                self._publishers[concrete] = self.session.declare_publisher(
-                    concrete, encoding=JSON, congestion_control=congestion
+            cached = self._publishers.get(concrete)
+            if cached is None:
+                if congestion_control is None:
+                    block = any(s in concrete for s in BLOCKING_SEGMENTS)
+                    congestion_control = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+                cached = self.session.declare_publisher(concrete, encoding=JSON, congestion_control=congestion_control)
+                self._publishers[concrete] = cached
+                self._declarations.append(Declaration("publisher", concrete))
+            elif congestion_control is not None and cached.congestion_control != congestion_control:
+                raise ServiceError(
+                    f"{self.service}: {concrete} is published with {cached.congestion_control}",
+                    key=concrete,
+                    asked=str(congestion_control),
                 )
-            return self._publishers[concrete]
+            return cached
 
     def publish(self, key: str, message: BaseModel) -> None:
         """Put ``message`` as JSON on ``key`` (a pattern or a concrete key).
@@ -122,14 +157,47 @@ class ServiceContext:
                         "invalid sample", key=str(sample.key_expr), model=model.__name__, count=n, errors=errors[:3]
                     )
                 return
+            with self._idle:
+                self._running_callbacks += 1
             try:
                 callback(message)
             except Exception:
                 n = self.count(f"callback_error:{concrete}")
                 if should_log(n):
                     self.log.exception("subscriber callback failed", key=str(sample.key_expr), count=n)
+            finally:
+                with self._idle:
+                    self._running_callbacks -= 1
+                    self._idle.notify_all()
 
-        return self.keep(self.session.declare_subscriber(concrete, on_sample))  # type: ignore[no-any-return]
+        return self.declare_subscriber(concrete, on_sample)
+
+    @overload
+    def declare_subscriber(self, key_expr: str) -> zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]: ...
+    @overload
+    def declare_subscriber(self, key_expr: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber[None]: ...
+    def declare_subscriber(self, key_expr: str, callback: Callable[[zenoh.Sample], None] | None = None) -> Any:
+        """A subscriber of raw samples on ``key_expr`` (a pattern, a concrete key or a wildcard), kept until close.
+
+        With ``callback``, Zenoh calls it on its threads; without, samples queue in a FIFO channel (``try_recv``).
+        """
+        concrete = self.resolve(key_expr)
+        self._record("subscriber", concrete)
+        if callback is None:
+            return self.keep(self.session.declare_subscriber(concrete))
+        return self.keep(self.session.declare_subscriber(concrete, callback))
+
+    def declare_queryable(self, key: str, callback: Callable[[zenoh.Query], None]) -> zenoh.Queryable[None]:
+        """A queryable on ``key`` (a pattern or a concrete key) calling ``callback`` on each query; kept until close."""
+        concrete = self.resolve(key)
+        self._record("queryable", concrete)
+        return self.keep(self.session.declare_queryable(concrete, callback))  # type: ignore[no-any-return]
+
+    def declare_token(self, key: str) -> zenoh.LivelinessToken:
+        """The liveliness token ``key`` (a pattern or a concrete key), kept until close."""
+        concrete = self.resolve(key)
+        self._record("liveliness", concrete)
+        return self.keep(self.session.liveliness().declare_token(concrete))  # type: ignore[no-any-return]
 
     def follow_sim_clock(self) -> None:
         """Make :meth:`now_ns` follow ``mulebot/<robot>/clock`` (see :mod:`mulebot.bus.clock`)."""
@@ -145,11 +213,22 @@ class ServiceContext:
         self.stop.set()
 
     def close(self) -> None:
-        """Undeclare everything declared through this context, newest first; no publisher is declared after."""
+        """Undeclare everything declared through this context, newest first, then the publishers; no publisher is
+        declared after.
+
+        Between the two, it waits (at most :data:`CALLBACK_DRAIN_S`) for the subscriber callbacks still running: a
+        subscriber's undeclare does not wait for them, and one that publishes while its publisher is undeclared
+        makes the undeclare fail.
+        """
         with self._lock:
             self._closed = True
-            declared = self._declared[::-1] + list(self._publishers.values())
+            declared = self._declared[::-1]
+            publishers = list(self._publishers.values())
             self._declared.clear()
             self._publishers.clear()
         for entity in declared:
             entity.undeclare()
+        with self._idle:
+            self._idle.wait_for(lambda: self._running_callbacks == 0, CALLBACK_DRAIN_S)
+        for publisher in publishers:
+            publisher.undeclare()  # type: ignore[no-untyped-call]

@@ -72,7 +72,7 @@ def declare_json_queryable(
         except Exception:
             ctx.log.exception("cannot send the error reply", key=concrete)
 
-    return ctx.keep(ctx.session.declare_queryable(concrete, on_query))  # type: ignore[no-any-return]
+    return ctx.declare_queryable(concrete, on_query)
 
 
 def _body(payload: BaseModel | Mapping[str, Any] | bytes | str) -> bytes | str:

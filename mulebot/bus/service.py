@@ -1,4 +1,9 @@
-"""The lifecycle of a service: session, setup, liveliness token, wait for stop, clean close."""
+"""The lifecycle of a service: session, setup, liveliness token, wait for stop, clean close.
+
+A node builds a :class:`Service` from its flags (its name, setup and whether it follows the sim clock);
+``python -m`` runs it with :meth:`Service.run`, and a test runs the very same in-process with
+:meth:`Service.started`.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,8 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
+from dataclasses import dataclass
 from types import FrameType
 
 import zenoh
@@ -16,7 +22,7 @@ from mulebot import __version__
 from mulebot.bus.config import open_session
 from mulebot.bus.context import JSON, ServiceContext
 from mulebot.bus.log import ServiceLogger
-from mulebot.schemas.health import ServiceHealth
+from mulebot.schemas.health import ServiceHealth, ServiceName
 from mulebot.schemas.registry import ALIVE
 
 Setup = Callable[[ServiceContext], None]
@@ -31,8 +37,8 @@ def _declare_alive(ctx: ServiceContext) -> None:
     def on_query(query: zenoh.Query) -> None:
         query.reply(key, health, encoding=JSON)
 
-    ctx.keep(ctx.session.declare_queryable(key, on_query))
-    ctx.keep(ctx.session.liveliness().declare_token(key))
+    ctx.declare_queryable(key, on_query)
+    ctx.declare_token(key)
 
 
 @contextmanager
@@ -94,3 +100,23 @@ def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clo
         for signum, handler in previous.items():
             signal.signal(signum, handler)
         log.close()
+
+
+@dataclass(frozen=True)
+class Service:
+    """A service as its node builds it from the parsed flags ``args``: what :func:`run_service` runs."""
+
+    name: ServiceName
+    args: argparse.Namespace
+    setup: Setup
+    follow_clock: bool = True
+    """Whether ``ctx.now_ns()`` follows the sim clock (a clock subscriber); False for a service that stamps with
+    its inputs' stamps or the wall clock, and for the sim, which publishes the clock."""
+
+    def run(self) -> int:
+        """Run until SIGINT or SIGTERM (or ``ctx.shutdown``); the exit code (see :func:`run_service`)."""
+        return run_service(self.name, self.args, self.setup, follow_clock=self.follow_clock)
+
+    def started(self) -> AbstractContextManager[ServiceContext]:
+        """The same service running in-process, without signal handling (see :func:`started_service`)."""
+        return started_service(self.name, self.args, self.setup, follow_clock=self.follow_clock)
