@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import argparse
 import threading
+from typing import Final
 
-from mulebot.bus import ServiceContext, add_service_flags, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags
 from mulebot.bus.service import Setup
 from mulebot.schemas.arms import ArmGoal
 from mulebot.schemas.commands import JointCommand
@@ -20,54 +21,72 @@ from mulebot.schemas.registry import CMD_ARM_GOAL, CMD_JOINTS, STATE_ARM_STATUS,
 from mulebot.schemas.state import JointState
 from mulebot.services.arms.controller import ArmController
 
-NAME = "arms"
+NAME: Final = "arms"
 SOURCE = "arms"
 
 
 def setup_with(control_hz: float, hold_every: int) -> Setup:
-    """The node's setup for ``run_service``: subscriptions and the control thread."""
+    """The node's setup for ``run_service``: its publishers, its subscriptions and the control thread."""
 
     def setup(ctx: ServiceContext) -> None:
-        controller = ArmController()
-        lock = threading.Lock()
-        measured: dict[str, float] = {}
-        last: dict[str, float] = {}
-        status_key = ctx.key(STATE_ARM_STATUS)
-
-        def on_joints(state: JointState) -> None:
-            with lock:
-                measured.update(state.position_rad)
-
-        def on_goal(goal: ArmGoal) -> None:
-            with lock:
-                status = controller.accept(goal, measured, ctx.now_ns())
-            ctx.publish(status_key, status)
-            if status.state == "failed":
-                ctx.log.warning("arm goal refused", goal_id=goal.goal_id, error=status.error, detail=status.message)
-
-        def loop() -> None:
-            ticks = 0
-            while not ctx.stop.wait(1.0 / control_hz):
-                now = ctx.now_ns()
-                with lock:
-                    tick = controller.tick(now, measured)
-                if tick.grippers_m:
-                    ctx.publish(CMD_JOINTS["grippers"], _command(now, "grippers", tick.grippers_m))
-                if tick.arms_rad is not None:
-                    last.update(tick.arms_rad)
-                ticks += 1
-                if last and (tick.arms_rad is not None or ticks % hold_every == 0):
-                    ctx.publish(CMD_JOINTS["arms"], _command(now, "arms", last))
-                if tick.status is not None:
-                    ctx.publish(status_key, tick.status)
-
-        ctx.subscribe(STATE_JOINTS, JointState, on_joints)
-        ctx.subscribe(ctx.key(CMD_ARM_GOAL), ArmGoal, on_goal)
-        thread = threading.Thread(target=loop, name="arms-control", daemon=True)
+        node = _ArmsNode(ctx, control_hz, hold_every)
+        for key in (STATE_ARM_STATUS, CMD_JOINTS["arms"], CMD_JOINTS["grippers"]):
+            ctx.publisher(key)
+        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints)
+        ctx.subscribe(CMD_ARM_GOAL, ArmGoal, node.on_goal)
+        thread = threading.Thread(target=node.loop, name="arms-control", daemon=True)
         thread.start()
         ctx.keep(_Joiner(thread))
 
     return setup
+
+
+class _ArmsNode:
+    """The controller with the latest measured joints, between the callbacks and the control thread (``lock``)."""
+
+    def __init__(self, ctx: ServiceContext, control_hz: float, hold_every: int) -> None:
+        self.ctx = ctx
+        self.period_s = 1.0 / control_hz
+        self.hold_every = hold_every
+        self.controller = ArmController()
+        self.lock = threading.Lock()
+        self.measured: dict[str, float] = {}
+        self.last: dict[str, float] = {}
+        """The arm targets last sent, re-sent every ``hold_every`` ticks while the arms hold still."""
+        self.ticks = 0
+        self.status_key = ctx.key(STATE_ARM_STATUS)
+
+    def on_joints(self, state: JointState) -> None:
+        """Keep the measured joint positions."""
+        with self.lock:
+            self.measured.update(state.position_rad)
+
+    def on_goal(self, goal: ArmGoal) -> None:
+        """Plan ``goal`` from the measured joints and publish the status: accepted, or failed with the error."""
+        with self.lock:
+            status = self.controller.accept(goal, self.measured, self.ctx.now_ns())
+        self.ctx.publish(self.status_key, status)
+        if status.state == "failed":
+            self.ctx.log.warning("arm goal refused", goal_id=goal.goal_id, error=status.error, detail=status.message)
+
+    def loop(self) -> None:
+        """Tick every control period of the wall clock, at the sim time of the tick, until the service stops."""
+        while not self.ctx.stop.wait(self.period_s):
+            self.tick(self.ctx.now_ns())
+
+    def tick(self, now_ns: int) -> None:
+        """Publish the trajectory's targets at ``now_ns`` (or the held ones when due) and any status change."""
+        with self.lock:
+            tick = self.controller.tick(now_ns, self.measured)
+        if tick.grippers_m:
+            self.ctx.publish(CMD_JOINTS["grippers"], _command(now_ns, "grippers", tick.grippers_m))
+        if tick.arms_rad is not None:
+            self.last.update(tick.arms_rad)
+        self.ticks += 1
+        if self.last and (tick.arms_rad is not None or self.ticks % self.hold_every == 0):
+            self.ctx.publish(CMD_JOINTS["arms"], _command(now_ns, "arms", self.last))
+        if tick.status is not None:
+            self.ctx.publish(self.status_key, tick.status)
 
 
 class _Joiner:
@@ -93,6 +112,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def service(args: argparse.Namespace) -> Service:
+    """The arm-control node; it follows the sim clock (its trajectories run in sim time)."""
+    return Service(NAME, args, setup_with(args.control_hz, args.hold_every))
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the arm-control node until stopped."""
-    return run_service(NAME, args, setup_with(args.control_hz, args.hold_every))
+    return service(args).run()

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from typing import Final
 
-from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
 from mulebot.errors import MulebotError
 from mulebot.schemas.kinematics import FkRequest
@@ -12,12 +13,13 @@ from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
 from mulebot.schemas.state import JointState
 from mulebot.services.fk.frames import frame_states, solve_fk
 
-NAME = "fk"
+NAME: Final = "fk"
 
 
 def setup(ctx: ServiceContext) -> None:
-    """Declare the FK queryable and the joint-state stream."""
+    """Declare the FK queryable, the joint-state stream and the frame states it turns into."""
     declare_json_queryable(ctx, FK, FkRequest, solve_fk)
+    ctx.publisher(STATE_FRAMES)
 
     def on_joints(state: JointState) -> None:
         try:
@@ -38,6 +40,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_service_flags(parser)
 
 
+def service(args: argparse.Namespace) -> Service:
+    """The FK service; frames carry their joint state's stamp, so it follows no clock."""
+    return Service(NAME, args, setup, follow_clock=False)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the FK service until stopped. Frames carry their joint state's stamp, so it needs no clock."""
-    return run_service(NAME, args, setup, follow_clock=False)
+    """Run the FK service until stopped."""
+    return service(args).run()

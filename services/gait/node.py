@@ -5,7 +5,7 @@ Subscribes ``cmd/velocity``, ``cmd/body``, ``cmd/gait``, ``state/base`` and ``st
 time): whenever a base sample reaches the next tick of a fixed schedule (every 4 ms at 250 Hz), the planner
 steps by the sim time elapsed since the last tick, so the rate follows the simulation whether it runs in
 real time, faster or in lock-step. The default 250 Hz matches the sim's 4 ms base samples, so every sample is
-a tick: at 200 Hz the ticks came 4 or 8 ms apart, and that jitter cost the trot over Zenoh half its speed.
+a tick: a rate the sample rate is not a multiple of ticks at uneven intervals, and that jitter slows the gait.
 A velocity command older than ``--command-timeout`` seconds of sim time counts as zero (a dead man's
 switch); the gait, body height and pitch commands latch.
 
@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import argparse
 import threading
-from collections.abc import Callable
 from dataclasses import replace
+from typing import Final
 
-from mulebot.bus import ServiceContext, add_service_flags, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags
+from mulebot.bus.service import Setup
 from mulebot.schemas.commands import BodyPoseCommand, FootTargets, GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CMD_BODY, CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS
 from mulebot.schemas.state import BaseState, FootContacts
@@ -31,13 +32,12 @@ from mulebot.services.gait.adapters import base_estimate, contact_flags, foot_ta
 from mulebot.services.gait.com import stand_com_x_m
 from mulebot.services.gait.planner import Command, PlannerConfig, PlannerState, Sensing, initial_state, step
 
-NAME = "gait"
+NAME: Final = "gait"
 NS_PER_S = 1_000_000_000
 MAX_DT_S = 0.05
 """The longest step the planner takes at once (after a pause the sim's time may jump)."""
 UNSTAMPED = -1
 CONTACTS_WAIT_TICKS = 2
-Setup = Callable[[ServiceContext], None]
 
 
 class GaitNode:
@@ -139,6 +139,7 @@ def build_setup(args: argparse.Namespace) -> tuple[GaitNode, Setup]:
             with node.lock:
                 publish(node.on_base(msg))
 
+        ctx.publisher(CMD_FEET)
         ctx.subscribe(CMD_VELOCITY, VelocityCommand, on_velocity)
         ctx.subscribe(CMD_BODY, BodyPoseCommand, on_body)
         ctx.subscribe(CMD_GAIT, GaitCommand, on_gait)
@@ -162,7 +163,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the gait service until stopped; its time is the sim's, taken from the base state stamps."""
+def service(args: argparse.Namespace) -> Service:
+    """The gait service; its time is the sim's, taken from the base state stamps, so it follows no clock."""
     _node, setup = build_setup(args)
-    return run_service(NAME, args, setup, follow_clock=False)
+    return Service(NAME, args, setup, follow_clock=False)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the gait service until stopped."""
+    return service(args).run()

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import threading
+from typing import Final
 
-from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
 from mulebot.schemas.commands import FootTargets
 from mulebot.schemas.kinematics import IkArmBatchRequest, IkArmRequest, IkLegBatchRequest, IkLegRequest
@@ -13,15 +14,16 @@ from mulebot.schemas.registry import CMD_FEET, CMD_JOINTS, IK_ARM, IK_ARM_BATCH,
 from mulebot.services.ik.solve import solve_arm, solve_arm_batch, solve_leg, solve_leg_batch
 from mulebot.services.ik.stream import FootStream
 
-NAME = "ik"
+NAME: Final = "ik"
 
 
 def setup(ctx: ServiceContext) -> None:
-    """Declare the four IK queryables and the foot-target stream."""
+    """Declare the four IK queryables, the foot-target stream and the leg commands it turns into."""
     declare_json_queryable(ctx, IK_LEG, IkLegRequest, solve_leg)
     declare_json_queryable(ctx, IK_LEG_BATCH, IkLegBatchRequest, solve_leg_batch)
     declare_json_queryable(ctx, IK_ARM, IkArmRequest, solve_arm)
     declare_json_queryable(ctx, IK_ARM_BATCH, IkArmBatchRequest, solve_arm_batch)
+    ctx.publisher(CMD_JOINTS["legs"])
     stream = FootStream()
     lock = threading.Lock()
 
@@ -43,6 +45,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_service_flags(parser)
 
 
+def service(args: argparse.Namespace) -> Service:
+    """The IK service; it stamps commands with their targets' stamps, so it follows no clock."""
+    return Service(NAME, args, setup, follow_clock=False)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the IK service until stopped. It stamps commands with their targets' stamps, so needs no clock."""
-    return run_service(NAME, args, setup, follow_clock=False)
+    """Run the IK service until stopped."""
+    return service(args).run()

@@ -20,7 +20,7 @@ from typing import Final
 
 import zenoh
 
-from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
 from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
 from mulebot.schemas.registry import RECORDER_CONTROL
@@ -82,7 +82,7 @@ class RecorderNode:
         path = self.session.start(time.time_ns(), self.first_path)
         ctx.log.info("recording", path=str(path), include=list(self.include), exclude=list(self.exclude.exclude))
         for index, expr in enumerate(self.include):
-            ctx.keep(ctx.session.declare_subscriber(expr, self._on_sample_for(ctx, self.include[:index])))
+            ctx.declare_subscriber(expr, self._on_sample_for(ctx, self.include[:index]))
         declare_json_queryable(ctx, RECORDER_CONTROL, RecorderControlRequest, self.control)
         self._ticker = threading.Thread(target=self._tick_loop, args=(ctx,), name="recorder-ticker", daemon=True)
         self._ticker.start()
@@ -138,10 +138,15 @@ class RecorderNode:
         self.session.stop()
 
 
+def service(args: argparse.Namespace, node: RecorderNode) -> Service:
+    """The recorder service of ``node``; it logs wall time, so it follows no clock (it records the clock)."""
+    return Service("recorder", args, node.setup, follow_clock=False)
+
+
 def run(args: argparse.Namespace) -> int:
     """Record until SIGTERM/Ctrl-C (or a write error, exit code 1); the file is finished in any case."""
     node = RecorderNode(args)
     try:
-        return run_service("recorder", args, node.setup, follow_clock=False)
+        return service(args, node).run()
     finally:
         node.session.stop()

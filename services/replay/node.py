@@ -17,7 +17,7 @@ from typing import Final
 
 import zenoh
 
-from mulebot.bus import JSON, ServiceContext, add_service_flags, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags
 from mulebot.errors import RecordingError
 from mulebot.services.recorder.keyfilter import KeyFilter
 from mulebot.services.recorder.reader import RecordedMessage, iter_messages
@@ -57,7 +57,7 @@ def options_of(args: argparse.Namespace) -> ReplayOptions:
 
 
 class Player:
-    """Plays a schedule on a thread; the context undeclares it (stop, join, undeclare publishers) at close."""
+    """Plays a schedule on a thread; the context undeclares it (stop, join) at close, then its publishers."""
 
     def __init__(self, messages: list[RecordedMessage], options: ReplayOptions) -> None:
         self.messages = messages
@@ -68,32 +68,28 @@ class Player:
         self._thread: threading.Thread | None = None
 
     def setup(self, ctx: ServiceContext) -> None:
-        """Start the player thread."""
+        """Declare a publisher of every key to play, then start the player thread.
+
+        The publishers are declared before the clock starts, so the first put is on time, and BLOCK on every
+        key, so a fast burst is slowed, never dropped.
+        """
         ctx.keep(self)
-        ctx.log.info("replaying", messages=len(self.window), keys=sorted({m.key for m in self.window}))
+        keys = sorted({remap_key(m.key, self.options.remap) for m in self.window})
+        block = zenoh.CongestionControl.BLOCK
+        self._publishers = {key: ctx.publisher(key, congestion_control=block) for key in keys}
+        ctx.log.info("replaying", messages=len(self.window), keys=keys)
         self._thread = threading.Thread(target=self._play, args=(ctx,), name="replay-player", daemon=True)
         self._thread.start()
 
-    def _publisher(self, ctx: ServiceContext, key: str) -> zenoh.Publisher:
-        publisher = self._publishers.get(key)
-        if publisher is None:
-            publisher = ctx.session.declare_publisher(
-                key, encoding=JSON, congestion_control=zenoh.CongestionControl.BLOCK
-            )
-            self._publishers[key] = publisher
-        return publisher
-
     def _play(self, ctx: ServiceContext) -> None:
         try:
-            for key in {remap_key(m.key, self.options.remap) for m in self.window}:
-                self._publisher(ctx, key)  # declared before the clock starts: the first put is on time
             start_ns = time.monotonic_ns()
             next_progress = time.monotonic() + PROGRESS_EVERY_S
             for item in schedule(self.messages, self.options):
                 wait_ns = start_ns + item.due_ns - time.monotonic_ns()
                 if (wait_ns > 0 and ctx.stop.wait(wait_ns / 1e9)) or ctx.stop.is_set():
                     return
-                self._publisher(ctx, item.key).put(item.payload)
+                self._publishers[item.key].put(item.payload)
                 self.published += 1
                 if time.monotonic() >= next_progress:
                     next_progress += PROGRESS_EVERY_S
@@ -114,18 +110,20 @@ class Player:
         ctx.log.info(line, percent=percent, published=self.published, elapsed_s=elapsed_s, loop=item.loop)
 
     def undeclare(self) -> None:
-        """Join the player thread (the context's stop is already set), then undeclare its publishers."""
+        """Join the player thread (the context's stop is already set); the context undeclares the publishers."""
         if self._thread is not None:
             self._thread.join()
-        for publisher in self._publishers.values():
-            publisher.undeclare()  # type: ignore[no-untyped-call]
-        self._publishers.clear()
+
+
+def service(args: argparse.Namespace) -> Service:
+    """The replay of ``args.file`` (RecordingError if there is none); it keeps the recording's own timing, so it
+    follows no clock."""
+    if not args.file.is_file():
+        raise RecordingError(f"{str(args.file)!r} does not exist", path=str(args.file))
+    player = Player(list(iter_messages(args.file)), options_of(args))
+    return Service("replay", args, player.setup, follow_clock=False)
 
 
 def run(args: argparse.Namespace) -> int:
     """Replay ``args.file``; exit 0 when it is played out."""
-    if not args.file.is_file():
-        raise RecordingError(f"{str(args.file)!r} does not exist", path=str(args.file))
-    options = options_of(args)
-    player = Player(list(iter_messages(args.file)), options)
-    return run_service("replay", args, player.setup, follow_clock=False)
+    return service(args).run()

@@ -1,8 +1,9 @@
 """The sim node: :class:`mulebot.sim.runner.SimRunner` on Zenoh.
 
 Subscribes ``mulebot/<robot>/cmd/joints/{legs,arms,grippers}`` (JointCommand); publishes
-``state/joints``, ``state/base``, ``state/contacts`` (BLOCK) and ``clock`` (DROP: the frame's rule for
-keys outside cmd/ and state/) every ``physics_hz / publish_hz`` steps; serves ``sim/control``
+``state/joints``, ``state/base``, ``state/contacts`` (BLOCK), ``state/objects`` while it tracks objects, and
+``clock`` (DROP: the frame's rule for keys outside cmd/ and state/) every ``physics_hz / publish_hz`` steps,
+each publisher declared at setup; serves ``sim/control``
 (SimControlRequest → SimControlReply). The physics runs on one thread of its own; on SIGINT/SIGTERM the
 loop ends, the robot is left in the safe stand, then the world and the session close. An exception in
 the loop is logged, leaves the safe stand and stops the service with exit code 1.
@@ -15,12 +16,12 @@ from __future__ import annotations
 import argparse
 import threading
 from collections.abc import Callable
-from typing import TypeVar, get_args
+from typing import Final, TypeVar, get_args
 
 import zenoh
 from pydantic import ValidationError
 
-from mulebot.bus import ServiceContext, add_service_flags, declare_json_queryable, run_service
+from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
 from mulebot.errors import ConfigError
 from mulebot.robot.names import JOINT_GROUPS, JointGroup
@@ -48,7 +49,7 @@ from mulebot.sim.world import DEFAULT_PHYSICS_HZ, SimWorld
 from mulebot.terrain import Terrain, parse_terrain
 
 T = TypeVar("T")
-NAME = "sim"
+NAME: Final = "sim"
 DEFAULT_PUBLISH_HZ = 250
 DEFAULT_SYNC_WAIT_MS = 0.0
 """Real time by default: the loop never waits for a leg command (``mulebot.sim.runner``); a wait trades real
@@ -95,32 +96,17 @@ class _Loop:
 
 
 def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
-    """The service's setup for ``args``: the world, the runner, the subscribers, the queryable, the thread."""
+    """The service's setup for ``args``: the world, the runner, the publishers, subscribers and queryable, the
+    thread."""
     terrain = args.terrain if isinstance(args.terrain, Terrain) else parse_terrain(args.terrain)
     every = publish_every(args.publish_hz)
 
     def setup(ctx: ServiceContext) -> None:
-        keys = {p: ctx.key(p) for p in (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_OBJECTS, CLOCK)}
-
-        def on_watchdog(holding: bool, stamp_ns: int) -> None:
-            if holding:
-                ctx.log.warning("no joint command for 0.25 s of sim time: holding the safe stand", stamp_ns=stamp_ns)
-            else:
-                ctx.log.info("joint commands resumed", stamp_ns=stamp_ns)
-
-        def publish(state: SimState, real_time_factor: float) -> None:
-            ctx.publish(keys[STATE_JOINTS], joint_state_message(state.joints))
-            ctx.publish(keys[STATE_BASE], base_state_message(state.base))
-            ctx.publish(keys[STATE_CONTACTS], contacts_message(state.contacts))
-            ctx.publish(keys[CLOCK], clock_message(state.clock, real_time_factor))
-            if state.objects:
-                ctx.publish(keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects))
-
-        world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=on_watchdog)
+        world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=_watchdog_log(ctx))
         clock = SystemClock()
         inbox = _CommandInbox(ctx, clock.monotonic_ns)
         config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
-        runner = SimRunner(world, SimIO(publish, inbox.pending, inbox), ctx.log, config, clock)
+        runner = SimRunner(world, SimIO(_Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
         declare_json_queryable(ctx, SIM_CONTROL, SimControlRequest, runner.control)
         loop = _Loop(ctx, runner)
         ctx.keep(loop)
@@ -130,6 +116,38 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
             ctx.log.warning("not real time: the loop waits for late leg commands", sync_wait_ms=args.sync_wait_ms)
 
     return setup
+
+
+class _Outputs:
+    """The state keys and the clock, their publishers declared at setup; called with each state to publish."""
+
+    def __init__(self, ctx: ServiceContext) -> None:
+        self.ctx = ctx
+        self.keys = {p: ctx.key(p) for p in (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_OBJECTS, CLOCK)}
+        for key in self.keys.values():
+            ctx.publisher(key)
+
+    def __call__(self, state: SimState, real_time_factor: float) -> None:
+        """Publish ``state``: joints, base, contacts, the clock, and the tracked objects if there are any."""
+        keys = self.keys
+        self.ctx.publish(keys[STATE_JOINTS], joint_state_message(state.joints))
+        self.ctx.publish(keys[STATE_BASE], base_state_message(state.base))
+        self.ctx.publish(keys[STATE_CONTACTS], contacts_message(state.contacts))
+        self.ctx.publish(keys[CLOCK], clock_message(state.clock, real_time_factor))
+        if state.objects:
+            self.ctx.publish(keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects))
+
+
+def _watchdog_log(ctx: ServiceContext) -> Callable[[bool, int], None]:
+    """The world's watchdog callback: log when the sim starts and stops holding the safe stand."""
+
+    def on_watchdog(holding: bool, stamp_ns: int) -> None:
+        if holding:
+            ctx.log.warning("no joint command for 0.25 s of sim time: holding the safe stand", stamp_ns=stamp_ns)
+        else:
+            ctx.log.info("joint commands resumed", stamp_ns=stamp_ns)
+
+    return on_watchdog
 
 
 class _CommandInbox:
@@ -149,11 +167,8 @@ class _CommandInbox:
         self._legs: list[JointCommand] = []
         self._arrivals: list[tuple[int, int]] = []
         self._newest_leg_ns: int | None = None
-        on_legs = zenoh.handlers.Callback(self._on_legs, indirect=False)
-        self.subscribers = {
-            g: ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS[g]))) for g in JOINT_GROUPS if g != "legs"
-        }
-        ctx.keep(ctx.session.declare_subscriber(ctx.key(CMD_JOINTS["legs"]), on_legs))
+        self.subscribers = {g: ctx.declare_subscriber(CMD_JOINTS[g]) for g in JOINT_GROUPS if g != "legs"}
+        ctx.declare_subscriber(CMD_JOINTS["legs"], zenoh.handlers.Callback(self._on_legs, indirect=False))
 
     def _on_legs(self, sample: zenoh.Sample) -> None:
         command = self._parse("legs", sample.payload.to_bytes())
@@ -263,6 +278,12 @@ def _checked(parse: Callable[[str], T]) -> Callable[[str], T]:
     return convert
 
 
+def service(args: argparse.Namespace) -> Service:
+    """The sim service; it publishes the clock, so it follows none. Bad ``--terrain`` or ``--publish-hz`` raise
+    ConfigError here."""
+    return Service(NAME, args, build_setup(args), follow_clock=False)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the sim service until stopped; bad ``--terrain`` or ``--publish-hz`` raise ConfigError first."""
-    return run_service(NAME, args, build_setup(args), follow_clock=False)
+    """Run the sim service until stopped."""
+    return service(args).run()
