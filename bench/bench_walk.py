@@ -73,6 +73,11 @@ class Scenario:
     """The check in words, for the results file and the docs."""
 
 
+def _num(value: float | None, fmt: str) -> str:
+    """``value`` in ``fmt``, or "none" when the analysis could not measure it."""
+    return "none" if value is None else format(value, fmt)
+
+
 def _no_fall(s: dict[str, Any]) -> list[str]:
     return [f"fell at {s['fall_time_s']:.1f} s"] if s["fell"] else []
 
@@ -85,7 +90,7 @@ def _trot(min_speed_m_s: float) -> Check:
         if s["mean_speed_m_s"] < min_speed_m_s:
             fails.append(f"speed {s['mean_speed_m_s']:.3f} < {min_speed_m_s} m/s")
         if s["lateral_drift_fraction"] is None or s["lateral_drift_fraction"] >= 0.05:
-            fails.append(f"drift fraction {s['lateral_drift_fraction']} >= 5%")
+            fails.append(f"drift fraction {_num(s['lateral_drift_fraction'], '.3f')} >= 0.05")
         if max(s["max_roll_rad"], s["max_pitch_rad"]) >= TEN_DEG:
             fails.append(f"roll/pitch {math.degrees(max(s['max_roll_rad'], s['max_pitch_rad'])):.1f} >= 10 deg")
         return fails
@@ -98,7 +103,7 @@ def _crawl(s: dict[str, Any]) -> list[str]:
     if s["min_feet_down"] is None or s["min_feet_down"] < 3:
         fails.append(f"min feet down {s['min_feet_down']} < 3")
     if s["min_stability_margin_m"] is None or s["min_stability_margin_m"] < 0.010:
-        fails.append(f"margin {s['min_stability_margin_m']} < 0.010 m")
+        fails.append(f"margin {_num(s['min_stability_margin_m'], '.4f')} < 0.010 m")
     if s["mean_speed_m_s"] < 0.0508:
         fails.append(f"speed {s['mean_speed_m_s']:.4f} < 0.0508 m/s")
     return fails
