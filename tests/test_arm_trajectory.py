@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from mulebot.errors import ConfigError
 from mulebot.robot.kinematics import BranchChoice, arm_ik, tool_in_base
-from mulebot.robot.names import ARM_JOINTS, ArmName, arm_joints
+from mulebot.robot.names import ARM_JOINTS, ARMS, ArmName, arm_joints
 from mulebot.services.arms.errors import TrajectoryError
 from mulebot.services.arms.limits import JointBounds, arm_joint_bounds, inertia_and_gravity
 from mulebot.services.arms.trajectory import (
@@ -104,7 +104,7 @@ def test_tool_line_is_straight_within_limits_and_synchronised(
         **arm_ik("left", tools("left", x0, z0), a0).joints(),
         **arm_ik("right", tools("right", x0, z0), a0).joints(),
     }
-    goal = {arm: ToolGoal(tools(arm, x1, z1), a1) for arm in ("left", "right")}
+    goal: dict[ArmName, ToolGoal] = {arm: ToolGoal(tools(arm, x1, z1), a1) for arm in ARMS}
     segment = line_move(start, goal, bounds)
     traj = Trajectory(segment.joint_names, (segment,))
     q = traj.positions(np.linspace(0.0, traj.duration_s, 101))

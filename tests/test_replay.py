@@ -134,7 +134,7 @@ class Collector:
                 raise TimeoutError(f"received {len(self.samples)} of {count}")
 
     def close(self) -> None:
-        self._subscriber.undeclare()
+        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 @contextmanager
@@ -177,7 +177,7 @@ def _record(bus: _Bus, robot: str, path: Path, puts: list[tuple[float, str, str]
         )
         assert recorded, "recorder did not receive everything"
         for publisher in publishers.values():
-            publisher.undeclare()
+            publisher.undeclare()  # type: ignore[no-untyped-call]
 
 
 def _replay(router: str, path: Path, *flags: str) -> None:

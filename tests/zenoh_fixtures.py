@@ -103,7 +103,7 @@ class TokenWatch:
 
     def close(self) -> None:
         """Undeclare the subscriber."""
-        self._subscriber.undeclare()
+        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 def python_env() -> dict[str, str]:
