@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 from mulebot.robot.names import LEGS, LegName
 
 DEFAULT_HOLD_S = 0.06
-"""Contact gaps shorter than this are chatter or a momentary unloading, not a swing (the shortest planned
-swing, the trot's, lasts 0.14 s)."""
+"""Contact gaps shorter than this are chatter or a momentary unloading, not a swing. Every planned swing is
+longer (the shortest, the pace's, is 0.4 of a 0.2 s cycle), but a foot that touches down early ends its swing
+sooner, and a gap this short is not counted as a step (docs/decisions/bound.md)."""
 REFERENCE_LEG: LegName = "left_front"
 
 
