@@ -23,7 +23,7 @@ from mulebot.schemas.state import BaseState, FootContact, FootContacts
 from mulebot.services.gait.com import stand_com_x_m
 from mulebot.services.gait.node import GaitNode, build_setup, configure
 from mulebot.services.gait.planner import PlannerConfig
-from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args
+from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args
 
 ROBOT = "gaittest"
 WAIT_S = 10.0
@@ -107,6 +107,8 @@ def test_velocity_dead_mans_switch(gait: tuple[ServiceContext, GaitNode], zenoh_
         _put(zenoh_client, STATE_BASE, _base(start))
         received.get(timeout=WAIT_S)
         _put(zenoh_client, CMD_VELOCITY, VelocityCommand(stamp_ns=start, vx_m_s=0.2, yaw_rate_rad_s=0.0))
+        # the command latches on its own subscriber's thread: wait for it, or the bases below could overtake it
+        assert poll_until(lambda: node.command.vx_m_s == 0.2, WAIT_S)
         speeds = []
         for k in range(1, 751):  # three sim seconds
             _put(zenoh_client, STATE_BASE, _base(start + BASE_EVERY_NS * k))
