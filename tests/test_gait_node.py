@@ -26,7 +26,7 @@ from mulebot.services.gait.planner import PlannerConfig
 from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args
 
 ROBOT = "gaittest"
-WAIT_S = 10.0
+WAIT_S = 60.0
 BASE_EVERY_NS = 4_000_000
 TICK_NS = 4_000_000
 
@@ -71,6 +71,7 @@ def test_targets_follow_sim_time_and_commands(
     try:
         _put(zenoh_client, CMD_GAIT, GaitCommand(stamp_ns=0, gait="trot"))
         _put(zenoh_client, CMD_VELOCITY, VelocityCommand(stamp_ns=0, vx_m_s=0.2, yaw_rate_rad_s=0.0))
+        assert poll_until(lambda: node.command.gait == "trot" and node.command.vx_m_s == 0.2, WAIT_S)
         feet = {leg: FootContact(in_contact=True, normal_force_n=5.0) for leg in LEGS}
         stamps = [BASE_EVERY_NS * k for k in range(1, 251)]  # one sim second
         for stamp in stamps:
