@@ -23,7 +23,7 @@ lint: $(STAMP)
 	$(BIN)/lint-imports --no-cache
 
 typecheck: $(STAMP)
-	$(BIN)/mypy mulebot bench
+	$(BIN)/mypy --explicit-package-bases mulebot bench tests
 
 unit: $(STAMP)
 	$(BIN)/pytest -q -n auto

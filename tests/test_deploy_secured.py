@@ -30,7 +30,7 @@ from mulebot.schemas.kinematics import IkLegReply
 from mulebot.schemas.registry import ALIVE, CMD_FEET, CMD_JOINTS, CMD_VELOCITY, SIM_CONTROL, STATE_JOINTS, key_for
 from mulebot.schemas.sim import SimControlReply
 from mulebot.schemas.state import JointState
-from tests.zenoh_fixtures import TokenWatch, free_endpoint, python_env, service_process
+from tests.zenoh_fixtures import TokenWatch, free_endpoint, has_match, python_env, service_process
 
 pytestmark = pytest.mark.integration
 
@@ -75,13 +75,13 @@ def matched_publisher(session: zenoh.Session, key: str) -> zenoh.Publisher:
     returned once the network knows a subscriber matching it (at most WAIT_S)."""
     publisher = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
     matched = threading.Event()
-    listener = publisher.declare_matching_listener(lambda status: status.matching and matched.set())
-    if publisher.matching_status:
+    listener = publisher.declare_matching_listener(lambda status: matched.set() if status.matching else None)
+    if has_match(publisher):
         matched.set()
     try:
         assert matched.wait(WAIT_S), "no matching subscriber routed"
     finally:
-        listener.undeclare()
+        listener.undeclare()  # type: ignore[no-untyped-call]
     return publisher
 
 
@@ -104,7 +104,7 @@ class Inbox(Generic[M]):
     def __init__(self, session: zenoh.Session, key: str, model: type[M]) -> None:
         self.items: list[M] = []
         self._changed = threading.Condition()
-        self._model = model
+        self._model: type[M] = model
         self._subscriber = session.declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -120,7 +120,7 @@ class Inbox(Generic[M]):
 
     def close(self) -> None:
         """Undeclare the subscriber."""
-        self._subscriber.undeclare()
+        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ def _barrier(session: zenoh.Session, sim_session: zenoh.Session) -> None:
                 return
         raise AssertionError("no barrier reply")
     finally:
-        queryable.undeclare()
+        queryable.undeclare()  # type: ignore[no-untyped-call]
 
 
 def test_setup_keeps_existing_secrets(secured: Secured) -> None:
@@ -360,8 +360,8 @@ def test_operator_router_carries_operator_commands_only(
         legs_publisher = matched_publisher(remote_ik, key_for(CMD_JOINTS["legs"], robot=ROBOT))
         legs_publisher.put(_legs("ik via operator router", 0))
         _barrier(remote_ik, sim_session)
-        velocity_subscriber.undeclare()
-        state_subscriber.undeclare()
+        velocity_subscriber.undeclare()  # type: ignore[no-untyped-call]
+        state_subscriber.undeclare()  # type: ignore[no-untyped-call]
     assert not any(i.source == "ik via operator router" for i in legs.items)
 
 
@@ -382,7 +382,7 @@ def test_plain_routers_mesh_across_two_hosts() -> None:
         subscriber = operator_side.declare_subscriber(key, lambda _sample: received.set())
         joints = JointState(stamp_ns=0, position_rad={"left_front_knee": 0.0}).model_dump_json()
         assert put_until(matched_publisher(robot_side, key), joints, received)
-        subscriber.undeclare()
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 def test_token_of_a_service_is_its_own(
@@ -395,7 +395,7 @@ def test_token_of_a_service_is_its_own(
         forged = viewer_session.liveliness().declare_token(key)
         _barrier(viewer_session, sim_side[0])
         assert [r for r in gait.liveliness().get(key, timeout=WAIT_S) if r.ok is not None] == []
-        forged.undeclare()
+        forged.undeclare()  # type: ignore[no-untyped-call]
         real = gait.liveliness().declare_token(key)
         tokens.wait(key, WAIT_S)
-        real.undeclare()
+        real.undeclare()  # type: ignore[no-untyped-call]

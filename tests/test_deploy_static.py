@@ -11,6 +11,7 @@ import json
 import re
 import shutil
 import subprocess
+from collections.abc import Iterable
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -78,7 +79,8 @@ def _host_path(service: dict[str, Any], container_path: str, compose_file: Path)
     for volume in service.get("volumes", []):
         source, target = volume.split(":")[:2]
         if source.startswith(".") and PurePosixPath(container_path).is_relative_to(target):
-            return (compose_file.parent / source / PurePosixPath(container_path).relative_to(target)).resolve()
+            host: Path = (compose_file.parent / source / PurePosixPath(container_path).relative_to(target)).resolve()
+            return host
     raise AssertionError(f"{container_path} is not under any bind mount of {service.get('image')}")
 
 
@@ -109,7 +111,7 @@ def _allowed(acl: dict[str, Any], user: str, message: str, key: str, flow: str =
             applies = message in rule["messages"] and flow in (rule.get("flows") or ["ingress", "egress"])
             if applies and any(zenoh.KeyExpr(k).includes(zenoh.KeyExpr(key)) for k in rule["key_exprs"]):
                 return True
-    return acl["default_permission"] == "allow"
+    return bool(acl["default_permission"] == "allow")
 
 
 def _who(message: str, key: str) -> set[str]:
@@ -121,8 +123,9 @@ def _concrete(pattern: str, service: str = "ik") -> str:
     return key_for(pattern, robot=ROBOT, **({"service": service} if "<service>" in pattern else {}))
 
 
-def _with_operator_router(parties: set[str]) -> set[str]:
-    return parties | ({"operator-router"} if parties & OPERATOR_SITE else set())
+def _with_operator_router(parties: Iterable[str]) -> set[str]:
+    named = set(parties)
+    return named | ({"operator-router"} if named & OPERATOR_SITE else set())
 
 
 def test_router_image_is_the_installed_zenoh() -> None:

@@ -24,7 +24,7 @@ from mulebot.schemas.kinematics import FkReply, FkRequest
 from mulebot.schemas.registry import CLOCK, CMD_FEET, STATE_JOINTS, VIZ_TF
 from mulebot.schemas.state import JointState, SimClock
 from mulebot.services.fk.frames import solve_fk
-from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args, stop_process
+from tests.zenoh_fixtures import REPO, TokenWatch, has_match, poll_until, python_env, service_args, stop_process
 
 WAIT_S = 10.0
 
@@ -260,13 +260,14 @@ def test_close_waits_for_a_callback_still_publishing(
 ) -> None:
     """A subscriber callback still running when the service closes keeps its publisher until it returns: what it
     publishes goes out, and the close is clean."""
-    held, received, failures = _HeldCallback(), threading.Event(), []
+    held, received = _HeldCallback(), threading.Event()
+    failures: list[BaseException] = []
     out = zenoh_client.declare_subscriber("mulebot/frame9/viz/tf", lambda _sample: received.set())
     state = JointState(stamp_ns=1, position_rad={"left_front_hip": 0.1})
     try:
         with started_service("fk", service_args(router, "--robot", "frame9"), held.setup, follow_clock=False) as ctx:
             tokens.wait("mulebot/frame9/alive/fk", WAIT_S)
-            assert poll_until(lambda: bool(ctx.publisher(VIZ_TF).matching_status.matching), WAIT_S)
+            assert poll_until(lambda: has_match(ctx.publisher(VIZ_TF)), WAIT_S)
             zenoh_client.put("mulebot/frame9/state/joints", state.model_dump_json())
             assert held.entered.wait(WAIT_S)
             closer = threading.Thread(target=lambda: _collect_failure(ctx.close, failures))

@@ -23,6 +23,7 @@ import zenoh
 
 from mulebot.bus import Declaration, Service, ServiceContext, TopologyMismatchError, check_declarations, query_json
 from mulebot.bus.declarations import topology_mismatches
+from mulebot.robot.names import ARMS, ArmName
 from mulebot.schemas.arms import ArmGoal, ToolTarget
 from mulebot.schemas.catalog import SERVICE_BY_NAME, SERVICE_CATALOG
 from mulebot.schemas.commands import VelocityCommand
@@ -44,7 +45,7 @@ from mulebot.services.recorder.provenance import provenance
 from mulebot.services.recorder.writer import RecordingWriter
 from tests.zenoh_fixtures import TokenWatch
 
-UP = ("sim", "ik", "fk", "gait", "arms", "viz")
+UP: tuple[ServiceName, ...] = ("sim", "ik", "fk", "gait", "arms", "viz")
 """The services ``mulebot up`` runs."""
 WAIT_S = 30.0
 ATTEMPTS = 200
@@ -62,8 +63,10 @@ def _service(name: ServiceName, args: argparse.Namespace) -> Service:
     """The Service that ``run(args)`` of ``name``'s node runs."""
     node: Any = importlib.import_module(f"{SERVICE_BY_NAME[name].module}.node")
     if name == "recorder":  # its run() keeps the node, to finish the file in a finally of its own
-        return node.service(args, node.RecorderNode(args))
-    return node.service(args)
+        service: Service = node.service(args, node.RecorderNode(args))
+    else:
+        service = node.service(args)
+    return service
 
 
 def _recording(path: Path, robot: str) -> Path:
@@ -247,7 +250,7 @@ def up_stack(router: str, tokens: TokenWatch, tmp_path: Path) -> Iterator[dict[s
     """The six services of ``mulebot up`` in-process on one robot, each ready (its token is up)."""
     robot = "topo-live"
     with ExitStack() as stack:
-        contexts = {}
+        contexts: dict[str, ServiceContext] = {}
         for name in UP:
             service = _service(name, _args(name, router, robot, *_extra_flags(name, robot, tmp_path)))
             contexts[name] = stack.enter_context(service.started())
@@ -286,8 +289,8 @@ def test_the_stack_declares_nothing_after_readiness(
 
 def _arm_goal(goal_id: str) -> str:
     """Both tools a little forward and down, grippers half closed."""
-    tools = {
-        arm: ToolTarget(tool_in_base_m=(0.25, 0.125 if arm == "left" else -0.125, -0.05)) for arm in ("left", "right")
+    tools: dict[ArmName, ToolTarget] = {
+        arm: ToolTarget(tool_in_base_m=(0.25, 0.125 if arm == "left" else -0.125, -0.05)) for arm in ARMS
     }
-    goal = ArmGoal(stamp_ns=0, goal_id=goal_id, tools=tools, gripper_m={"left": 0.02, "right": 0.02})  # type: ignore[dict-item]
+    goal = ArmGoal(stamp_ns=0, goal_id=goal_id, tools=tools, gripper_m={"left": 0.02, "right": 0.02})
     return goal.model_dump_json()

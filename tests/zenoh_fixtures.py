@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
@@ -144,3 +145,10 @@ def service_process(
             yield process
         finally:
             stop_process(process)
+
+
+def has_match(publisher: zenoh.Publisher) -> bool:
+    """True when the network knows a subscriber matching ``publisher`` (zenoh's stub types
+    ``matching_status`` as a bool; it is a ``MatchingStatus``, whose truth is always True)."""
+    status: Any = publisher.matching_status
+    return bool(status.matching)
