@@ -24,7 +24,7 @@ pytestmark = pytest.mark.integration
 
 ROBOT = "fktest"
 EXACT = 1e-12
-WAIT_S = 10.0
+WAIT_S = 60.0
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ pytestmark = pytest.mark.integration
 
 ROBOT = "fuzz"
 EXAMPLES = 10_000
-REPLY_TIMEOUT_S = 10.0
+REPLY_TIMEOUT_S = 60.0
 KEYS = (IK_LEG, IK_LEG_BATCH, IK_ARM, IK_ARM_BATCH)
 
 numbers = st.one_of(

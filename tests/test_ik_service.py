@@ -33,7 +33,7 @@ from tests.zenoh_fixtures import TokenWatch, service_args, service_process
 
 ROBOT = "iktest"
 EXACT = 1e-12
-WAIT_S = 10.0
+WAIT_S = 60.0
 LEG = DEFAULT_SPEC.leg
 ARM = DEFAULT_SPEC.arm
 

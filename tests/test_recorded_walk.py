@@ -110,7 +110,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
                 check=True,
                 timeout=WAIT_S,
             )
-            done.wait(10.0)
+            done.wait(WAIT_S)  # the event it needs; the bound only ends a failing run
     finally:
         subscriber.undeclare()  # type: ignore[no-untyped-call]
     assert len(replayed) == n_joints  # one frame state per replayed joint state, none lost

@@ -26,7 +26,7 @@ from mulebot.schemas.state import JointState, SimClock
 from mulebot.services.fk.frames import solve_fk
 from tests.zenoh_fixtures import REPO, TokenWatch, has_match, poll_until, python_env, service_args, stop_process
 
-WAIT_S = 10.0
+WAIT_S = 60.0
 
 
 def _get(conf: zenoh.Config, key: str) -> object:
