@@ -1,4 +1,4 @@
-"""Payload ride: a parcel on the platform through 5 m of trot, measured in the mulebot.sim.
+"""Payload ride: a parcel on the platform through 5 m of trot, measured in the sim.
 
 The parcel (default: the mission's 0.10 x 0.20 x 0.12 m, 0.5 kg box) is placed on the platform tray of the
 standing robot; after 1 s of stand the robot trots at ``--speed`` on the in-process chain (planner → IK

@@ -9,7 +9,7 @@
    FK frames, leg commands); aim: ≥ 20× that.
 
 The messages are the stack's real payloads (JointState of every joint, BaseState, FootContacts, SimClock,
-FrameStates of every frame, leg JointCommand), built with the mulebot.schemas.
+FrameStates of every frame, leg JointCommand), built with the schemas.
 
 Results: ``bench/results/recorder.json`` (:mod:`bench.results`).
 

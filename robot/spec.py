@@ -1,4 +1,4 @@
-"""The one typed spec of the mulebot.robot. The URDF, FK, IK, simulator and docs all derive from it.
+"""The one typed spec of the robot. The URDF, FK, IK, simulator and docs all derive from it.
 
 Dimensions the report gives (its tables 1-3, inches converted exactly at 0.0254 m/in):
 
@@ -104,7 +104,7 @@ class StanceSpec:
 
 @dataclass(frozen=True, eq=False)
 class RobotSpec:
-    """The whole mulebot.robot. ``DEFAULT_SPEC`` is the one every part of the stack uses.
+    """The whole robot. ``DEFAULT_SPEC`` is the one every part of the stack uses.
 
     Compared and hashed by identity (``eq=False``): caches keyed on a spec then cost nothing per call.
     """
@@ -139,7 +139,7 @@ class RobotSpec:
 
     @property
     def total_mass_kg(self) -> float:
-        """Mass of the whole mulebot.robot."""
+        """Mass of the whole robot."""
         leg = self.leg.thigh_mass_kg + self.leg.shank_mass_kg + self.leg.foot_mass_kg
         arm = self.arm.upper_mass_kg + self.arm.forearm_mass_kg + self.arm.hand_mass_kg + self.arm.pad_mass_kg
         return self.body.mass_kg + self.body.platform_mass_kg + 4 * leg + 2 * (arm + TOOL_MASS_KG)

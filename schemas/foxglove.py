@@ -1,4 +1,4 @@
-"""Foxglove's ``FrameTransforms`` and ``SceneUpdate`` messages, field for field as their official mulebot.schemas.
+"""Foxglove's ``FrameTransforms`` and ``SceneUpdate`` messages, field for field as their official schemas.
 
 The JSON-schema text that recordings register for them is Foxglove's own, shipped verbatim in
 ``schemas/foxglove_jsonschema/`` (see the SOURCE.md there). Every field of the official schemas is

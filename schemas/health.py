@@ -9,7 +9,7 @@ from pydantic import Field
 from mulebot.schemas.base import RobotId, StampNs, StrictModel
 
 ServiceName = Literal["sim", "ik", "fk", "gait", "arms", "recorder", "replay", "viz", "mission", "client"]
-"""Every party on the bus; ``client`` is any tool or script outside the deployed mulebot.services."""
+"""Every party on the bus; ``client`` is any tool or script outside the deployed services."""
 
 SERVICES: Final[tuple[ServiceName, ...]] = get_args(ServiceName)
 

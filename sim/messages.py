@@ -1,4 +1,4 @@
-"""World readouts as the bus's message models (``schemas/state.py``); validated, so NaN never leaves the mulebot.sim."""
+"""World readouts as the bus's message models (``schemas/state.py``); validated, so NaN never leaves the sim."""
 
 from __future__ import annotations
 

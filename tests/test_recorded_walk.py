@@ -42,7 +42,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 
 
 def test_every_message_validates_against_its_channel_schema(recording: Path) -> None:
-    """make_reader opens the file; every message validates; foxglove.* carry Foxglove's official mulebot.schemas."""
+    """make_reader opens the file; every message validates; foxglove.* carry Foxglove's official schemas."""
     validators: dict[int, jsonschema.Draft202012Validator] = {}
     counts: dict[str, int] = {}
     with recording.open("rb") as f:

@@ -106,14 +106,14 @@ def test_key_for_rejects_bad_arguments() -> None:
 
 
 def test_liveliness_selector() -> None:
-    """The liveliness selector covers every service of one mulebot.robot."""
+    """The liveliness selector covers every service of one robot."""
     assert reg.liveliness_selector("mule7") == "mulebot/mule7/alive/*"
     with pytest.raises(ConfigError):
         reg.liveliness_selector("mule/7")
 
 
 def test_patterns_are_unique_and_services_known() -> None:
-    """Patterns are unique, and publishers and subscribers are known mulebot.services."""
+    """Patterns are unique, and publishers and subscribers are known services."""
     patterns = [s.pattern for s in reg.all_specs()]
     assert len(patterns) == len(set(patterns))
     for spec in reg.all_specs():

@@ -1,4 +1,4 @@
-"""Strict message models: round trips, rejections, and Foxglove messages against the official mulebot.schemas."""
+"""Strict message models: round trips, rejections, and Foxglove messages against the official schemas."""
 
 from __future__ import annotations
 
@@ -551,7 +551,7 @@ def _official(name: str) -> dict[str, Any]:
 
 @pytest.mark.parametrize("sample", [_tf(), _scene(), SceneUpdate(), FrameTransforms(transforms=[])], ids=_id)
 def test_foxglove_samples_validate_against_official_schemas(sample: FrameTransforms | SceneUpdate) -> None:
-    """Our Foxglove messages, as JSON, validate against Foxglove's official JSON mulebot.schemas."""
+    """Our Foxglove messages, as JSON, validate against Foxglove's official JSON schemas."""
     schema = _official(type(sample).__name__)
     jsonschema.Draft202012Validator(schema).validate(json.loads(sample.model_dump_json()))
 

@@ -1,4 +1,4 @@
-"""The viz core: transforms for every URDF link and scene entities that validate against Foxglove's mulebot.schemas."""
+"""The viz core: transforms for every URDF link and scene entities that validate against Foxglove's schemas."""
 
 from __future__ import annotations
 

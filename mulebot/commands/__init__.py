@@ -1,1 +1,1 @@
-"""Subcommands of the ``mulebot`` CLI that are not mulebot.services."""
+"""Subcommands of the ``mulebot`` CLI that are not services."""
