@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "up": ("mulebot.services.supervisor.up", "start a Zenoh router and every service, supervised; Ctrl-C stops all"),
     "health": ("mulebot.services.supervisor.health", "list the live services (from their liveliness tokens)"),
     **SERVICE_COMMANDS,
-    "walk": ("mulebot.apps.walk", "walk the robot in the sim through the whole stack and print a summary"),
+    "walk": ("mulebot.apps.stack_walk", "walk the robot in the sim through the whole stack and print a summary"),
     "deliver": ("mulebot.apps.delivery.command", "run the delivery mission in the sim: pick up, carry, set down"),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from mulebot.apps import stack_walk
 from mulebot.cli import COMMANDS
 
 
@@ -62,3 +64,13 @@ def test_schemas_export(tmp_path: Path) -> None:
     assert len(files) >= 20
     for path in files:
         json.loads(path.read_text())
+
+
+def test_crawl_is_another_name_for_the_reports_walk() -> None:
+    """`mulebot walk --gait crawl` walks the report's walk gait; an unknown gait is a usage error."""
+    parser = argparse.ArgumentParser()
+    stack_walk.configure(parser)
+    assert parser.parse_args(["--gait", "crawl"]).gait == "walk"
+    assert parser.parse_args(["--gait", "walk"]).gait == "walk"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--gait", "run"])

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mulebot.apps import walk
+from mulebot.apps import stack_walk
 from mulebot.commands.validate import collect_rows
 from mulebot.services.recorder.info import describe
 
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
 
     _say("\n== 2/3 walking through the whole stack (gait → IK → sim), recorded ==")
     walk_parser = argparse.ArgumentParser()
-    walk.configure(walk_parser)
+    stack_walk.configure(walk_parser)
     results = []
     for gait, speed, duration in DEMO_WALKS:
         seconds = duration if args.duration is None else args.duration
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
                 str(out / f"{gait}-plots"),
             ]
         )
-        result, _ = walk.walk_once(walk_args)
+        result, _ = stack_walk.walk_once(walk_args)
         results.append(result)
     _say(_table(results))
 

@@ -5,5 +5,5 @@ blends), :mod:`.swing`, :mod:`.crawl` and :mod:`.stability` (the
 crawl's body sway and support margins), :mod:`.feedback`, :mod:`.planner` (the
 step function). Node: :mod:`.node` (``python -m mulebot.services.gait``, ``mulebot gait``). Drivers:
 :mod:`mulebot.apps.simloop` (the chain in one process on the pybullet world) and
-:mod:`mulebot.apps.walk` (``mulebot walk``: the whole stack over Zenoh).
+:mod:`mulebot.apps.stack_walk` (``mulebot walk``: the whole stack over Zenoh).
 """

@@ -102,6 +102,16 @@ GAITS: Final[dict[GaitName, Gait]] = {
 """The built-in gaits by name; ``stand`` keeps every foot down."""
 
 
+GAIT_ALIASES: Final[dict[str, GaitName]] = {"crawl": "walk"}
+"""Other names a command line accepts: the report calls the statically stable gait "walk"; "crawl" is its
+name in the legged-robotics literature (and in this code's ``crawl.py``)."""
+
+
+def canonical_gait_name(name: str) -> str:
+    """``name`` with an alias resolved to the gait it names; any other name unchanged."""
+    return GAIT_ALIASES.get(name, name)
+
+
 def gait_named(name: str) -> Gait:
     """The built-in gait ``name``; a clear error listing the valid names otherwise."""
     if name not in GAITS:

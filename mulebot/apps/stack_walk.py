@@ -32,7 +32,7 @@ from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_fo
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
-from mulebot.services.gait.gaits import GAITS
+from mulebot.services.gait.gaits import GAITS, canonical_gait_name
 from mulebot.services.supervisor.catalog import entry
 from mulebot.services.supervisor.children import Child
 from mulebot.services.supervisor.policy import ChildState
@@ -49,7 +49,11 @@ SETTLE_S = 1.0
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Flags of ``mulebot walk``."""
-    parser.add_argument("--gait", choices=[g for g in GAITS if g != "stand"], default="trot", help="default: trot")
+    gaits = [g for g in GAITS if g != "stand"]
+    parser.add_argument(
+        "--gait", type=canonical_gait_name, choices=gaits, default="trot", metavar="GAIT",
+        help=f"{', '.join(gaits)}; crawl is another name for the report's walk (default: trot)",
+    )  # fmt: skip
     parser.add_argument("--speed", type=float, default=0.25, metavar="V", help="forward speed, m/s (default: 0.25)")
     parser.add_argument("--yaw-rate", type=float, default=0.0, metavar="W", help="turn rate, rad/s (default: 0)")
     parser.add_argument("--duration", type=float, default=10.0, metavar="S", help="sim seconds (default: 10)")
