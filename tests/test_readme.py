@@ -51,6 +51,11 @@ def readme_commands() -> list[str]:
     return commands
 
 
+def readme_python_blocks() -> list[str]:
+    """The README's ``python`` blocks, each a whole program."""
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+
+
 def _static(command: str) -> str | None:
     return next((test for prefix, test in STATIC_ONLY.items() if command.startswith(prefix)), None)
 
@@ -73,7 +78,9 @@ def _run(argv: list[str], cwd: Path, **kwargs: object) -> subprocess.CompletedPr
 
 
 def test_every_command_is_accounted_for() -> None:
-    """Each README command is run below, run by .ci/run, or checked by a named deploy test."""
+    """Each README command is run below, run by .ci/run, or checked by a named deploy test; and the one Python
+    client the README shows is the IK query that the session runs after the stock client's."""
+    assert len(readme_python_blocks()) == 1 and "mulebot/ik/leg" in readme_python_blocks()[0]
     ci_lines = [line.strip() for line in (REPO / ".ci" / "run").read_text().splitlines()]
     for command in readme_commands():
         if command in RUN_BY_CI:
@@ -139,6 +146,10 @@ def _zenoh(session: _Session, command: str) -> None:
     argv[0] = str(Path(sys.executable).parent / "zenoh")
     reply = json.loads(_run(argv, session.cwd).stdout.strip().splitlines()[-1])
     assert set(reply["joints"]) == {"left_front_hip", "left_front_knee"}
+    for block in readme_python_blocks():  # the same query from zenoh-python, as the README shows it next
+        client = block.replace(DEFAULT_ENDPOINT, session.endpoint)
+        printed = _run([sys.executable, "-c", client], session.cwd).stdout
+        assert "'left_front_hip'" in printed and "'left_front_knee'" in printed
 
 
 def _record(session: _Session, command: str) -> None:
