@@ -88,7 +88,8 @@ def serve_echo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _wait_token(session: zenoh.Session, key: str, timeout_s: float) -> None:
+def wait_token(session: zenoh.Session, key: str, timeout_s: float = READY_S) -> None:
+    """Block until the liveliness token ``key`` is up (TimeoutError after ``timeout_s``)."""
     seen = threading.Event()
     subscriber = session.liveliness().declare_subscriber(
         key, lambda s: seen.set() if s.kind == zenoh.SampleKind.PUT else None, history=True
@@ -105,7 +106,7 @@ def child(session: zenoh.Session, command: list[str], token: str) -> Iterator[su
     """A child process, yielded once its liveliness token is up; SIGTERM (then SIGKILL) by pid on exit."""
     process = subprocess.Popen(command, cwd=ROOT)
     try:
-        _wait_token(session, token, READY_S)
+        wait_token(session, token, READY_S)
         yield process
     finally:
         process.terminate()

@@ -44,6 +44,7 @@ from typing import Any
 import psutil
 import zenoh
 
+from bench.bench_ik_service import wait_token
 from bench.results import Run, add_results_flags
 from mulebot.bus import free_loopback_endpoint, query_json, router_config
 from mulebot.robot.pose import stand_leg_targets
@@ -156,7 +157,7 @@ def _hops(session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int,
             command = [sys.executable, "-m", "bench", "realtime", "--connect", endpoint, "--hop-in", hop_in,
                        "--hop-out", hop_out, "--hop-bytes", str(size), *(["--pairs"] if pairs else [])]  # fmt: skip
             processes.append(subprocess.Popen(command, cwd=ROOT))
-            _wait_token(session, f"{hop_out}/alive")
+            wait_token(session, f"{hop_out}/alive", READY_S)
         yield
     finally:
         for process in processes:
@@ -230,7 +231,7 @@ def _trot(
         processes.append(subprocess.Popen([sys.executable, "-m", "mulebot.cli", "record", "--connect", endpoint,
                                            "--out", str(out), "--log-level", "warning"], cwd=ROOT))  # fmt: skip
         for service in STACK_SERVICES:
-            _wait_token(session, f"mulebot/{ROBOT}/alive/{service}")
+            wait_token(session, f"mulebot/{ROBOT}/alive/{service}", READY_S)
         session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
         threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True).start()
         time.sleep(WARMUP_S)
@@ -299,18 +300,6 @@ def _client_config(endpoint: str) -> zenoh.Config:
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("connect/timeout_ms", str(int(READY_S * 1000)))  # the router may still be starting
     return conf
-
-
-def _wait_token(session: zenoh.Session, key: str, timeout_s: float = READY_S) -> None:
-    seen = threading.Event()
-    subscriber = session.liveliness().declare_subscriber(
-        key, lambda s: seen.set() if s.kind == zenoh.SampleKind.PUT else None, history=True
-    )
-    try:
-        if not seen.wait(timeout_s):
-            raise TimeoutError(f"no liveliness token {key!r} within {timeout_s} s")
-    finally:
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 def _stop(process: subprocess.Popen[bytes]) -> None:
