@@ -228,10 +228,16 @@ def test_profiles_and_volumes_are_consistent() -> None:
 
 
 def test_dockerfile_builds_the_package_as_a_non_root_user() -> None:
-    """Slim Python 3.11 base, ``pip install`` of the project, every package copied, a non-root user."""
+    """Slim Python 3.11 base by default (BASE_IMAGE), ``pip install`` of the project into a venv (offline from
+    deploy/ci/wheelhouse with PIP_NO_INDEX=1), every package copied, a non-root user."""
     steps = _dockerfile()
-    assert [arg for op, arg in steps if op == "FROM"] == ["python:3.11-slim AS build", "python:3.11-slim"]
-    assert any(op == "RUN" and "pip install --prefix=/install ." in arg for op, arg in steps)
+    assert steps[0] == ("ARG", "BASE_IMAGE=python:3.11-slim")
+    assert [arg for op, arg in steps if op == "FROM"] == ["${BASE_IMAGE} AS build", "${BASE_IMAGE}"]
+    assert ("ARG", "PIP_NO_INDEX=0") in steps and ("COPY", "deploy/ci/wheelhouse /wheelhouse") in steps
+    assert (ROOT / "deploy" / "ci" / "wheelhouse" / ".gitignore").is_file()
+    assert any(op == "RUN" and "pip install --find-links /wheelhouse ." in arg for op, arg in steps)
+    assert any(op == "COPY" and arg == "--from=build /opt/mulebot /opt/mulebot" for op, arg in steps)
+    assert any(op == "ENV" and "PATH=/opt/mulebot/bin:" in arg for op, arg in steps)
     users = [arg for op, arg in steps if op == "USER"]
     assert users and users[-1] not in ("root", "0")
     copied = {arg.split()[0] for op, arg in steps if op == "COPY"}
