@@ -39,3 +39,9 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache
+
+# `docker compose up`, for real (root, Debian bookworm): installs docker.io and compose when absent, starts its own
+# dockerd, builds the image offline, runs docker-compose.yml with the router swapped and checks it (docs/deploy.md).
+.PHONY: compose-test
+compose-test: $(STAMP)
+	bash deploy/ci/compose_test.sh
