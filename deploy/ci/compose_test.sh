@@ -303,7 +303,9 @@ trot() { # trot CHECK: a trot commanded from the host moves state/base
     timeout 200 "$PY" deploy/ci/stack_checks.py --connect "$ENDPOINT" --robot "$ROBOT" trot >"$WORK/$1.txt" 2>&1 || rc=$?
     sed 's/^/    /' "$WORK/$1.txt"
     [[ $rc == 0 ]] || fail "$1" "$(grep -E 'FAILED|Error' "$WORK/$1.txt" | tail -1)"
-    pass "$1" "$(grep -o '"advance_m": [-0-9.]*, "mean_speed_m_s": [-0-9.]*' "$WORK/$1.txt")"
+    local note=""
+    grep -q 'WARNING the robot fell' "$WORK/$1.txt" && note=" (after one fall and a retry from a reset)"
+    pass "$1" "$(grep -o '"advance_m": [-0-9.]*, "mean_speed_m_s": [-0-9.]*' "$WORK/$1.txt" | tail -1)$note"
 }
 trot trot
 

@@ -49,7 +49,7 @@ sed 's/^/    /' "$WORK/health-secured.txt"
 pass secured-health "mulebot health on the host, as viewer over TLS, lists ${SERVICES[*]}"
 
 secured_check secured-trot client trot
-pass secured-trot "the operator user client trots the robot: $(grep -o '"advance_m": [-0-9.]*' "$WORK/secured-trot.txt")"
+pass secured-trot "the operator user client trots the robot: $(grep -o '"advance_m": [-0-9.]*' "$WORK/secured-trot.txt" | tail -1)"
 
 secured_check secured-viewer-legs viewer forge-legs --expect still
 pass secured-viewer-legs "viewer's cmd/joints/legs are dropped: $(grep -o 'largest leg joint move from rest: [0-9.]* rad' "$WORK/secured-viewer-legs.txt")"
