@@ -89,8 +89,9 @@ cleanup() {
                 tail -5 "$WORK/down.log"
             }
         done
-        say "cleanup: compose projects down; pruning dangling images"
-        timeout 120 docker image prune -f >/dev/null 2>&1
+        # Dangling images older than a day only: the classic builder's cache is the untagged build stage.
+        say "cleanup: compose projects down; pruning dangling images older than 24 h"
+        timeout 120 docker image prune -f --filter until=24h >/dev/null 2>&1
         stop_dockerd
     fi
     if [[ $BRIDGE_EXISTED == 0 ]] && ip link show docker0 >/dev/null 2>&1; then
