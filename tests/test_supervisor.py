@@ -76,18 +76,17 @@ def _mulebot(*args: str) -> list[str]:
     return [sys.executable, "-m", "mulebot.cli", *args]
 
 
+def _run_mulebot(*args: str) -> subprocess.CompletedProcess[str]:
+    """``mulebot ARGS`` as a child process, its output captured; bounded by WAIT_S."""
+    return subprocess.run(
+        _mulebot(*args), cwd=REPO, env=python_env(), capture_output=True, text=True, timeout=WAIT_S, check=False
+    )
+
+
 @pytest.mark.integration
 def test_health_without_services_exits_non_zero(router: str) -> None:
     """mulebot health on a router with no services says so and exits 1."""
-    done = subprocess.run(
-        _mulebot("health", "--connect", router, "--timeout", "1"),
-        cwd=REPO,
-        env=python_env(),
-        capture_output=True,
-        text=True,
-        timeout=WAIT_S,
-        check=False,
-    )
+    done = _run_mulebot("health", "--connect", router, "--timeout", "1")
     assert done.returncode == 1
     assert "no live services" in done.stdout
 
@@ -95,29 +94,13 @@ def test_health_without_services_exits_non_zero(router: str) -> None:
 def test_up_fails_clearly_when_a_token_never_appears() -> None:
     """With a ready timeout too short for any service, mulebot up names the missing ones and exits 2."""
     endpoint = free_endpoint()
-    done = subprocess.run(
-        _mulebot("up", "--listen", endpoint, "--robot", ROBOT, "--services", "ik", "--ready-timeout", "0.01"),
-        cwd=REPO,
-        env=python_env(),
-        capture_output=True,
-        text=True,
-        timeout=WAIT_S,
-        check=False,
-    )
+    done = _run_mulebot("up", "--listen", endpoint, "--robot", ROBOT, "--services", "ik", "--ready-timeout", "0.01")
     assert done.returncode == 2
     assert "no liveliness token from ['ik']" in done.stderr
 
 
 def _health_lists_every_service(endpoint: str) -> None:
-    health = subprocess.run(
-        _mulebot("health", "--connect", endpoint, "--json"),
-        cwd=REPO,
-        env=python_env(),
-        capture_output=True,
-        text=True,
-        timeout=WAIT_S,
-        check=False,
-    )
+    health = _run_mulebot("health", "--connect", endpoint, "--json")
     assert health.returncode == 0
     assert all(f'"service": "{name}"' in health.stdout for name in SERVICES)
 
