@@ -2,12 +2,17 @@
 
 Each subcommand module exposes ``configure(parser: argparse.ArgumentParser) -> None`` and
 ``run(args: argparse.Namespace) -> int``. ``mulebot --help`` lists them without importing any of them.
+
+Output read through a pipe that closes early (``mulebot info FILE | head``) ends the command quietly with exit
+status 141, as a program killed by SIGPIPE would: Python turns SIGPIPE into a ``BrokenPipeError``, which would
+otherwise end in a traceback, and again at exit when the interpreter flushes stdout.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
@@ -19,6 +24,9 @@ SERVICE_COMMANDS: dict[str, tuple[str, str]] = {
     info.command: (f"{info.module}.node", info.summary) for info in SERVICE_CATALOG
 }
 """One subcommand per service process, from the service catalog."""
+
+SIGPIPE_EXIT = 128 + 13
+"""The exit status of a command whose stdout reader went away (the shell's status for a SIGPIPE death)."""
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "urdf": ("mulebot.commands.urdf", "print the robot's URDF (generated from robot/spec.py) on stdout"),
@@ -68,6 +76,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        _silence_stdout()
+        return SIGPIPE_EXIT
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's flush at exit finds no closed pipe to fail on."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    finally:
+        os.close(devnull)
 
 
 if __name__ == "__main__":

@@ -4,12 +4,19 @@ Reads the file in order with :mod:`.reader`, so it also describes an unfinished 
 (and says so). Per channel: the mean rate, the largest interval between consecutive messages (log time)
 and where it starts, the sequence gaps (a sequence number that skips ahead: the count of such jumps and
 of the numbers skipped) and the publish times that went backwards.
+
+Which clock the times are on: the recorder (``mulebot record``) logs each message at its own wall clock when it
+receives it, and keeps the message's ``stamp_ns`` (sim time) as its publish time; a recording written in process
+(``mulebot deliver --record``) logs at sim time, counted from the world's reset. Wall-clock nanoseconds since the
+Unix epoch are far above :data:`SIM_TIME_BELOW_NS`, sim time since a reset is far below it, so the first log
+time tells which clock the file uses.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,6 +25,12 @@ from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 
 from mulebot.errors import RecordingError
 from mulebot.services.recorder.reader import extent, iter_records
+
+SIM_TIME_BELOW_NS = 10**17
+"""Log times below this (about three years after the Unix epoch) are sim time; above it, wall clock."""
+
+WALL = "wall"
+SIM = "sim"
 
 
 @dataclass
@@ -61,6 +74,8 @@ class RecordingInfo:
     start_ns: int | None = None
     end_ns: int | None = None
     duration_s: float = 0.0
+    log_clock: str = WALL
+    """``wall``: the recorder's wall clock at reception; ``sim``: the messages' sim time (see the module)."""
     channels: list[ChannelInfo] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: list[dict[str, Any]] = field(default_factory=list)
@@ -116,6 +131,7 @@ def describe(path: Path) -> RecordingInfo:
             info.attachments.append({"name": record.name, "media_type": record.media_type, "bytes": len(record.data)})
     if info.start_ns is not None and info.end_ns is not None:
         info.duration_s = (info.end_ns - info.start_ns) / 1e9
+        info.log_clock = SIM if info.start_ns < SIM_TIME_BELOW_NS else WALL
     for channel in channels.values():
         span_s = (channel.last_log_ns - channel.first_log_ns) / 1e9
         channel.rate_hz = (channel.messages - 1) / span_s if span_s > 0 else 0.0
@@ -128,13 +144,29 @@ def as_json(info: RecordingInfo) -> dict[str, Any]:
     return asdict(info)
 
 
+def clock_text(info: RecordingInfo) -> tuple[str, str]:
+    """What the log times are (with the wall-clock start in UTC), and what the publish times are."""
+    if info.log_clock == SIM:
+        start = "" if info.start_ns is None else f", from t = {info.start_ns / 1e9:.3f} s"
+        return f"sim time (the messages' stamps, since the world's reset{start})", "sim time, the same stamps"
+    start = ""
+    if info.start_ns is not None:
+        seconds, ns = divmod(info.start_ns, 1_000_000_000)
+        start = f", from {time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(seconds))}.{ns // 1_000_000:03d} UTC"
+    received = f"recorder wall clock (when the recorder received each message{start})"
+    return received, "the messages' stamp_ns (sim time; the log time if none)"
+
+
 def as_text(info: RecordingInfo) -> str:
     """The description as a few aligned lines."""
     state = "finished" if info.finished else f"UNFINISHED ({info.lost_bytes} bytes of incomplete tail unreadable)"
+    log_clock, publish_clock = clock_text(info)
     lines = [
         f"file:        {info.path} ({info.file_bytes / 1e6:.3f} MB, {state})",
         f"library:     {info.library}",
-        f"messages:    {info.messages} in {info.duration_s:.3f} s on {len(info.channels)} channels",
+        f"messages:    {info.messages} in {info.duration_s:.3f} s of log time on {len(info.channels)} channels",
+        f"log time:    {log_clock}; rates, gaps and 'at s' are on it",
+        f"publish:     {publish_clock}; 'stamp back' counts publish times that went backwards",
         "",
         f"{'key':<40} {'schema':<26} {'enc':<4} {'count':>8} {'rate Hz':>9} {'max gap s':>10} {'at s':>8} "
         f"{'seq gaps':>8} {'stamp back':>10}",
