@@ -37,6 +37,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     **SERVICE_COMMANDS,
     "walk": ("mulebot.apps.stack_walk", "walk the robot in the sim through the whole stack and print a summary"),
     "deliver": ("mulebot.apps.delivery.command", "run the delivery mission in the sim: pick up, carry, set down"),
+    "teleop": ("mulebot.apps.live.teleop_command", "drive the robot from the keyboard (a bus client; dead man's switch)"),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
     "plot": (
