@@ -6,6 +6,10 @@ Each subcommand module exposes ``configure(parser: argparse.ArgumentParser) -> N
 Output read through a pipe that closes early (``mulebot info FILE | head``) ends the command quietly with exit
 status 141, as a program killed by SIGPIPE would: Python turns SIGPIPE into a ``BrokenPipeError``, which would
 otherwise end in a traceback, and again at exit when the interpreter flushes stdout.
+
+``mulebot --log-format text|json COMMAND`` forces the services' log format for the command and every process
+it starts (it sets ``MULEBOT_LOG_FORMAT``, :mod:`mulebot.bus.log`); by default a terminal gets text and a pipe
+or a file JSON lines.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import sys
 from collections.abc import Sequence
 
 from mulebot import __version__
+from mulebot.bus.log import LOG_FORMAT_ENV, LOG_FORMATS
 from mulebot.errors import MulebotError
 from mulebot.schemas.catalog import SERVICE_CATALOG
 
@@ -37,7 +42,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     **SERVICE_COMMANDS,
     "walk": ("mulebot.apps.stack_walk", "walk the robot in the sim through the whole stack and print a summary"),
     "deliver": ("mulebot.apps.delivery.command", "run the delivery mission in the sim: pick up, carry, set down"),
-    "teleop": ("mulebot.apps.live.teleop_command", "drive the robot from the keyboard (a bus client; dead man's switch)"),
+    "teleop": (
+        "mulebot.apps.live.teleop_command",
+        "drive the robot from the keyboard (a bus client; dead man's switch)",
+    ),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
     "plot": (
@@ -54,8 +62,13 @@ def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
         description="mulebot: a four-legged delivery robot with two arms, as Zenoh microservices.",
     )
     parser.add_argument("--version", action="version", version=f"mulebot {__version__}")
+    parser.add_argument(
+        "--log-format", choices=LOG_FORMATS, default=None,
+        help=f"service log lines: text, JSON, or auto: text in a terminal, JSON otherwise (default: "
+        f"${LOG_FORMAT_ENV}, else auto); also for every process the command starts",
+    )  # fmt: skip
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    chosen = next((a for a in argv if not a.startswith("-")), None)
+    chosen = _chosen_command(argv)
     for name, (module_name, summary) in COMMANDS.items():
         command_parser = sub.add_parser(name, help=summary, description=summary)
         if name == chosen:
@@ -65,11 +78,24 @@ def _build_parser(argv: Sequence[str]) -> argparse.ArgumentParser:
     return parser
 
 
+def _chosen_command(argv: Sequence[str]) -> str | None:
+    """The subcommand's name: the first word that is neither an option nor the value of ``--log-format``."""
+    words = iter(argv)
+    for word in words:
+        if word == "--log-format":
+            next(words, None)
+        elif not word.startswith("-"):
+            return word
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mulebot`` console script."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = _build_parser(args_list)
     args = parser.parse_args(args_list)
+    if args.log_format is not None:
+        os.environ[LOG_FORMAT_ENV] = args.log_format  # read by each logger, inherited by each child process
     try:
         return int(args._run(args))
     except MulebotError as exc:
