@@ -40,11 +40,19 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "up": ("mulebot.services.supervisor.up", "start a Zenoh router and every service, supervised; Ctrl-C stops all"),
     "health": ("mulebot.services.supervisor.health", "list the live services (from their liveliness tokens)"),
     **SERVICE_COMMANDS,
+    "drive": (
+        "mulebot.apps.drive",
+        "drive the robot of a running stack (mulebot up): a gait at a speed for a while, then stop",
+    ),
     "walk": ("mulebot.apps.stack_walk", "walk the robot in the sim through the whole stack and print a summary"),
     "deliver": ("mulebot.apps.delivery.command", "run the delivery mission in the sim: pick up, carry, set down"),
     "teleop": (
         "mulebot.apps.live.teleop_command",
         "drive the robot from the keyboard (a bus client; dead man's switch)",
+    ),
+    "live": (
+        "mulebot.apps.live.bridge",
+        "serve the live robot to Foxglove or Lichtblick over WebSocket (ws://127.0.0.1:8765)",
     ),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
