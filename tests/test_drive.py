@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import pytest
 import zenoh
 
-from mulebot.apps.drive import SpeedWindow
 from mulebot.schemas.registry import STATE_BASE, key_for
 from mulebot.schemas.state import BaseState, xyzw_from_rpy
+from mulebot.services.analysis.window import SpeedWindow
 from tests.zenoh_fixtures import (
     REPO,
     TokenWatch,
@@ -180,7 +180,7 @@ def test_drive_walks_the_robot_then_stands_it(stack: Stack) -> None:
     assert summary["command"] == {"gait": "trot", "speed_m_s": 0.25, "yaw_rate_rad_s": 0.0, "for_s": 4.0,
                                   "robot": ROBOT}  # fmt: skip
     assert summary["stopped_by"] == "time" and summary["stop_acknowledged"] and summary["gait"] == "trot"
-    assert "speed cmd +0.25 measured" in err  # the status line, on stderr
+    assert "m/s (cmd +0.25)" in err  # the status line, on stderr
     assert _forward_m(before, stack.watch.last()) > 0.1
     assert summary["distance_m"] > 0.0 and summary["mean_speed_m_s"] > 0.0
     _assert_stands(stack.watch)

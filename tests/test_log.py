@@ -3,9 +3,12 @@ and a live status line that log lines clear instead of running into."""
 
 from __future__ import annotations
 
+import fcntl
 import io
 import json
 import os
+import struct
+import termios
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TextIO
@@ -100,6 +103,16 @@ def test_a_log_line_clears_the_live_status(monkeypatch: pytest.MonkeyPatch) -> N
     status_1, logged, status_2 = shown.split(CLEAR_LINE)[1:]
     assert status_1 == "drive trot: t=1.0 s" and "WARNING sim/mule1: late" in logged
     assert status_2.rstrip("\r\n") == "drive trot: t=2.0 s" and status_2.endswith("\n")
+
+
+def test_the_status_is_cut_to_the_terminal_width(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A status longer than the terminal is wide is cut short of the last column, so it never wraps."""
+    with _terminal() as (stream, controller):
+        fcntl.ioctl(stream.fileno(), termios.TIOCSWINSZ, struct.pack("HHHH", 24, 40, 0, 0))
+        status = StatusLine(stream)
+        status.show("x" * 100)
+        shown = _read(controller)
+    assert shown == CLEAR_LINE + "x" * 39
 
 
 def test_off_a_terminal_the_status_is_whole_lines() -> None:

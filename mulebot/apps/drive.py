@@ -22,7 +22,6 @@ import queue
 import signal
 import threading
 import time
-from collections import deque
 from dataclasses import dataclass
 from types import FrameType
 from typing import Any
@@ -38,6 +37,7 @@ from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.registry import ALIVE, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.summary import WalkAnalyzer, decode
+from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
 
 NS_PER_S = 1_000_000_000
@@ -45,8 +45,6 @@ POLL_S = 0.02
 VELOCITY_EVERY_S = 0.2
 """How often the velocity is re-sent (wall time): well inside the gait's 1 s dead man's timeout."""
 STATUS_EVERY_S = 0.25
-SPEED_WINDOW_S = 1.0
-"""The live line's measured speed is the base's travel over the last second of sim time (a trot rocks)."""
 SETTLE_S = 1.0
 """Sim seconds after the gait command that the summary leaves out (the gait starts and accelerates)."""
 STALE_S = 3.0
@@ -62,31 +60,6 @@ class DriveCommand:
     speed_m_s: float
     yaw_rate_rad_s: float
     for_s: float
-
-
-class SpeedWindow:
-    """Forward speed and yaw rate of the base over the last ``window_s`` of sim time (pure)."""
-
-    def __init__(self, window_s: float = SPEED_WINDOW_S) -> None:
-        self.window_ns = round(window_s * NS_PER_S)
-        self.samples: deque[BaseState] = deque()
-
-    def feed(self, base: BaseState) -> None:
-        """One base sample, in time order."""
-        self.samples.append(base)
-        while self.samples[-1].stamp_ns - self.samples[0].stamp_ns > self.window_ns:
-            self.samples.popleft()
-
-    def speeds(self) -> tuple[float, float]:
-        """(forward speed m/s along the current heading, yaw rate rad/s); zeros before two samples."""
-        if len(self.samples) < 2:
-            return 0.0, 0.0
-        first, last = self.samples[0], self.samples[-1]
-        dt_s = (last.stamp_ns - first.stamp_ns) / NS_PER_S
-        dx, dy = last.position_m[0] - first.position_m[0], last.position_m[1] - first.position_m[1]
-        forward = dx * math.cos(last.yaw_rad) + dy * math.sin(last.yaw_rad)
-        turned = math.remainder(last.yaw_rad - first.yaw_rad, math.tau)
-        return forward / dt_s, turned / dt_s
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -222,9 +195,9 @@ class Drive:
         x, y, _ = base.position_m
         c = self.command
         return (
-            f"drive {c.gait}: {elapsed_s:4.1f}/{c.for_s:g} s  speed cmd {c.speed_m_s:+.2f} measured {speed:+.2f} m/s"
-            f"  turn cmd {c.yaw_rate_rad_s:+.2f} measured {yaw_rate:+.2f} rad/s  x={x:+.2f} y={y:+.2f} m"
-            f"  roll {math.degrees(base.roll_rad):+4.1f} pitch {math.degrees(base.pitch_rad):+4.1f} deg"
+            f"drive {c.gait} {elapsed_s:4.1f}/{c.for_s:g} s | speed {speed:+.2f} m/s (cmd {c.speed_m_s:+.2f})"
+            f" | turn {yaw_rate:+.2f} rad/s (cmd {c.yaw_rate_rad_s:+.2f}) | x {x:+.2f} y {y:+.2f} m"
+            f" | roll {math.degrees(base.roll_rad):+.1f} pitch {math.degrees(base.pitch_rad):+.1f} deg"
         )
 
     def halt(self) -> bool:

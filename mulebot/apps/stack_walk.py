@@ -3,8 +3,9 @@
 A Zenoh router runs in this process (a free port on 127.0.0.1 unless ``--listen``), and the supervisor of
 ``mulebot up`` starts the sim (with ``--terrain``, ``--seed``, ``--sim-mode``), the IK and the gait services
 as child processes. Once every liveliness token is up, this command sends the gait and (every 0.2 s, for
-the gait's dead man's switch) the velocity, feeds the state stream into the analysis core, shows a status
-line on stderr each second, and after ``--duration`` seconds of sim time stops everything. With
+the gait's dead man's switch) the velocity, feeds the state stream into the analysis core, shows a live status
+line on stderr (commanded against measured speed; redrawn in place in a terminal, a line a second otherwise),
+and after ``--duration`` seconds of sim time stops everything. With
 ``--json`` stdout carries exactly one JSON object: the command, the pacing (real time or not, the
 real-time factor over the walk, the sim's deadline misses and sense → act latency) and the summary.
 The sim runs in true real time unless ``--sync-wait-ms`` lets it wait for late commands.
@@ -16,7 +17,6 @@ import argparse
 import json
 import math
 import queue
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,7 @@ import zenoh
 from pydantic import BaseModel
 
 from mulebot.bus import ServiceLogger, free_loopback_endpoint, query_json, router_config
+from mulebot.bus.log import StatusLine
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
@@ -32,6 +33,7 @@ from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_fo
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
+from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
 from mulebot.services.supervisor.catalog import entry
 from mulebot.services.supervisor.children import Child
@@ -42,7 +44,7 @@ from mulebot.terrain import parse_terrain
 NS_PER_S = 1_000_000_000
 POLL_S = 0.05
 VELOCITY_EVERY_S = 0.2
-STATUS_EVERY_S = 1.0
+STATUS_EVERY_S = 0.25
 SETTLE_S = 1.0
 """Sim seconds after the first command that the summary leaves out (the gait starts and accelerates)."""
 
@@ -112,6 +114,8 @@ class Walk:
         children = [Child(child, flags) for child in entries]
         self.supervisor = Supervisor(session, children, args.robot, log)
         self.base: BaseState | None = None
+        self.window = SpeedWindow()
+        self.status_line = StatusLine()
         self.analyzer: WalkAnalyzer | None = None
         self.pacing: dict[str, Any] = {}
 
@@ -129,6 +133,7 @@ class Walk:
             message = decode(key, payload)
             if isinstance(message, BaseState):
                 self.base = message
+                self.window.feed(message)
             stamp = getattr(message, "stamp_ns", None)
             if self.analyzer is not None and isinstance(stamp, int):
                 self.analyzer.feed(key, message, stamp)
@@ -175,6 +180,7 @@ class Walk:
             self.supervisor.step(now)
             time.sleep(POLL_S)
             self._drain()
+        self.status_line.end()
         self.pacing = self._pacing(t0, walk_started_s)
         return analyzer
 
@@ -219,16 +225,18 @@ class Walk:
         if base is None:
             return
         x, y, z = base.position_m
-        print(
-            f"walk {self.args.gait}: t={(base.stamp_ns - t0_ns) / NS_PER_S:6.1f} s  x={x:+.3f} y={y:+.3f} z={z:.3f} m"
-            f"  roll={math.degrees(base.roll_rad):+5.1f} pitch={math.degrees(base.pitch_rad):+5.1f}"
-            f" yaw={math.degrees(base.yaw_rad):+6.1f} deg",
-            file=sys.stderr,
-            flush=True,
+        speed, yaw_rate = self.window.speeds()
+        args = self.args
+        self.status_line.show(
+            f"walk {args.gait} {(base.stamp_ns - t0_ns) / NS_PER_S:4.1f}/{args.duration:g} s sim"
+            f" | speed {speed:+.2f} m/s (cmd {args.speed:+.2f}) | turn {yaw_rate:+.2f} rad/s (cmd {args.yaw_rate:+.2f})"
+            f" | x {x:+.2f} y {y:+.2f} z {z:.3f} m | roll {math.degrees(base.roll_rad):+.1f}"
+            f" pitch {math.degrees(base.pitch_rad):+.1f} deg"
         )
 
     def close(self) -> None:
-        """Stop the children (by pid) and the subscriber."""
+        """End the status line; stop the children (by pid) and the subscriber."""
+        self.status_line.end()
         self.supervisor.close()
         self.subscriber.undeclare()  # type: ignore[no-untyped-call]
 

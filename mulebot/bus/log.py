@@ -116,7 +116,9 @@ def line_formatter(service: str, robot: str, stream: TextIO) -> logging.Formatte
 class StatusLine:
     """A live status line on ``stream`` (stderr by default).
 
-    In a terminal each :meth:`show` redraws the line in place, and :meth:`end` moves past it. Anywhere else
+    In a terminal each :meth:`show` redraws the line in place, cut to the terminal's width (a line that wrapped
+    could not be redrawn: the carriage return goes back to its last row only), and :meth:`end` moves past it.
+    Anywhere else
     (a pipe, a file) the line is a log: each :meth:`show` writes a whole line, at most one each ``file_every_s``
     seconds (the last text shown is written by :meth:`end` if it was skipped)."""
 
@@ -131,7 +133,8 @@ class StatusLine:
     def show(self, text: str) -> None:
         """Show ``text`` as the current status."""
         if self.live:
-            self.stream.write(CLEAR_LINE + text)
+            columns = self._columns()
+            self.stream.write(CLEAR_LINE + (text[: columns - 1] if columns > 1 else text))
             self._shown = True
         else:
             now = time.monotonic()
@@ -141,6 +144,13 @@ class StatusLine:
             self.stream.write(text + "\n")
             self._last_line_s, self._pending = now, None
         self.stream.flush()
+
+    def _columns(self) -> int:
+        """The terminal's width, 0 if it does not say."""
+        try:
+            return os.get_terminal_size(self.stream.fileno()).columns
+        except (OSError, ValueError):
+            return 0
 
     def end(self) -> None:
         """Leave the status as the last line shown (a terminal's cursor moves to the next line)."""
