@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import pytest
 
@@ -10,6 +12,7 @@ from mulebot.apps.live.keys import parse_keys
 from mulebot.apps.live.teleop import GAIT_KEYS, TeleopConfig, TeleopCore, Velocity, measured_velocity, status_line
 from mulebot.schemas.base import Pose
 from mulebot.schemas.state import BaseState, xyzw_from_rpy
+from tests.zenoh_fixtures import REPO, python_env
 
 CONFIG = TeleopConfig(speed_m_s=0.2, speed_step_m_s=0.05, max_speed_m_s=0.3, yaw_rate_rad_s=0.6, deadman_s=0.5)
 
@@ -111,3 +114,15 @@ def test_a_bad_config_is_refused() -> None:
         TeleopConfig(speed_m_s=1.0, max_speed_m_s=0.5)
     with pytest.raises(ValueError):
         TeleopConfig(deadman_s=0.0)
+
+
+def test_the_live_tools_are_bus_clients_that_never_load_the_sim_or_a_node() -> None:
+    """Importing teleop and the bridge loads neither the sim core (nor pybullet) nor any service's node."""
+    code = (
+        "import sys, mulebot.apps.live.teleop_command, mulebot.apps.live.bridge; "
+        "bad = [m for m in sys.modules if m.startswith('mulebot.sim') or m == 'pybullet' "
+        "or (m.startswith('mulebot.services.') and m.endswith(('.node', '.__main__')))]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=python_env(), capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
