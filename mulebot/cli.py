@@ -54,10 +54,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "mulebot.apps.live.bridge",
         "serve the live robot to Foxglove or Lichtblick over WebSocket (ws://127.0.0.1:8765)",
     ),
-    "live": (
-        "mulebot.apps.live.bridge",
-        "serve the live robot to Foxglove or Lichtblick over WebSocket (ws://127.0.0.1:8765)",
-    ),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
     "plot": (
