@@ -71,6 +71,17 @@ def test_gait_keys_pick_the_gait_and_do_not_drive() -> None:
     assert step.gait == "trot" and step.velocity is None and not core.driving
 
 
+def test_the_chosen_gait_goes_again_as_driving_starts() -> None:
+    """A gait picked before the gait service was up is sent again with the first drive key after a stop."""
+    core = TeleopCore(CONFIG)
+    core.on_key("3", 0.0)
+    assert core.on_key("w", 0.1).gait == "trot"
+    assert core.on_key("w", 0.2).gait is None  # still driving: the velocity alone
+    core.on_key("space", 0.3)
+    assert core.on_key("a", 0.4).gait == "trot"
+    assert "NO GAIT SERVICE" in status_line(core, None, gait_service_up=False)
+
+
 def test_speed_keys_are_bounded_and_change_the_held_speed_keeping_its_sign() -> None:
     """``+`` stops at max_speed_m_s, ``-`` at zero; driving backwards, a faster speed stays backwards."""
     core = TeleopCore(CONFIG)

@@ -121,22 +121,26 @@ def test_keys_drive_and_the_dead_mans_switch_stops(router: str, zenoh_client: ze
 
 
 def test_gait_keys_and_the_measured_speed(router: str, zenoh_client: zenoh.Session) -> None:
-    """``3`` publishes the trot; a base state on the bus shows as the measured speed; ``q`` stops and quits."""
+    """``3`` publishes the trot; base states on the bus show as the measured speed; ``q`` stops and quits."""
     gaits, gait_received = _subscribe(zenoh_client, CMD_GAIT)
     velocities, velocity_received = _subscribe(zenoh_client, CMD_VELOCITY)
     base_publisher = zenoh_client.declare_publisher(key_for(STATE_BASE, robot=ROBOT))
-    base = BaseState.build(
-        stamp_ns=1,
-        pose=Pose(position_m=(0.0, 0.0, 0.3), orientation_xyzw=(0.0, 0.0, 0.0, 1.0)),
-        linear_velocity_m_s=(0.37, 0.0, 0.0),
-        angular_velocity_rad_s=(0.0, 0.0, 0.0),
-        linear_acceleration_m_s2=(0.0, 0.0, 9.81),
-    )
+    bases = [  # 0.37 m of progress along +x in one second of sim time
+        BaseState.build(
+            stamp_ns=stamp_ns,
+            pose=Pose(position_m=(x_m, 0.0, 0.3), orientation_xyzw=(0.0, 0.0, 0.0, 1.0)),
+            linear_velocity_m_s=(0.37, 0.0, 0.0),
+            angular_velocity_rad_s=(0.0, 0.0, 0.0),
+            linear_acceleration_m_s2=(0.0, 0.0, 9.81),
+        )
+        for stamp_ns, x_m in ((1_000_000_000, 0.0), (2_000_000_000, 0.37))
+    ]
     try:
         with teleop(router) as (process, screen):
             os.write(screen.master, b"3")
             assert GaitCommand.model_validate_json(gait_received.get(timeout=WAIT_S)).gait == "trot"
-            base_publisher.put(base.model_dump_json())
+            for base in bases:
+                base_publisher.put(base.model_dump_json())
             screen.wait_for("measured vx +0.37 m/s")
             screen.wait_for("gait trot")
             os.write(screen.master, b"q")

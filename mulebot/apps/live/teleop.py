@@ -6,6 +6,7 @@ key, so while one is held the drive keys keep coming; when none has come for ``d
 switch sets both to zero. Space stops at once. ``+``/``-`` change the speed setting, ``1`` … ``7`` pick the gait
 (stand, walk, trot, pace, bound, canter, gallop), ``q`` (or Ctrl-C, Ctrl-D, Esc) quits, after a stop.
 
+As driving starts, the chosen gait is sent again (one picked before the gait service came up would be lost).
 While driving, the command is sent again every ``1 / publish_rate_hz`` (the gait's own dead man's switch wants
 a fresh one); once stopped, the zero is sent once and the teleop goes quiet, so it does not hold the robot
 against another operator.
@@ -146,11 +147,13 @@ class TeleopCore:
         return Velocity(vx, yaw)
 
     def _drive(self, velocity: Velocity, now_s: float, *, refresh: bool) -> Step:
+        starting = self._last_drive_s is None
         self.command = velocity
         if refresh:  # a speed change keeps the dead man's timer: only a drive key says the driver is there
             self._last_drive_s = now_s
         self._last_sent_s = now_s
-        return Step(velocity=velocity)
+        # the gait again as driving starts: a gait key pressed before the gait service was up is not lost
+        return Step(velocity=velocity, gait=self.gait if starting else None)
 
     def _stop(self) -> Velocity:
         self.command = Velocity()
@@ -166,13 +169,15 @@ def measured_velocity(base: BaseState) -> Velocity:
     return Velocity(forward, base.angular_velocity_rad_s[2])
 
 
-def status_line(core: TeleopCore, measured: Velocity | None) -> str:
-    """One line: the commanded and measured speed and yaw rate, the speed setting and the gait."""
+def status_line(core: TeleopCore, measured: Velocity | None, gait_service_up: bool = True) -> str:
+    """One line: the commanded and measured speed and yaw rate, the speed setting, the gait (and whether the gait
+    service is up: without it nothing moves)."""
     cmd = core.command
     seen = "  --  " if measured is None else f"{measured.vx_m_s:+.2f}"
     seen_yaw = "  --  " if measured is None else f"{measured.yaw_rate_rad_s:+.2f}"
     return (
         f"cmd vx {cmd.vx_m_s:+.2f} m/s yaw {cmd.yaw_rate_rad_s:+.2f} rad/s | "
         f"measured vx {seen} m/s yaw {seen_yaw} rad/s | speed {core.speed_m_s:.2f} | "
-        f"gait {core.gait or '-'} | {'DRIVE' if core.driving else 'stop'}"
+        f"gait {core.gait or '-'}{'' if gait_service_up else ' (NO GAIT SERVICE)'} | "
+        f"{'DRIVE' if core.driving else 'stop'}"
     )

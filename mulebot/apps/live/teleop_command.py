@@ -13,12 +13,15 @@ import sys
 import threading
 import time
 
-from mulebot.apps.live.teleop import HELP, Step, TeleopConfig, TeleopCore, Velocity, measured_velocity, status_line
+import zenoh
+
+from mulebot.apps.live.teleop import HELP, Step, TeleopConfig, TeleopCore, Velocity, status_line
 from mulebot.apps.live.terminal import KeyTerminal
 from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
-from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE
+from mulebot.schemas.registry import ALIVE, CMD_GAIT, CMD_VELOCITY, STATE_BASE
 from mulebot.schemas.state import BaseState
+from mulebot.services.analysis.window import SpeedWindow
 
 SCREEN_RATE_HZ = 10.0
 
@@ -46,13 +49,26 @@ class _Teleop:
     def __init__(self, ctx: ServiceContext, core: TeleopCore) -> None:
         self.ctx = ctx
         self.core = core
+        self.window = SpeedWindow()
         self.measured: Velocity | None = None
+        self.gait_service_up = False
         self._lock = threading.Lock()
 
-    def on_base(self, base: BaseState) -> None:
-        """Keep the measured velocity."""
+    def on_gait_token(self, sample: zenoh.Sample) -> None:
+        """Follow the gait service's liveliness token (its appearance re-sends the chosen gait)."""
+        up = sample.kind == zenoh.SampleKind.PUT
         with self._lock:
-            self.measured = measured_velocity(base)
+            self.gait_service_up = up
+        if up and self.core.gait is not None:
+            self.send(Step(gait=self.core.gait))
+
+    def on_base(self, base: BaseState) -> None:
+        """The measured speed and yaw rate over the last second of sim time (anew after a sim reset)."""
+        with self._lock:
+            if self.window.samples and base.stamp_ns < self.window.samples[-1].stamp_ns:
+                self.window = SpeedWindow()
+            self.window.feed(base)
+            self.measured = Velocity(*self.window.speeds())
 
     def send(self, step: Step) -> None:
         """Publish what ``step`` asks for."""
@@ -71,8 +87,8 @@ class _Teleop:
     def status(self) -> str:
         """The status line now."""
         with self._lock:
-            measured = self.measured
-        return status_line(self.core, measured)
+            measured, gait_up = self.measured, self.gait_service_up
+        return status_line(self.core, measured, gait_up)
 
     def loop(self, terminal: KeyTerminal) -> None:
         """Read keys and tick until a quit key (or end of input)."""
@@ -97,9 +113,8 @@ def run(args: argparse.Namespace) -> int:
     config = TeleopConfig(
         speed_m_s=args.speed, max_speed_m_s=args.max_speed, yaw_rate_rad_s=args.yaw_rate, deadman_s=args.deadman_s
     )
-    terminal = KeyTerminal(sys.stdin, sys.stdout)
     log = ServiceLogger("teleop", args.robot, args.log_level)
-    with open_session(args) as session:
+    with KeyTerminal(sys.stdin, sys.stdout) as terminal, open_session(args) as session:  # keys unechoed from now
         ctx = ServiceContext(session, "client", args.robot, log)
         teleop = _Teleop(ctx, TeleopCore(config))
         try:
@@ -107,12 +122,13 @@ def run(args: argparse.Namespace) -> int:
             ctx.publisher(CMD_VELOCITY)
             ctx.publisher(CMD_GAIT)
             ctx.subscribe(STATE_BASE, BaseState, teleop.on_base)
-            sys.stdout.write(f"mulebot teleop, robot {args.robot}\n{HELP}\n")
-            with terminal:
-                try:
-                    teleop.loop(terminal)
-                finally:
-                    teleop.send_velocity(Velocity())
+            gait_token = ctx.key(ALIVE, service="gait")
+            ctx.keep(session.liveliness().declare_subscriber(gait_token, teleop.on_gait_token, history=True))
+            sys.stdout.write(f"mulebot teleop, robot {args.robot}\r\n{HELP}\r\n")
+            try:
+                teleop.loop(terminal)
+            finally:
+                teleop.send_velocity(Velocity())
         finally:
             ctx.close()
             log.close()
