@@ -17,7 +17,7 @@ from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState, xyzw_from_rpy
 from mulebot.services.analysis.footfalls import DEFAULT_HOLD_S, FootfallTracker, offset_error_cycles
-from mulebot.services.analysis.summary import WalkAnalyzer
+from mulebot.services.analysis.summary import WalkAnalyzer, WalkSummary, keeps_three_feet_down
 from mulebot.services.gait.com import com_in_base_m
 from mulebot.services.gait.gaits import GAITS, gait_named
 
@@ -73,11 +73,11 @@ def _stand_contacts(t: float) -> FootContacts:
     return FootContacts(stamp_ns=round(t * NS), feet=feet)
 
 
-def test_straight_walk_summary_has_distance_drift_speed_and_margin() -> None:
-    """A base moving at 0.2 m/s with 1 cm of drift per metre gives those numbers, and the stand's margin."""
+def _straight_walk(gait: GaitName) -> WalkSummary:
+    """The summary of 11 s of a base moving at 0.2 m/s with 1 cm of drift per metre, on four feet, under ``gait``."""
     analyzer = WalkAnalyzer(start_s=1.0)
     joints = safe_stand_targets()
-    analyzer.feed(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot"), 0)
+    analyzer.feed(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait=gait), 0)
     for k in range(11 * 100):
         t = k / 100
         base = _base(t, 0.2 * t, 0.002 * t, roll=0.05 * math.sin(t))
@@ -85,7 +85,13 @@ def test_straight_walk_summary_has_distance_drift_speed_and_margin() -> None:
         analyzer.feed(key_for(STATE_CONTACTS, robot=ROBOT), _stand_contacts(t), base.stamp_ns)
         state = JointState(stamp_ns=base.stamp_ns, position_rad=joints)
         analyzer.feed(key_for(STATE_JOINTS, robot=ROBOT), state, base.stamp_ns)
-    summary = analyzer.summary()
+    return analyzer.summary()
+
+
+def test_straight_walk_summary_has_distance_drift_speed_and_margin() -> None:
+    """A base moving at 0.2 m/s with 1 cm of drift per metre gives those numbers, and the stand's margin."""
+    summary = _straight_walk("walk")
+    joints = safe_stand_targets()
     assert summary.duration_s == pytest.approx(9.99)
     assert summary.distance_m == pytest.approx(0.2 * 9.99, rel=1e-6)
     assert summary.mean_speed_m_s == pytest.approx(0.2, rel=1e-6)
@@ -96,7 +102,18 @@ def test_straight_walk_summary_has_distance_drift_speed_and_margin() -> None:
     assert summary.min_feet_down == 4
     com_x = com_in_base_m(joints)[0]
     hip_x, hip_y, _ = DEFAULT_SPEC.hip_in_base_m("left_front")
+    assert summary.stability_margin_applies
     assert summary.min_stability_margin_m == pytest.approx(min(hip_x - com_x, hip_y), abs=1e-3)
+
+
+def test_the_margin_is_not_applicable_to_gaits_that_stand_on_two_feet() -> None:
+    """Only the crawl and the stand keep three feet down all cycle; the others' margin is None, marked so."""
+    assert {name for name, gait in GAITS.items() if keeps_three_feet_down(gait)} == {"stand", "walk"}
+    gaits: tuple[GaitName, ...] = ("trot", "canter", "gallop")
+    for gait in gaits:
+        summary = _straight_walk(gait)
+        assert not summary.stability_margin_applies and summary.min_stability_margin_m is None
+        assert summary.min_feet_down == 4  # the support measures are still given
 
 
 def test_heading_error_follows_the_commanded_yaw_rate_and_a_roll_over_is_a_fall() -> None:

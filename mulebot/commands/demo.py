@@ -33,7 +33,10 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("max_pitch_rad", "max pitch rad", ".3f"),
     ("fell", "fell", "s"),
     ("min_stability_margin_m", "min margin m", "+.4f"),
+    ("pacing.real_time_factor", "real-time factor", ".2f"),
+    ("pacing.late_fraction", "late ticks", ".0%"),
 )
+"""(key in the walk's result, a dotted key inside ``pacing``; title; format) of each column of the table."""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -57,12 +60,27 @@ def _say(text: str) -> None:
 def _cell(value: object, fmt: str) -> str:
     if value is None:
         return "-"
-    return str(value) if fmt == "s" else format(value, fmt)
+    return str(value) if fmt == "s" or isinstance(value, str) else format(value, fmt)
+
+
+def _value(result: dict[str, Any], key: str) -> object:
+    """``result[key]``, or for ``pacing.NAME`` the walk's pacing record (``late_fraction``: the share of the sim's
+    ticks whose leg command came late). The margin of a gait it does not apply to is ``n/a``."""
+    if key == "min_stability_margin_m" and result.get("stability_margin_applies") is False:
+        return "n/a"
+    if not key.startswith("pacing."):
+        return result.get(key)
+    pacing = result.get("pacing", {})
+    name = key.removeprefix("pacing.")
+    if name == "late_fraction":
+        ticks = pacing.get("ticks") or 0
+        return pacing.get("deadline_misses", 0) / ticks if ticks else None
+    return pacing.get(name)
 
 
 def _table(results: list[dict[str, Any]]) -> str:
     header = [title for _, title, _ in COLUMNS]
-    rows = [[_cell(r.get(key), fmt) for key, _, fmt in COLUMNS] for r in results]
+    rows = [[_cell(_value(r, key), fmt) for key, _, fmt in COLUMNS] for r in results]
     widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(header)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in rows]

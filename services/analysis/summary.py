@@ -4,6 +4,11 @@ Input: ``(key, message, stamp_ns)`` with the message a model of ``schemas`` or i
 dict); keys it does not use are skipped. The summary covers the base motion (distance along the initial
 heading, lateral drift, speeds, heading error against the commanded yaw rate), attitude extremes, a fall
 flag, the static stability margin when three or more feet are down, and the gait measured from contacts.
+
+The static stability margin means something only for a gait whose pattern keeps three or more feet down
+through its whole cycle (the crawl, the stand: :func:`keeps_three_feet_down`). A trot, pace, bound, canter or
+gallop stands on two feet or fewer for part of every cycle and stays up by its motion, so its summary gives the
+margin as ``None``, with ``stability_margin_applies`` false.
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ from mulebot.schemas.state import BaseState, FootContacts, JointState
 from mulebot.services.analysis.footfalls import FootfallTracker, offset_error_cycles
 from mulebot.services.analysis.geometry import feet_and_com_in_world
 from mulebot.services.gait.feedback import wrap_rad
-from mulebot.services.gait.gaits import GAITS
+from mulebot.services.gait.gaits import GAITS, Gait
 from mulebot.services.gait.stability import stability_margin_m
 
 NS_PER_S = 1e9
@@ -78,6 +83,8 @@ class WalkSummary:
     fall_time_s: float | None
     min_feet_down: int | None
     under_three_feet_s: float
+    stability_margin_applies: bool
+    """Whether the gait's pattern keeps three feet down all cycle, so that the static margin means something."""
     min_stability_margin_m: float | None
     period_s: float | None
     footfall_offsets_cycles: dict[LegName, float] = field(default_factory=dict)
@@ -88,6 +95,16 @@ class WalkSummary:
     def to_dict(self) -> dict[str, Any]:
         """The summary as a JSON-ready dict (infinities become None)."""
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
+
+
+def keeps_three_feet_down(gait: Gait) -> bool:
+    """Whether ``gait``'s pattern has three or more feet down at every phase of its cycle.
+
+    The count of feet down changes only where a foot lands (its offset) or lifts (offset + duty), so checking
+    the middle of each interval between those phases checks the whole cycle."""
+    edges = sorted({gait.offset(leg) for leg in LEGS} | {(gait.offset(leg) + gait.duty) % 1.0 for leg in LEGS})
+    middles = [(a + b) / 2 for a, b in itertools.pairwise([*edges, edges[0] + 1.0])]
+    return min(gait.stance_count(phase) for phase in middles) >= 3
 
 
 def decode(key: str, message: BaseModel | str | bytes | dict[str, Any]) -> BaseModel:
@@ -228,7 +245,8 @@ class WalkAnalyzer:
         planned = GAITS.get(self.gait)  # type: ignore[call-overload]
         if planned is not None and planned.name != "stand":
             errors = {leg: offset_error_cycles(v, planned.offset(leg)) for leg, v in measured.offsets_cycles.items()}
-        margins = [s.margin_m for s in self.stability]
+        margin_applies = keeps_three_feet_down(planned if planned is not None else GAITS["stand"])
+        margins = [s.margin_m for s in self.stability] if margin_applies else []
         speed = distance / duration if duration > 0 else 0.0
         return WalkSummary(
             gait=self.gait,
@@ -248,6 +266,7 @@ class WalkAnalyzer:
             fall_time_s=self._fall_time_s,
             min_feet_down=self._min_feet_down,
             under_three_feet_s=self._under_three_s,
+            stability_margin_applies=margin_applies,
             min_stability_margin_m=min(margins) if margins else None,
             period_s=measured.period_s,
             footfall_offsets_cycles=dict(measured.offsets_cycles),
