@@ -22,6 +22,7 @@ from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms as Fra
 from websockets.sync.client import ClientConnection, connect
 from websockets.typing import Subprotocol
 
+from mulebot.apps.live.bridge import SERVICE_NAMES, TOPICS
 from mulebot.apps.live.teleop import measured_velocity
 from mulebot.robot.model import build_model
 from mulebot.schemas.commands import VelocityCommand
@@ -167,16 +168,17 @@ def live(router: str, tokens: TokenWatch) -> Iterator[str]:
 
 
 def _base_x(client: FoxgloveClient, tf_sub: int) -> float:
-    """The world → base_link x of the next ``/tf`` message (which poses every URDF link)."""
+    """The world → base_link x of the next ``/tf`` message that has one (every one poses every URDF link)."""
     while True:
         message = client.next()
         if isinstance(message, Data) and message.subscription == tf_sub:
             tf = FrameTransformsPb()
             tf.ParseFromString(message.payload)
             children = {t.child_frame_id for t in tf.transforms}
-            assert children == {"base_link"} | {j.child for j in build_model().joints}
-            (base,) = [t for t in tf.transforms if t.parent_frame_id == "world"]
-            return float(base.translation.x)
+            assert children - {"base_link"} == {j.child for j in build_model().joints}
+            base = [t for t in tf.transforms if t.parent_frame_id == "world"]
+            if base:  # none before the bridge has seen a base state
+                return float(base[0].translation.x)
 
 
 def test_tf_moves_with_a_twist_and_stops_after_the_dead_mans_timeout(live: str, zenoh_client: zenoh.Session) -> None:
@@ -234,6 +236,7 @@ def _see_the_stop(client: FoxgloveClient, commands: queue.Queue[VelocityCommand]
 def test_the_urdf_and_the_state_channels_carry_their_schemas(live: str) -> None:
     """``/robot_description`` carries the URDF; the JSON channels name their mulebot schema and carry it."""
     with foxglove_client(live) as client:
+        assert set(client.channels) == set(TOPICS) and set(client.services) == set(SERVICE_NAMES)
         for topic, schema in (("/base", "mulebot.BaseState"), ("/joint_states", "mulebot.JointState"),
                               ("/contacts", "mulebot.FootContacts"), ("/mission/stage", "mulebot.MissionStage"),
                               ("/gait", "mulebot.GaitCommand"), ("/scene", "foxglove.SceneUpdate")):  # fmt: skip

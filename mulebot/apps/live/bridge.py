@@ -11,6 +11,8 @@ A client of the bus like any operator tool: it subscribes ``state/*``, ``cmd/gai
 - ``/joint_states``, ``/base``, ``/contacts``, ``/gait``, ``/cmd_velocity``, ``/mission/stage``: the bus's
   messages as JSON, each with its pydantic JSON Schema.
 
+The state streams come at the sim's tick rate; the bridge takes at most ``--state-rate-hz`` (``/tf`` and
+``/joint_states``: ``--tf-rate-hz``) of each by arrival and parses none while no client subscribes what they feed.
 What goes out is stamped with this process's wall clock (the messages keep their sim stamps inside), so a sim
 reset, which sends sim time back to zero, does not leave the 3D panel on transforms from before it.
 
@@ -24,15 +26,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 import foxglove
 import foxglove.messages as fm
+import zenoh
 from foxglove.channels import FrameTransformsChannel
 from foxglove.websocket import (
     Capability,
@@ -47,7 +51,7 @@ from foxglove.websocket import (
     StatusLevel,
     WebSocketServer,
 )
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
 from mulebot.apps.live.bridge_core import (
     TWIST_TOPIC,
@@ -65,6 +69,7 @@ from mulebot.apps.live.bridge_core import (
 )
 from mulebot.apps.live.teleop import Velocity
 from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
+from mulebot.bus.context import should_log
 from mulebot.errors import MulebotError
 from mulebot.robot.urdf import urdf_text
 from mulebot.schemas.base import StrictModel
@@ -73,6 +78,8 @@ from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
 from mulebot.schemas.mission import MissionStage
 from mulebot.schemas.registry import (
+    ALIVE,
+    CLOCK,
     CMD_GAIT,
     CMD_VELOCITY,
     MISSION_STAGE,
@@ -83,7 +90,7 @@ from mulebot.schemas.registry import (
     STATE_OBJECTS,
 )
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
-from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates
+from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates, SimClock
 from mulebot.services.viz.core import VizCore
 from mulebot.services.viz.scene import terrain_scene
 from mulebot.terrain import Terrain, parse_terrain
@@ -96,6 +103,26 @@ REPEAT_S: Final = 2.0
 DEADMAN_TICK_S: Final = 0.05
 QUERY_TIMEOUT_S: Final = 10.0
 URDF_SCHEMA: Final = {"type": "object", "properties": {"data": {"type": "string"}}, "required": ["data"]}
+TOPICS: Final = (
+    "/robot_description",
+    "/tf",
+    "/scene",
+    "/joint_states",
+    "/base",
+    "/contacts",
+    "/gait",
+    "/cmd_velocity",
+    "/mission/stage",
+)
+"""Every channel the bridge serves."""
+SERVICE_NAMES: Final = ("sim/reset", "sim/spawn_parcel", "gait/set")
+ALIVE_TIMEOUT_S: Final = 2.0
+SCENE_RATE_HZ: Final = 10.0
+CLOCK_RATE_HZ: Final = 20.0
+"""The sim clock is read this often (it stamps the commands the bridge sends; at the sim's rate it cost more than
+the rest of the bridge)."""
+UNGATED_HZ: Final = 1000.0
+M = TypeVar("M", bound=BaseModel)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -104,8 +131,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--host", default=DEFAULT_HOST, help=f"address to listen on (default {DEFAULT_HOST})")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT}; 0: any free)")
     parser.add_argument("--terrain", default="flat", help="the sim's terrain, to draw it (default flat)")
-    parser.add_argument("--tf-rate-hz", type=float, default=50.0, help="/tf rate, Hz of sim time (default 50)")
-    parser.add_argument("--state-rate-hz", type=float, default=50.0, help="state channels' rate (default 50)")
+    parser.add_argument("--tf-rate-hz", type=float, default=30.0, help="/tf and /joint_states rate, Hz (default 30)")
+    parser.add_argument("--state-rate-hz", type=float, default=50.0, help="state channels' rate, Hz (default 50)")
     parser.add_argument(
         "--deadman-s", type=float, default=0.5, help="stop when no twist came for this long, s (default 0.5)"
     )
@@ -118,7 +145,7 @@ class BridgeConfig:
     host: str = DEFAULT_HOST
     port: int = DEFAULT_PORT
     terrain: Terrain | None = None
-    tf_rate_hz: float = 50.0
+    tf_rate_hz: float = 30.0
     state_rate_hz: float = 50.0
     deadman_s: float = 0.5
     limits: TwistLimits = field(default_factory=TwistLimits)
@@ -154,20 +181,6 @@ def scene_json(scene: SceneUpdate, stamp_ns: int) -> dict[str, Any]:
     return out
 
 
-class _Gate:
-    """At most ``rate_hz`` of message time; a stamp that goes back (a sim reset) passes and starts over."""
-
-    def __init__(self, rate_hz: float) -> None:
-        self.period_ns = int(NS_PER_S / rate_hz)
-        self.last_ns: int | None = None
-
-    def due(self, stamp_ns: int) -> bool:
-        if self.last_ns is not None and 0 <= stamp_ns - self.last_ns < self.period_ns:
-            return False
-        self.last_ns = stamp_ns
-        return True
-
-
 def _json_channel(topic: str, model: type[StrictModel], context: foxglove.Context) -> foxglove.Channel:
     name, text = schema_for(model)
     schema = foxglove.Schema(name=name, encoding="jsonschema", data=text.encode())
@@ -181,7 +194,7 @@ class LiveBridge(ServerListener):
         self.ctx = ctx
         self.config = config
         self.fox = foxglove.Context()
-        self.viz = VizCore(tf_rate_hz=config.tf_rate_hz, scene_rate_hz=10.0)
+        self.viz = VizCore(tf_rate_hz=UNGATED_HZ, scene_rate_hz=SCENE_RATE_HZ)  # the arrival gate rules /tf
         self.deadman = TwistDeadMan(config.deadman_s)
         self.lock = threading.Lock()
         self.server: WebSocketServer | None = None
@@ -209,7 +222,6 @@ class LiveBridge(ServerListener):
         self.gait = _json_channel("/gait", GaitCommand, self.fox)
         self.velocity = _json_channel("/cmd_velocity", VelocityCommand, self.fox)
         self.stage = _json_channel("/mission/stage", MissionStage, self.fox)
-        self._gates = {name: _Gate(config.state_rate_hz) for name in ("joints", "base", "contacts")}
         self._client_topics: dict[tuple[int, int], str] = {}
         self._driver: tuple[int, int] | None = None
 
@@ -217,40 +229,73 @@ class LiveBridge(ServerListener):
 
     def declare(self) -> None:
         """Declare the bus publishers and subscriptions."""
-        self.ctx.follow_sim_clock()
+        observe = self.ctx.clock.observe
+        self._subscribe(CLOCK, SimClock, lambda c: observe(c.stamp_ns, time.time_ns()), CLOCK_RATE_HZ, ())
         self.ctx.publisher(CMD_VELOCITY)
         self.ctx.publisher(CMD_GAIT)
-        self.ctx.subscribe(STATE_BASE, BaseState, self.on_base)
-        self.ctx.subscribe(STATE_CONTACTS, FootContacts, self.on_contacts)
-        self.ctx.subscribe(STATE_JOINTS, JointState, self.on_joints)
-        self.ctx.subscribe(STATE_OBJECTS, ObjectStates, self.on_objects)
+        tf_or_scene = (self.tf, self.scene)
+        state_hz, tf_hz = self.config.state_rate_hz, self.config.tf_rate_hz
+        self._subscribe(STATE_BASE, BaseState, self.on_base, state_hz, (*tf_or_scene, self.base))
+        self._subscribe(STATE_CONTACTS, FootContacts, self.on_contacts, state_hz, (self.scene, self.contacts))
+        self._subscribe(STATE_JOINTS, JointState, self.on_joints, tf_hz, (*tf_or_scene, self.joints))
+        self._subscribe(STATE_OBJECTS, ObjectStates, self.on_objects, SCENE_RATE_HZ, (self.scene,))
         self.ctx.subscribe(CMD_GAIT, GaitCommand, lambda m: self._log(self.gait, m))
         self.ctx.subscribe(CMD_VELOCITY, VelocityCommand, lambda m: self._log(self.velocity, m))
         self.ctx.subscribe(MISSION_STAGE, MissionStage, lambda m: self._log(self.stage, m))
 
-    def _log(self, channel: foxglove.Channel, message: BaseModel, gate: str | None = None) -> None:
-        if not channel.has_sinks():
-            return
-        stamp = getattr(message, "stamp_ns", None)
-        if gate is not None and isinstance(stamp, int) and not self._gates[gate].due(stamp):
-            return
-        channel.log(message.model_dump_json(), log_time=time.time_ns())
+    def _subscribe(
+        self,
+        key: str,
+        model: type[M],
+        callback: Callable[[M], None],
+        rate_hz: float,
+        channels: tuple[foxglove.Channel | FrameTransformsChannel, ...],
+    ) -> None:
+        """Subscribe a state stream, taking at most ``rate_hz`` of its samples (by arrival) and none while no client
+        subscribes any of ``channels`` (empty: always taken). A sample passed over is never parsed: the sim
+        publishes at its tick rate, far above what a live view shows."""
+        concrete = self.ctx.resolve(key)
+        period_s = 1.0 / rate_hz
+        last_s = [-math.inf]
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            now = time.monotonic()
+            if now - last_s[0] < period_s or (channels and not any(c.has_sinks() for c in channels)):
+                return
+            last_s[0] = now
+            try:
+                message = model.model_validate_json(sample.payload.to_bytes())
+            except ValidationError:
+                if should_log(self.ctx.count(f"invalid:{concrete}")):
+                    self.ctx.log.warning("invalid sample", key=concrete, model=model.__name__)
+                return
+            try:
+                callback(message)
+            except Exception:  # a Zenoh callback must not raise; count and log it
+                if should_log(self.ctx.count(f"callback_error:{concrete}")):
+                    self.ctx.log.exception("bridge callback failed", key=concrete)
+
+        self.ctx.declare_subscriber(concrete, on_sample)
+
+    def _log(self, channel: foxglove.Channel, message: BaseModel) -> None:
+        if channel.has_sinks():
+            channel.log(message.model_dump_json(), log_time=time.time_ns())
 
     def on_base(self, base: BaseState) -> None:
         """Keep the base for the transforms; forward it."""
         with self.lock:
             self.viz.base = base
-        self._log(self.base, base, "base")
+        self._log(self.base, base)
 
     def on_contacts(self, contacts: FootContacts) -> None:
         """Keep the contacts for the support polygon; forward them."""
         with self.lock:
             self.viz.contacts = contacts
-        self._log(self.contacts, contacts, "contacts")
+        self._log(self.contacts, contacts)
 
     def on_joints(self, joints: JointState) -> None:
         """The transforms and the support scene due at this joint state; forward it."""
-        self._log(self.joints, joints, "joints")
+        self._log(self.joints, joints)
         if not (self.tf.has_sinks() or self.scene.has_sinks()):
             return
         with self.lock:
@@ -395,6 +440,9 @@ class LiveBridge(ServerListener):
 
     def _set_gait(self, payload: bytes) -> GaitCommand:
         command = gait_command(payload, self.ctx.now_ns())
+        token = self.ctx.key(ALIVE, service="gait")
+        if not any(r.ok is not None for r in self.ctx.session.liveliness().get(token, timeout=ALIVE_TIMEOUT_S)):
+            raise BridgeInputError(f"no gait service is running for robot {self.ctx.robot!r} ({token} is not alive)")
         self.ctx.publish(CMD_GAIT, command)
         return command
 
