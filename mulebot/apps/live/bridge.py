@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import signal
 import threading
 import time
@@ -36,7 +35,6 @@ from typing import Any, Final, TypeVar
 
 import foxglove
 import foxglove.messages as fm
-import zenoh
 from foxglove.channels import FrameTransformsChannel
 from foxglove.websocket import (
     Capability,
@@ -51,7 +49,7 @@ from foxglove.websocket import (
     StatusLevel,
     WebSocketServer,
 )
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel
 
 from mulebot.apps.live.bridge_core import (
     TWIST_TOPIC,
@@ -67,9 +65,9 @@ from mulebot.apps.live.bridge_core import (
     spawn_request,
     velocity_from_twist,
 )
+from mulebot.apps.live.gated import Gate, subscribe_gated
 from mulebot.apps.live.teleop import Velocity
 from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
-from mulebot.bus.context import should_log
 from mulebot.errors import MulebotError
 from mulebot.robot.urdf import urdf_text
 from mulebot.schemas.base import StrictModel
@@ -251,31 +249,10 @@ class LiveBridge(ServerListener):
         rate_hz: float,
         channels: tuple[foxglove.Channel | FrameTransformsChannel, ...],
     ) -> None:
-        """Subscribe a state stream, taking at most ``rate_hz`` of its samples (by arrival) and none while no client
-        subscribes any of ``channels`` (empty: always taken). A sample passed over is never parsed: the sim
-        publishes at its tick rate, far above what a live view shows."""
-        concrete = self.ctx.resolve(key)
-        period_s = 1.0 / rate_hz
-        last_s = [-math.inf]
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            now = time.monotonic()
-            if now - last_s[0] < period_s or (channels and not any(c.has_sinks() for c in channels)):
-                return
-            last_s[0] = now
-            try:
-                message = model.model_validate_json(sample.payload.to_bytes())
-            except ValidationError:
-                if should_log(self.ctx.count(f"invalid:{concrete}")):
-                    self.ctx.log.warning("invalid sample", key=concrete, model=model.__name__)
-                return
-            try:
-                callback(message)
-            except Exception:  # a Zenoh callback must not raise; count and log it
-                if should_log(self.ctx.count(f"callback_error:{concrete}")):
-                    self.ctx.log.exception("bridge callback failed", key=concrete)
-
-        self.ctx.declare_subscriber(concrete, on_sample)
+        """A gated subscription (:func:`.gated.subscribe_gated`), wanted while a client subscribes any of
+        ``channels`` (empty: always)."""
+        wanted = (lambda: any(c.has_sinks() for c in channels)) if channels else None
+        subscribe_gated(self.ctx, key, model, callback, Gate(rate_hz, wanted))
 
     def _log(self, channel: foxglove.Channel, message: BaseModel) -> None:
         if channel.has_sinks():
