@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import random
+from pathlib import Path
 
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from mulebot.cli import main
 from mulebot.robot.names import LEGS, LegName
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.spec import DEFAULT_SPEC
@@ -17,6 +21,7 @@ from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import BaseState, FootContact, FootContacts, JointState, xyzw_from_rpy
 from mulebot.services.analysis.footfalls import DEFAULT_HOLD_S, FootfallTracker, offset_error_cycles
+from mulebot.services.analysis.report import REPORTS, SummaryFields
 from mulebot.services.analysis.summary import WalkAnalyzer, WalkSummary, keeps_three_feet_down
 from mulebot.services.gait.com import com_in_base_m
 from mulebot.services.gait.gaits import GAITS, gait_named
@@ -157,3 +162,29 @@ def test_support_counts_every_sample_while_footfalls_filter_chatter() -> None:
     assert summary.min_feet_down == 3
     assert summary.under_three_feet_s == 0.0
     assert len(analyzer.footfalls.stances("left_front")) == 1  # one stance, no lift-off
+
+
+def test_the_reports_document_every_summary_field() -> None:
+    """The printed reports carry exactly the summary's fields, each field of every report has a description,
+    and a real summary validates."""
+    summary_fields = {f.name for f in dataclasses.fields(WalkSummary)}
+    assert set(SummaryFields.model_fields) == summary_fields
+    for report in REPORTS:
+        schema = report.model_json_schema()
+        models = [schema, *schema.get("$defs", {}).values()]
+        undocumented = [
+            f"{model.get('title')}.{name}"
+            for model in models
+            for name, prop in model.get("properties", {}).items()
+            if "description" not in prop and "$ref" not in prop
+        ]
+        assert not undocumented, undocumented
+    SummaryFields.model_validate(_straight_walk("trot").to_dict())
+
+
+def test_mulebot_schemas_exports_the_reports(tmp_path: Path) -> None:
+    """`mulebot schemas DIR` writes WalkReport.json and DriveReport.json beside the message schemas."""
+    assert main(["schemas", str(tmp_path)]) == 0
+    walk = json.loads((tmp_path / "WalkReport.json").read_text())
+    assert "mean_speed_m_s" in walk["properties"] and "m/s" in walk["properties"]["mean_speed_m_s"]["description"]
+    assert "stopped_by" in json.loads((tmp_path / "DriveReport.json").read_text())["properties"]

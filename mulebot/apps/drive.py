@@ -10,7 +10,8 @@ gait ``stand``, also when anything fails, and checks that the gait service answe
 
 stderr shows a live line (commanded against measured speed, from ``state/base``); stdout gets one JSON object
 at the end: the command, how the drive ended, and the walk-analysis summary of the drive (after its first
-:data:`SETTLE_S` seconds of sim time, as ``mulebot walk`` reports it).
+:data:`SETTLE_S` seconds of sim time, as ``mulebot walk`` reports it). Every field and its unit is in
+:class:`mulebot.services.analysis.report.DriveReport` (``mulebot schemas DIR`` writes ``DriveReport.json``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.registry import ALIVE, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import BaseState
+from mulebot.services.analysis.report import DriveReport
 from mulebot.services.analysis.summary import WalkAnalyzer, decode
 from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
@@ -266,5 +268,6 @@ def run(args: argparse.Namespace) -> int:
     command = _command(args)
     with open_session(args) as session:
         result = drive(session, args.robot, command, args.ready_timeout)
+    DriveReport.model_validate(result)  # what it prints is what the exported schema says
     print(json.dumps(result), flush=True)
     return 0

@@ -7,7 +7,9 @@ the gait's dead man's switch) the velocity, feeds the state stream into the anal
 line on stderr (commanded against measured speed; redrawn in place in a terminal, a line a second otherwise),
 and after ``--duration`` seconds of sim time stops everything. With
 ``--json`` stdout carries exactly one JSON object: the command, the pacing (real time or not, the
-real-time factor over the walk, the sim's deadline misses and sense → act latency) and the summary.
+real-time factor over the walk, the sim's deadline misses and sense → act latency) and the summary; every
+field and its unit is in :class:`mulebot.services.analysis.report.WalkReport` (``mulebot schemas DIR`` writes
+its JSON Schema, ``WalkReport.json``).
 The sim runs in true real time unless ``--sync-wait-ms`` lets it wait for late commands.
 """
 
@@ -32,6 +34,7 @@ from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
+from mulebot.services.analysis.report import WalkReport
 from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
 from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
@@ -283,8 +286,9 @@ def walk_once(args: argparse.Namespace) -> tuple[dict[str, Any], WalkAnalyzer]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the walk; prints the summary (one JSON object with ``--json``)."""
+    """Run the walk; prints the summary (one JSON object with ``--json``, as :class:`WalkReport` documents it)."""
     result, _ = walk_once(args)
+    WalkReport.model_validate(result)  # what it prints is what the exported schema says
     if args.json:
         print(json.dumps(result))
     else:
