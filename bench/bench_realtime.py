@@ -10,9 +10,11 @@ through a trot that an outside client commands, each figure beside its anchor fr
 3. The stack: ``mulebot up`` (router, sim, ik, fk, gait, arms, viz; the sim without a sync wait) and
    ``mulebot record``; this process sends ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over
    ``--seconds`` of wall time measures the real-time factor (``clock`` stamps against the wall clock), each
-   process's CPU (``/proc``), each key's messages and bytes per second (a subscriber on ``mulebot/**``), and
-   the sim's own deadline record (``sim/control`` status: ticks without their leg command, and the sense →
-   act latency of every leg command against the publication of the state it answers, on the sim's clock).
+   process's CPU (``/proc``), each key's messages and bytes per second (counted in the recording over the
+   window, by the recorder's receive time: an observer of its own on ``mulebot/**`` would double the
+   router's fan-out of every message), and the sim's own deadline record (``sim/control`` status: ticks
+   without their leg command, and the sense → act latency of every leg command against the publication of
+   the state it answers, on the sim's clock).
 
 The bars (issue #15): stack CPU per sim second ≤ 2.0× the bare physics'; gait + IK ≤ 0.6× it; sense → act
 p99 ≤ 1.5× the bare chain's and within one 4 ms tick; real-time factor ≥ 0.98 with < 1 % of ticks missed.
@@ -51,6 +53,7 @@ from mulebot.robot.pose import stand_leg_targets
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CLOCK, CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimTiming
+from mulebot.services.recorder.reader import iter_messages
 from mulebot.sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -168,29 +171,34 @@ def _hops(session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int,
 
 
 class Traffic:
-    """Messages and bytes per key, and (wall, sim) samples of the clock, from a subscriber on ``mulebot/**``."""
+    """(wall, sim) samples of the clock, from a subscriber on ``clock``; each key's messages and bytes in a
+    window, from the recording."""
 
     def __init__(self, session: zenoh.Session) -> None:
-        self.messages: Counter[str] = Counter()
-        self.bytes: Counter[str] = Counter()
         self.clock: list[tuple[float, int]] = []
-        self._clock_key = key_for(CLOCK, robot=ROBOT)
-        self._subscriber = session.declare_subscriber("mulebot/**", self._on)
+        self._subscriber = session.declare_subscriber(key_for(CLOCK, robot=ROBOT), self._on)
 
     def _on(self, sample: zenoh.Sample) -> None:
-        key, body = str(sample.key_expr), sample.payload.to_bytes()
-        self.messages[key] += 1
-        self.bytes[key] += len(body)
-        if key == self._clock_key:
-            self.clock.append((time.monotonic(), json.loads(body)["stamp_ns"]))
+        self.clock.append((time.monotonic(), json.loads(sample.payload.to_bytes())["stamp_ns"]))
 
     def clear(self) -> None:
-        self.messages.clear()
-        self.bytes.clear()
         self.clock.clear()
 
     def close(self) -> None:
         self._subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+def recorded_traffic(out: Path, start_ns: int, end_ns: int) -> tuple[Counter[str], Counter[str]]:
+    """Messages and bytes per key that the recorder received between ``start_ns`` and ``end_ns`` (wall time),
+    over every file of the recording (``out`` and any parts beside it)."""
+    messages: Counter[str] = Counter()
+    sizes: Counter[str] = Counter()
+    for path in sorted(out.parent.glob("*.mcap")):
+        for message in iter_messages(path):
+            if start_ns <= message.log_time_ns <= end_ns:
+                messages[message.key] += 1
+                sizes[message.key] += len(message.payload)
+    return messages, sizes
 
 
 def _cpu_s(pids: dict[str, int]) -> dict[str, float]:
@@ -236,11 +244,12 @@ def _trot(
         threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True).start()
         time.sleep(WARMUP_S)
         pids = _stack_pids(*processes)
-        window = Window(_timing(session), _cpu_s(pids), time.monotonic())
+        window = Window(_timing(session), _cpu_s(pids), time.monotonic(), time.time_ns())
         traffic.clear()
         time.sleep(args.seconds)
-        cpu_after, timing_after = _cpu_s(pids), _timing(session)
-        return window.figures(traffic, cpu_after, timing_after)
+        cpu_after, timing_after, end_ns = _cpu_s(pids), _timing(session), time.time_ns()
+        _stop(processes.pop())  # the recorder: its file is finished before it is read
+        return window.figures(traffic, cpu_after, timing_after, recorded_traffic(out, window.started_ns, end_ns))
     finally:
         drive.set()
         traffic.close()
@@ -255,16 +264,20 @@ class Window:
     timing: SimTiming
     cpu_s: dict[str, float]
     started_s: float
+    started_ns: int  # wall time, as the recording's receive times
 
-    def figures(self, traffic: Traffic, cpu_s: dict[str, float], timing: SimTiming) -> Figures:
-        """The window's figures, given what was seen and counted by its end."""
+    def figures(
+        self, traffic: Traffic, cpu_s: dict[str, float], timing: SimTiming, recorded: tuple[Counter[str], Counter[str]]
+    ) -> Figures:
+        """The window's figures, given what was seen and counted by its end, and recorded in it."""
         wall_s = time.monotonic() - self.started_s
         clock = list(traffic.clock)
         sim_s = (clock[-1][1] - clock[0][1]) / 1e9
         ticks = timing.ticks - self.timing.ticks
         misses = timing.deadline_misses - self.timing.deadline_misses
-        keys = {key: {"msg_per_s": round(count / wall_s, 1), "kB_per_s": round(traffic.bytes[key] / wall_s / 1e3, 1)}
-                for key, count in sorted(traffic.messages.items())}  # fmt: skip
+        messages, sizes = recorded
+        keys = {key: {"msg_per_s": round(count / wall_s, 1), "kB_per_s": round(sizes[key] / wall_s / 1e3, 1)}
+                for key, count in sorted(messages.items())}  # fmt: skip
         return {
             "wall_s": round(wall_s, 2),
             "sim_s": round(sim_s, 3),
