@@ -1,8 +1,9 @@
 """The FK service over real Zenoh: the query agrees with frames_in_base, bad requests get typed errors, and
-joint states stream into frame states with the same stamp."""
+joint states stream into frame states with the same stamp, at the frame rate, only while someone subscribes."""
 
 from __future__ import annotations
 
+import argparse
 import queue
 from collections.abc import Iterator
 
@@ -11,14 +12,15 @@ import pytest
 import zenoh
 
 from mulebot.bus import ServiceContext, query_json, started_service
-from mulebot.errors import ServiceError
+from mulebot.errors import ConfigError, ServiceError
 from mulebot.robot.kinematics import frames_in_base
 from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, LEG_JOINTS
 from mulebot.schemas.kinematics import FkReply
-from mulebot.schemas.registry import FK
+from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS, key_for
 from mulebot.schemas.state import FrameStates, JointState
-from mulebot.services.fk.node import setup
-from tests.zenoh_fixtures import TokenWatch, service_args
+from mulebot.services.fk.frames import FrameRate
+from mulebot.services.fk.node import build_setup, configure
+from tests.zenoh_fixtures import TokenWatch, poll_until
 
 pytestmark = pytest.mark.integration
 
@@ -27,10 +29,20 @@ EXACT = 1e-12
 WAIT_S = 60.0
 
 
+TICK_NS = 4_000_000  # the sim's default state period
+
+
+def _fk_args(router: str, *extra: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    configure(parser)
+    return parser.parse_args(["--connect", router, "--robot", ROBOT, *extra])
+
+
 @pytest.fixture(scope="module")
 def fk(router: str, tokens: TokenWatch) -> Iterator[ServiceContext]:
     """The FK service running in this process, connected to the module's router, ready."""
-    with started_service("fk", service_args(router, "--robot", ROBOT), setup, follow_clock=False) as ctx:
+    args = _fk_args(router)
+    with started_service("fk", args, build_setup(args), follow_clock=False) as ctx:
         tokens.wait(f"mulebot/{ROBOT}/alive/fk", WAIT_S)
         yield ctx
 
@@ -86,6 +98,7 @@ def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client:
         f"mulebot/{ROBOT}/state/frames", lambda s: frames.put(FrameStates.model_validate_json(s.payload.to_bytes()))
     )
     try:
+        assert poll_until(lambda: fk.matched(STATE_FRAMES), WAIT_S)
         joints = _joints(np.random.default_rng(6))
         state = JointState(stamp_ns=987_654_321, position_rad=joints)
         zenoh_client.put(f"mulebot/{ROBOT}/state/joints", state.model_dump_json())
@@ -96,3 +109,51 @@ def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client:
         assert all(np.abs(np.subtract(got.frames[f].position_m, p)).max() <= EXACT for f, (p, _q) in local.items())
     finally:
         subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+def test_frame_rate_takes_the_first_joint_state_of_each_slot() -> None:
+    """At 50 Hz, 250 Hz stamps give one frame state in five, on the 20 ms grid, wherever the stream starts."""
+    stamps = [i * TICK_NS for i in range(250)]
+    grid = [t for t in stamps if t % 20_000_000 == 0]
+    rate = FrameRate(50.0)
+    assert [t for t in stamps if rate.due(t)] == grid
+    late = FrameRate(50.0)
+    replayed = [t for t in stamps[7:] if late.due(t)]  # the same stream again, from its 8th state
+    assert replayed == [stamps[7], *(t for t in grid if t > stamps[7])]
+    every = FrameRate(0.0)
+    assert all(every.due(t) for t in (5, 5, 5))  # 0: every joint state, repeats included
+    with pytest.raises(ConfigError):
+        FrameRate(-1.0)
+
+
+def test_joint_states_are_not_read_while_nobody_takes_frames(
+    router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
+) -> None:
+    """Unmatched, the FK drops joint states unread (an invalid one is not even counted); matched, it answers the
+    first joint state of each 20 ms slot."""
+    robot = "fkrate"
+    args = _fk_args(router, "--robot", robot, "--frames-rate-hz", "50")
+    joints_key = key_for(STATE_JOINTS, robot=robot)
+    got: list[int] = []
+    with started_service("fk", args, build_setup(args), follow_clock=False) as ctx:
+        tokens.wait(f"mulebot/{robot}/alive/fk", WAIT_S)
+        zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
+        subscriber = zenoh_client.declare_subscriber(
+            key_for(STATE_FRAMES, robot=robot),
+            lambda s: got.append(FrameStates.model_validate_json(s.payload.to_bytes()).stamp_ns),
+        )
+        try:
+            assert poll_until(lambda: ctx.matched(STATE_FRAMES), WAIT_S)
+            assert ctx.counters[f"invalid:{joints_key}"] == 0  # the earlier sample was dropped unread
+            joints = _joints(np.random.default_rng(7))
+            start = 10_000 * 20_000_000 + 2 * TICK_NS  # mid-slot: the grid, not the first stamp, sets the picks
+            sent = [start + i * TICK_NS for i in range(25)]
+            for stamp in sent:
+                zenoh_client.put(joints_key, JointState(stamp_ns=stamp, position_rad=joints).model_dump_json())
+            expected = [sent[0], *(t for t in sent[1:] if t % 20_000_000 == 0)]
+            assert poll_until(lambda: len(got) >= len(expected), WAIT_S)
+            zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
+            assert poll_until(lambda: ctx.counters[f"invalid:{joints_key}"] == 1, WAIT_S)  # read again, matched
+        finally:
+            subscriber.undeclare()  # type: ignore[no-untyped-call]
+    assert got == expected

@@ -73,6 +73,34 @@ def test_rates_follow_stamps() -> None:
     assert emitted == 50
 
 
+def test_default_rates_are_thirty_and_ten_hz_on_the_stamp_grid() -> None:
+    """By default a second of 250 Hz joint states gives 30 transform and 10 support messages, each the first joint
+    state of its slot of stamps, so a replay started anywhere picks the same ones after its first."""
+    rng = np.random.default_rng(4)
+    feet = {leg: FootContact(in_contact=True, normal_force_n=5.0) for leg in LEGS}
+    runs = []
+    for first in (0, 7):
+        core = VizCore(base=_base(0), contacts=FootContacts(stamp_ns=0, feet=feet))
+        out = [(i * 4_000_000, *core.on_joints(_joint_state(i * 4_000_000, rng))) for i in range(first, 250)]
+        runs.append(([t for t, tf, _ in out if tf], [t for t, _, scene in out if scene]))
+    (tf, scene), (tf_late, scene_late) = runs
+    assert len(tf) == 30 and len(scene) == 10
+    assert tf_late[1:] == [t for t in tf if t > 7 * 4_000_000] and scene_late[1:] == scene[1:]
+
+
+def test_nothing_is_made_that_is_not_asked_for() -> None:
+    """wants() says whether on_joints would make anything; with tf=False no transforms come, nor is the slot
+    spent, so asking again at the same stamp gives them."""
+    rng = np.random.default_rng(5)
+    core = VizCore()
+    joints = _joint_state(0, rng)
+    assert core.wants(0) and not core.wants(0, tf=False, scene=False)
+    assert core.on_joints(joints, tf=False, scene=False) == (None, None)
+    tf, scene = core.on_joints(joints)
+    assert tf is not None and scene is None  # no base state or contacts yet: no support polygon
+    assert not core.wants(4_000_000, scene=False) and core.on_joints(_joint_state(4_000_000, rng))[0] is None
+
+
 def test_support_scene_validates_and_has_stance_feet() -> None:
     """The support polygon holds one point per stance foot and validates against foxglove.SceneUpdate."""
     core = VizCore()

@@ -1,8 +1,10 @@
 """The viz service as a process, fed by the sim service over Zenoh: transforms for every link, and scene
-entities for the terrain, the support polygon and a spawned parcel, all valid Foxglove messages."""
+entities for the terrain, the support polygon and a spawned parcel, all valid Foxglove messages; and in
+process, that it reads nothing while nobody subscribes to what it draws."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import threading
 
@@ -10,13 +12,14 @@ import jsonschema
 import pytest
 import zenoh
 
-from mulebot.bus import query_json
+from mulebot.bus import query_json, started_service
 from mulebot.robot.model import build_model
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
-from mulebot.schemas.registry import SIM_CONTROL, VIZ_SCENE, VIZ_TF, key_for
+from mulebot.schemas.registry import SIM_CONTROL, STATE_JOINTS, VIZ_SCENE, VIZ_TF, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
-from tests.zenoh_fixtures import TokenWatch, service_process
+from mulebot.services.viz.node import build_setup, configure
+from tests.zenoh_fixtures import TokenWatch, poll_until, service_process
 
 pytestmark = pytest.mark.integration
 
@@ -74,3 +77,31 @@ def test_viz_draws_the_robot_terrain_support_and_parcels(
         jsonschema.validate(json.loads(message.model_dump_json()), json.loads(official))
     parcels = next(e for e in entities["parcels"].entities if e.id == "parcels")
     assert len(parcels.cubes) == 1 and parcels.cubes[0].size.y == 0.2
+
+
+def test_viz_reads_nothing_until_someone_subscribes_then_sends_the_terrain(
+    router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
+) -> None:
+    """Unmatched, the viz drops joint states unread (an invalid one is not even counted); the first subscriber
+    of viz/scene gets the terrain entity, and then joint states are read again."""
+    robot = "vizidle"
+    parser = argparse.ArgumentParser()
+    configure(parser)
+    args = parser.parse_args(["--connect", router, "--robot", robot])
+    joints_key = key_for(STATE_JOINTS, robot=robot)
+    scenes: list[SceneUpdate] = []
+    with started_service("viz", args, build_setup(args)) as ctx:
+        tokens.wait(f"mulebot/{robot}/alive/viz", WAIT_S)
+        zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
+        subscriber = zenoh_client.declare_subscriber(
+            key_for(VIZ_SCENE, robot=robot),
+            lambda s: scenes.append(SceneUpdate.model_validate_json(s.payload.to_bytes())),
+        )
+        try:
+            assert poll_until(lambda: bool(scenes), WAIT_S)
+            assert scenes[0].entities[0].id == "terrain"
+            assert ctx.counters[f"invalid:{joints_key}"] == 0  # dropped unread while nobody subscribed
+            zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
+            assert poll_until(lambda: ctx.counters[f"invalid:{joints_key}"] == 1, WAIT_S)
+        finally:
+            subscriber.undeclare()  # type: ignore[no-untyped-call]

@@ -13,7 +13,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable
-from typing import Any, TypeVar, overload
+from typing import Any, Generic, TypeVar, overload
 
 import zenoh
 from pydantic import BaseModel, ValidationError
@@ -47,6 +47,30 @@ def should_log(count: int) -> bool:
     return count <= LOGGED_REPEATS or count % LOG_EVERY == 0
 
 
+class Latest(Generic[M]):
+    """The latest sample of a stream, decoded when read, at most once per sample (thread-safe)."""
+
+    def __init__(self, decode: Callable[[zenoh.Sample], M | None]) -> None:
+        self._decode = decode
+        self._lock = threading.Lock()
+        self._sample: zenoh.Sample | None = None
+        self._value: M | None = None
+
+    def keep(self, sample: zenoh.Sample) -> None:
+        """The subscriber's callback: hold ``sample`` in place of the one before."""
+        with self._lock:
+            self._sample = sample
+
+    def get(self) -> M | None:
+        """The latest valid message, or None before the first (an invalid latest sample keeps the one before)."""
+        with self._lock:
+            sample, self._sample = self._sample, None
+            decoded = None if sample is None else self._decode(sample)
+            if decoded is not None:
+                self._value = decoded
+            return self._value
+
+
 class ServiceContext:
     """Everything a service's setup and callbacks use; built by :func:`mulebot.bus.run_service`."""
 
@@ -63,6 +87,7 @@ class ServiceContext:
         self._idle = threading.Condition(self._lock)
         self._running_callbacks = 0
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._by_key: dict[str, zenoh.Publisher] = {}  # the key as callers pass it (pattern or concrete)
         self._declared: list[Any] = []
         self._declarations: list[Declaration] = []
         self._closed = False
@@ -123,7 +148,14 @@ class ServiceContext:
                     key=concrete,
                     asked=str(congestion_control),
                 )
+            self._by_key[key] = cached
             return cached
+
+    def _cached(self, key: str) -> zenoh.Publisher:
+        """The publisher of ``key`` as the caller spells it: a dict look-up once declared (no lock, no key
+        formatting per message; a dict read is atomic), else :meth:`publisher`."""
+        cached = self._by_key.get(key)
+        return self.publisher(key) if cached is None else cached
 
     def publish(self, key: str, message: BaseModel) -> None:
         """Put ``message`` as JSON on ``key`` (a pattern or a concrete key).
@@ -132,30 +164,62 @@ class ServiceContext:
         subscriber callbacks still in flight during shutdown publish too.
         """
         try:
-            self.publisher(key).put(message.model_dump_json())
+            self._cached(key).put(message.model_dump_json())
         except Exception:  # zenoh's own errors on an undeclared publisher or a closing session, and ours
             if not self._closed:
                 raise
             self.count("dropped_closing")
 
-    def subscribe(self, key: str, model: type[M], callback: Callable[[M], None]) -> zenoh.Subscriber[None]:
+    def matched(self, key: str) -> bool:
+        """True while some subscriber matches the publisher of ``key`` (declared here on first use).
+
+        A service that derives a stream nobody takes skips the work: ``matching_status`` is Zenoh's own view,
+        kept current by the router, and reading it costs far less than a put.
+        """
+        try:
+            status: Any = self._cached(key).matching_status  # typed bool by the stub; a MatchingStatus, always truthy
+        except Exception:  # ours once closing, or zenoh's on an undeclared publisher: nobody is served then
+            if not self._closed:
+                raise
+            return False
+        return bool(status.matching)
+
+    def on_matching(self, key: str, callback: Callable[[bool], None]) -> None:
+        """Call ``callback(matching)`` each time the publisher of ``key`` gains its first matching subscriber or
+        loses its last (e.g. to send a late subscriber the state it would otherwise wait for); kept until close."""
+        listener = self._cached(key).declare_matching_listener(lambda status: callback(bool(status.matching)))
+        self.keep(listener)
+
+    def _decode(self, concrete: str, model: type[M], sample: zenoh.Sample) -> M | None:
+        """``sample`` validated as ``model``, or None when invalid (logged and counted as ``invalid:<key>``)."""
+        try:
+            return model.model_validate_json(sample.payload.to_bytes())
+        except ValidationError as exc:
+            n = self.count(f"invalid:{concrete}")
+            if should_log(n):
+                errors = exc.errors(include_url=False, include_input=False, include_context=False)
+                self.log.warning(
+                    "invalid sample", key=str(sample.key_expr), model=model.__name__, count=n, errors=errors[:3]
+                )
+            return None
+
+    def subscribe(
+        self, key: str, model: type[M], callback: Callable[[M], None], when: Callable[[], bool] | None = None
+    ) -> zenoh.Subscriber[None]:
         """Call ``callback`` with each sample on ``key`` validated as ``model``.
 
-        An invalid sample, or an exception in ``callback``, is logged and counted (``invalid:<key>``,
-        ``callback_error:<key>``), never raised into Zenoh.
+        With ``when``, a sample that arrives while ``when()`` is false is dropped before it is validated (e.g.
+        ``lambda: ctx.matched(OUT)``: nobody takes what the callback would make of it). An invalid sample, or
+        an exception in ``callback``, is logged and counted (``invalid:<key>``, ``callback_error:<key>``),
+        never raised into Zenoh.
         """
         concrete = self.resolve(key)
 
         def on_sample(sample: zenoh.Sample) -> None:
-            try:
-                message = model.model_validate_json(sample.payload.to_bytes())
-            except ValidationError as exc:
-                n = self.count(f"invalid:{concrete}")
-                if should_log(n):
-                    errors = exc.errors(include_url=False, include_input=False, include_context=False)
-                    self.log.warning(
-                        "invalid sample", key=str(sample.key_expr), model=model.__name__, count=n, errors=errors[:3]
-                    )
+            if when is not None and not when():
+                return
+            message = self._decode(concrete, model, sample)
+            if message is None:
                 return
             with self._idle:
                 self._running_callbacks += 1
@@ -171,6 +235,17 @@ class ServiceContext:
                     self._idle.notify_all()
 
         return self.declare_subscriber(concrete, on_sample)
+
+    def latest(self, key: str, model: type[M]) -> Latest[M]:
+        """The latest sample on ``key``, validated as ``model`` only when read (:class:`Latest`).
+
+        For a stream a service only samples (the viz keeps the base state and contacts for the transforms it
+        sends at a fraction of their rate): each arrival only keeps its bytes.
+        """
+        concrete = self.resolve(key)
+        latest: Latest[M] = Latest(lambda sample: self._decode(concrete, model, sample))
+        self.declare_subscriber(concrete, latest.keep)
+        return latest
 
     @overload
     def declare_subscriber(self, key_expr: str) -> zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]: ...
@@ -226,6 +301,7 @@ class ServiceContext:
             publishers = list(self._publishers.values())
             self._declared.clear()
             self._publishers.clear()
+            self._by_key.clear()
         for entity in declared:
             entity.undeclare()
         with self._idle:

@@ -1,4 +1,9 @@
-"""The FK node: declares ``mulebot/fk`` and turns ``state/joints`` into ``state/frames``."""
+"""The FK node: declares ``mulebot/fk`` and turns ``state/joints`` into ``state/frames``.
+
+Frame states are derived data (the joint states they come from are on the bus and in every recording, and the
+query gives the frames of any joint state), so the node makes them only while some subscriber matches
+``state/frames``, and at ``--frames-rate-hz`` of message time (:class:`.frames.FrameRate`).
+"""
 
 from __future__ import annotations
 
@@ -7,42 +12,66 @@ from typing import Final
 
 from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
+from mulebot.bus.service import Setup
 from mulebot.errors import MulebotError
 from mulebot.schemas.kinematics import FkRequest
 from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
 from mulebot.schemas.state import JointState
-from mulebot.services.fk.frames import frame_states, solve_fk
+from mulebot.services.fk.frames import FrameRate, frame_states, solve_fk
 
 NAME: Final = "fk"
+DEFAULT_FRAMES_RATE_HZ = 50.0
+"""A monitoring and plotting rate: what Foxglove plots and a live view need; a client that needs the frames of
+every joint state asks for them (``--frames-rate-hz 0``, or the ``mulebot/fk`` query)."""
 
 
-def setup(ctx: ServiceContext) -> None:
-    """Declare the FK queryable, the joint-state stream and the frame states it turns into."""
-    declare_json_queryable(ctx, FK, FkRequest, solve_fk)
-    ctx.publisher(STATE_FRAMES)
+def build_setup(args: argparse.Namespace) -> Setup:
+    """The node's setup for ``args``: the FK queryable, the joint-state stream and the frame states it feeds."""
+    rate = FrameRate(args.frames_rate_hz)
 
-    def on_joints(state: JointState) -> None:
-        try:
-            frames = frame_states(state)
-        except MulebotError as exc:
-            n = ctx.count(f"stream_error:{exc.code}")
-            if should_log(n):
-                ctx.log.warning("joint state has no FK", count=n, **exc.to_dict())
-            return
-        if frames is not None:
-            ctx.publish(STATE_FRAMES, frames)
+    def setup(ctx: ServiceContext) -> None:
+        declare_json_queryable(ctx, FK, FkRequest, solve_fk)
+        ctx.publisher(STATE_FRAMES)
 
-    ctx.subscribe(STATE_JOINTS, JointState, on_joints)
+        def on_joints(state: JointState) -> None:
+            if not rate.due(state.stamp_ns):
+                return
+            try:
+                frames = frame_states(state)
+            except MulebotError as exc:
+                n = ctx.count(f"stream_error:{exc.code}")
+                if should_log(n):
+                    ctx.log.warning("joint state has no FK", count=n, **exc.to_dict())
+                return
+            if frames is not None:
+                ctx.publish(STATE_FRAMES, frames)
+
+        ctx.subscribe(STATE_JOINTS, JointState, on_joints, when=lambda: ctx.matched(STATE_FRAMES))
+
+    return setup
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    """The FK service's flags: the shared service flags."""
+    """The FK service's flags: the shared service flags and the frame states' rate."""
     add_service_flags(parser)
+    parser.add_argument(
+        "--frames-rate-hz", type=_rate_hz, default=DEFAULT_FRAMES_RATE_HZ,
+        help=f"state/frames rate, Hz of message time; 0: one per joint state (default {DEFAULT_FRAMES_RATE_HZ:g})",
+    )  # fmt: skip
+
+
+def _rate_hz(text: str) -> float:
+    try:
+        hz = float(text)
+        FrameRate(hz)
+    except (ValueError, MulebotError) as exc:
+        raise argparse.ArgumentTypeError(f"must be 0 or a positive rate in Hz, got {text!r}") from exc
+    return hz
 
 
 def service(args: argparse.Namespace) -> Service:
     """The FK service; frames carry their joint state's stamp, so it follows no clock."""
-    return Service(NAME, args, setup, follow_clock=False)
+    return Service(NAME, args, build_setup(args), follow_clock=False)
 
 
 def run(args: argparse.Namespace) -> int:

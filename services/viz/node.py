@@ -1,8 +1,13 @@
 """The viz node: Foxglove transforms and scene entities from the sim's state, for recording and live view.
 
 Subscribes ``state/base``, ``state/contacts``, ``state/joints`` and ``state/objects``; publishes ``viz/tf`` and
-``viz/scene`` at their rates of message time (:class:`.core.VizCore`), and the terrain entity on ``viz/scene`` at
-start and every :data:`TERRAIN_REPEAT_S`, stamped with ``ctx.now_ns()`` (it follows the sim clock).
+``viz/scene`` at their rates of message time (:class:`.core.VizCore`), and the terrain entity on ``viz/scene``
+when a subscriber first matches it and every :data:`TERRAIN_REPEAT_S`, stamped with ``ctx.now_ns()`` (it
+follows the sim clock).
+
+It draws for someone or not at all: while nothing matches ``viz/tf`` and ``viz/scene`` the state samples are
+dropped unread, and the base state and contacts, which only the drawings at their lower rates use, are decoded
+only when one is due (:meth:`mulebot.bus.ServiceContext.latest`).
 """
 
 from __future__ import annotations
@@ -12,10 +17,11 @@ import threading
 from typing import Final
 
 from mulebot.bus import Service, ServiceContext, add_service_flags
+from mulebot.bus.context import Latest
 from mulebot.bus.service import Setup
 from mulebot.schemas.registry import STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, VIZ_SCENE, VIZ_TF
 from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates
-from mulebot.services.viz.core import VizCore
+from mulebot.services.viz.core import DEFAULT_SCENE_RATE_HZ, DEFAULT_TF_RATE_HZ, VizCore
 from mulebot.services.viz.scene import terrain_scene
 from mulebot.terrain import Terrain, parse_terrain
 
@@ -24,37 +30,61 @@ TERRAIN_REPEAT_S = 2.0
 """The terrain entity is re-sent this often so that a late subscriber (or a recording's reader) has it."""
 
 
+def _rate_hz(text: str) -> float:
+    try:
+        hz = float(text)
+    except ValueError:
+        hz = 0.0
+    if not 0 < hz <= 1e9:
+        raise argparse.ArgumentTypeError(f"must be a positive rate in Hz, got {text!r}")
+    return hz
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """The common service flags plus rates and the terrain to draw."""
     add_service_flags(parser)
     parser.add_argument("--terrain", default="flat", help="the sim's terrain, to draw it (default flat)")
-    parser.add_argument("--tf-rate-hz", type=float, default=50.0, help="transform rate, Hz of sim time (default 50)")
-    parser.add_argument("--scene-rate-hz", type=float, default=10.0, help="support-polygon rate (default 10)")
+    parser.add_argument(
+        "--tf-rate-hz", type=_rate_hz, default=DEFAULT_TF_RATE_HZ,
+        help=f"viz/tf rate, Hz of sim time (default {DEFAULT_TF_RATE_HZ:g})",
+    )  # fmt: skip
+    parser.add_argument(
+        "--scene-rate-hz", type=_rate_hz, default=DEFAULT_SCENE_RATE_HZ,
+        help=f"support-polygon and parcels rate, Hz of sim time (default {DEFAULT_SCENE_RATE_HZ:g})",
+    )  # fmt: skip
 
 
 class _VizNode:
     """The core between the subscribers' callbacks (they hold ``lock``), and the terrain it draws."""
 
-    def __init__(self, ctx: ServiceContext, core: VizCore, terrain: Terrain) -> None:
+    def __init__(
+        self,
+        ctx: ServiceContext,
+        core: VizCore,
+        terrain: Terrain,
+        base: Latest[BaseState],
+        contacts: Latest[FootContacts],
+    ) -> None:
         self.ctx = ctx
         self.core = core
         self.terrain = terrain
+        self.base = base
+        self.contacts = contacts
         self.lock = threading.Lock()
 
-    def on_base(self, base: BaseState) -> None:
-        """Keep the latest base state."""
-        with self.lock:
-            self.core.base = base
-
-    def on_contacts(self, contacts: FootContacts) -> None:
-        """Keep the latest contacts."""
-        with self.lock:
-            self.core.contacts = contacts
+    def drawing(self) -> bool:
+        """True while some subscriber takes the transforms or the scene."""
+        return self.ctx.matched(VIZ_TF) or self.ctx.matched(VIZ_SCENE)
 
     def on_joints(self, joints: JointState) -> None:
-        """Publish the transforms and the support scene due at this joint state."""
+        """Publish the transforms and the support scene due at this joint state, those somebody takes."""
+        tf_on, scene_on = self.ctx.matched(VIZ_TF), self.ctx.matched(VIZ_SCENE)
         with self.lock:
-            tf, scene = self.core.on_joints(joints)
+            if not self.core.wants(joints.stamp_ns, tf=tf_on, scene=scene_on):
+                return
+            self.core.base = self.base.get()
+            self.core.contacts = self.contacts.get()
+            tf, scene = self.core.on_joints(joints, tf=tf_on, scene=scene_on)
         if tf is not None:
             self.ctx.publish(VIZ_TF, tf)
         if scene is not None:
@@ -68,8 +98,14 @@ class _VizNode:
             self.ctx.publish(VIZ_SCENE, scene)
 
     def publish_terrain(self) -> None:
-        """Publish the terrain entity, stamped now."""
-        self.ctx.publish(VIZ_SCENE, terrain_scene(self.terrain, self.ctx.now_ns()))
+        """Publish the terrain entity, stamped now, if somebody takes the scene."""
+        if self.ctx.matched(VIZ_SCENE):
+            self.ctx.publish(VIZ_SCENE, terrain_scene(self.terrain, self.ctx.now_ns()))
+
+    def on_scene_matching(self, matching: bool) -> None:
+        """A first subscriber of the scene gets the terrain at once, not at the next repeat."""
+        if matching:
+            self.publish_terrain()
 
     def repeat_terrain(self) -> None:
         """Re-publish the terrain every :data:`TERRAIN_REPEAT_S` until the service stops."""
@@ -83,13 +119,13 @@ def build_setup(args: argparse.Namespace) -> Setup:
     core = VizCore(tf_rate_hz=args.tf_rate_hz, scene_rate_hz=args.scene_rate_hz)
 
     def setup(ctx: ServiceContext) -> None:
-        node = _VizNode(ctx, core, terrain)
         for key in (VIZ_TF, VIZ_SCENE):
             ctx.publisher(key)
-        ctx.subscribe(STATE_BASE, BaseState, node.on_base)
-        ctx.subscribe(STATE_CONTACTS, FootContacts, node.on_contacts)
-        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints)
-        ctx.subscribe(STATE_OBJECTS, ObjectStates, node.on_objects)
+        base, contacts = ctx.latest(STATE_BASE, BaseState), ctx.latest(STATE_CONTACTS, FootContacts)
+        node = _VizNode(ctx, core, terrain, base, contacts)
+        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints, when=node.drawing)
+        ctx.subscribe(STATE_OBJECTS, ObjectStates, node.on_objects, when=lambda: ctx.matched(VIZ_SCENE))
+        ctx.on_matching(VIZ_SCENE, node.on_scene_matching)
         node.publish_terrain()
         threading.Thread(target=node.repeat_terrain, name="viz-terrain", daemon=True).start()
 

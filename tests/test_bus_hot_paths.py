@@ -1,0 +1,112 @@
+"""The context's per-message paths on a real router: what is published is pydantic's JSON, byte for byte;
+matching status, its listener, samples dropped unread while unwanted, and the latest-sample holder."""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+import pytest
+import zenoh
+
+from mulebot.bus import ServiceContext, started_service
+from mulebot.bus.context import Latest
+from mulebot.schemas.registry import CMD_FEET, STATE_JOINTS, key_for
+from mulebot.schemas.state import JointState
+from tests.zenoh_fixtures import TokenWatch, poll_until, service_args
+
+pytestmark = pytest.mark.integration
+
+WAIT_S = 60.0
+INVALID = b'{"stamp_ns": -1}'
+
+
+def _joints(stamp_ns: int, hip_rad: float = 0.25) -> JointState:
+    return JointState(stamp_ns=stamp_ns, position_rad={"left_front_hip": hip_rad})
+
+
+def test_published_bytes_are_model_dump_json(router: str, zenoh_client: zenoh.Session) -> None:
+    """publish by pattern, again and again, puts exactly model_dump_json() on the robot's concrete key."""
+    got: queue.Queue[tuple[str, bytes]] = queue.Queue()
+    key = key_for(STATE_JOINTS, robot="hot1")
+    subscriber = zenoh_client.declare_subscriber(key, lambda s: got.put((str(s.key_expr), s.payload.to_bytes())))
+    try:
+        with started_service("fk", service_args(router, "--robot", "hot1"), lambda ctx: None) as ctx:
+            assert poll_until(lambda: ctx.matched(STATE_JOINTS), WAIT_S)
+            messages = [_joints(i, 0.1 * i) for i in range(3)]
+            for message in messages:
+                ctx.publish(STATE_JOINTS, message)
+            for message in messages:
+                assert got.get(timeout=WAIT_S) == (key, message.model_dump_json().encode())
+    finally:
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+def test_matching_follows_subscribers_and_its_listener_says_so(router: str, zenoh_client: zenoh.Session) -> None:
+    """matched() is false with no subscriber, true with one, false again after it goes; the listener sees both."""
+    changes: list[bool] = []
+    with started_service("gait", service_args(router, "--robot", "hot2"), lambda ctx: None) as ctx:
+        ctx.on_matching(CMD_FEET, changes.append)
+        assert not ctx.matched(CMD_FEET)
+        subscriber = zenoh_client.declare_subscriber(key_for(CMD_FEET, robot="hot2"), lambda _s: None)
+        assert poll_until(lambda: ctx.matched(CMD_FEET), WAIT_S)
+        subscriber.undeclare()  # type: ignore[no-untyped-call]
+        assert poll_until(lambda: not ctx.matched(CMD_FEET), WAIT_S)
+        assert poll_until(lambda: changes == [True, False], WAIT_S), changes
+    assert not ctx.matched(CMD_FEET)  # closed: nobody is served
+
+
+def test_samples_arriving_while_unwanted_are_dropped_unread(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """With when() false a sample is neither validated (an invalid one is not counted) nor passed on."""
+    wanted = threading.Event()
+    asked: list[bool] = []
+    received: queue.Queue[JointState] = queue.Queue()
+    key = key_for(STATE_JOINTS, robot="hot3")
+
+    def when() -> bool:
+        asked.append(wanted.is_set())
+        return asked[-1]
+
+    def setup(ctx: ServiceContext) -> None:
+        ctx.subscribe(STATE_JOINTS, JointState, received.put, when=when)
+
+    with started_service("fk", service_args(router, "--robot", "hot3"), setup, follow_clock=False) as ctx:
+        tokens.wait("mulebot/hot3/alive/fk", WAIT_S)
+        zenoh_client.put(key, INVALID)
+        zenoh_client.put(key, _joints(1).model_dump_json())
+        assert poll_until(lambda: len(asked) == 2, WAIT_S)  # both arrived, unwanted
+        wanted.set()
+        zenoh_client.put(key, INVALID)
+        zenoh_client.put(key, _joints(2).model_dump_json())
+        assert received.get(timeout=WAIT_S).stamp_ns == 2  # the first valid one was dropped
+        assert ctx.counters[f"invalid:{key}"] == 1  # only the invalid one sent while wanted was read
+
+
+def test_latest_decodes_the_newest_sample_once_read(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """latest().get() is None before a sample, then the newest valid one; an invalid newest is counted when read
+    and keeps the one before."""
+    holder: list[Latest[JointState]] = []
+    key = key_for(STATE_JOINTS, robot="hot4")
+
+    def setup(ctx: ServiceContext) -> None:
+        holder.append(ctx.latest(STATE_JOINTS, JointState))
+
+    with started_service("fk", service_args(router, "--robot", "hot4"), setup, follow_clock=False) as ctx:
+        tokens.wait("mulebot/hot4/alive/fk", WAIT_S)
+        (latest,) = holder
+        assert latest.get() is None
+        for stamp in (1, 2, 3):
+            zenoh_client.put(key, _joints(stamp).model_dump_json())
+        assert poll_until(lambda: _stamp(latest) == 3, WAIT_S)
+        assert ctx.counters[f"invalid:{key}"] == 0
+        zenoh_client.put(key, INVALID)
+        assert poll_until(lambda: _stamp(latest) == 3 and ctx.counters[f"invalid:{key}"] == 1, WAIT_S)
+
+
+def _stamp(latest: Latest[JointState]) -> int | None:
+    message = latest.get()
+    return None if message is None else message.stamp_ns
