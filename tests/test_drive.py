@@ -111,12 +111,22 @@ class BaseWatch:
         with self.lock:
             return self.bases[-1]
 
-    def after(self, stamp_ns: int, seconds: float) -> BaseState:
-        """The first base state at least ``seconds`` of sim time after ``stamp_ns`` (waits, bounded)."""
-        target = stamp_ns + round(seconds * NS)
-        assert poll_until(lambda: self.last().stamp_ns >= target, WAIT_S + 3 * seconds)
+    def after(self, seconds: float) -> BaseState:
+        """The first base state ``seconds`` of sim time after the latest one (waits, bounded); only states that
+        come later count, since a reset starts the sim's time again."""
         with self.lock:
-            return next(b for b in self.bases if b.stamp_ns >= target)
+            assert self.bases, "no state/base yet"
+            index, start = len(self.bases) - 1, self.bases[-1].stamp_ns
+        target = start + round(seconds * NS)
+
+        def later() -> BaseState | None:
+            with self.lock:
+                return next((b for b in self.bases[index:] if b.stamp_ns >= target), None)
+
+        assert poll_until(lambda: later() is not None, WAIT_S + 3 * seconds), f"sim time did not pass {seconds} s"
+        found = later()
+        assert found is not None
+        return found
 
     def close(self) -> None:
         """Undeclare."""
@@ -160,8 +170,8 @@ def _forward_m(a: BaseState, b: BaseState) -> float:
 
 def _assert_stands(watch: BaseWatch) -> None:
     """After a second for the gait to settle into the stand, the base stays put over the next second."""
-    settled = watch.after(watch.last().stamp_ns, 1.0)
-    later = watch.after(settled.stamp_ns, 1.0)
+    settled = watch.after(1.0)
+    later = watch.after(1.0)
     moved = math.dist(settled.position_m[:2], later.position_m[:2])
     assert moved < 0.01, f"still moving after the drive: {moved:.3f} m in 1 s"
 
@@ -203,4 +213,20 @@ def test_ctrl_c_stops_the_robot(stack: Stack) -> None:
     assert process.returncode == 0, err[-2000:]
     summary = json.loads(out)
     assert summary["stopped_by"] == "signal" and summary["stop_acknowledged"]
+    _assert_stands(stack.watch)
+
+
+@pytest.mark.integration
+@pytest.mark.sim
+def test_reset_starts_the_drive_from_the_spawn_point(stack: Stack) -> None:
+    """`mulebot drive --reset` first resets the sim: the drive starts at the spawn point, sim time from zero."""
+    before = stack.watch.last()
+    process = _drive("--connect", stack.endpoint, "--robot", ROBOT, "--reset", "--for", "2",
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    out, err = process.communicate(timeout=WAIT_S + 10)
+    assert process.returncode == 0, err[-2000:]
+    summary = json.loads(out)
+    assert math.dist(summary["start_position_m"][:2], (0.0, 0.0)) < 0.01
+    with stack.watch.lock:
+        assert any(b.stamp_ns < before.stamp_ns for b in stack.watch.bases[-500:])  # the sim's time started again
     _assert_stands(stack.watch)

@@ -30,12 +30,22 @@ from typing import Any
 import zenoh
 from pydantic import BaseModel
 
-from mulebot.bus import add_service_flags, open_session
+from mulebot.bus import add_service_flags, open_session, query_json
 from mulebot.bus.context import JSON
 from mulebot.bus.log import StatusLine
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.commands import GaitCommand, GaitName, VelocityCommand
-from mulebot.schemas.registry import ALIVE, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from mulebot.schemas.registry import (
+    ALIVE,
+    CMD_GAIT,
+    CMD_VELOCITY,
+    SIM_CONTROL,
+    STATE_BASE,
+    STATE_CONTACTS,
+    STATE_JOINTS,
+    key_for,
+)  # fmt: skip
+from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.report import DriveReport
 from mulebot.services.analysis.summary import WalkAnalyzer, decode
@@ -80,6 +90,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="seconds of driving, wall clock; Ctrl-C stops earlier (default: 10)",
     )  # fmt: skip
     parser.add_argument(
+        "--reset", action="store_true",
+        help="first stand the robot back up at its start (the sim's reset), e.g. after a fall",
+    )  # fmt: skip
+    parser.add_argument(
         "--ready-timeout", type=float, default=30.0, metavar="S",
         help="seconds to wait for the gait service and the sim's state (default: 30)",
     )  # fmt: skip
@@ -108,6 +122,7 @@ class Drive:
         self.base_at_s = time.monotonic()
         self.window = SpeedWindow()
         self.analyzer: WalkAnalyzer | None = None
+        self.published_before_reset_ns: int | None = None
         self.publishers = {
             pattern: session.declare_publisher(
                 key_for(pattern, robot=robot), encoding=JSON, congestion_control=zenoh.CongestionControl.BLOCK
@@ -130,6 +145,10 @@ class Drive:
                 return
             message = decode(key, payload)
             stamp = getattr(message, "stamp_ns", None)
+            if isinstance(stamp, int) and self.published_before_reset_ns is not None:
+                if stamp >= self.published_before_reset_ns:
+                    continue  # on its way before the reset; the sim's time starts again from 0
+                self.published_before_reset_ns = None
             if isinstance(message, BaseState):
                 self.base, self.base_at_s = message, time.monotonic()
                 self.window.feed(message)
@@ -153,6 +172,15 @@ class Drive:
             time.sleep(POLL_S)
         assert self.base is not None
         return self.base
+
+    def reset_sim(self, timeout_s: float) -> BaseState:
+        """Reset the sim (the robot stands at its start again) and wait for its first base state after that."""
+        self._drain()
+        self.published_before_reset_ns = self._stamp()
+        query_json(self.session, key_for(SIM_CONTROL, robot=self.robot), SimControlRequest(op="reset"),
+                   timeout_s=timeout_s, reply_model=SimControlReply)  # fmt: skip
+        self.base, self.window = None, SpeedWindow()
+        return self.wait_ready(timeout_s)
 
     def _publish(self, pattern: str, message: BaseModel) -> None:
         self.publishers[pattern].put(message.model_dump_json())
@@ -218,9 +246,11 @@ class Drive:
             publisher.undeclare()  # type: ignore[no-untyped-call]
 
 
-def drive(session: zenoh.Session, robot: str, command: DriveCommand, ready_timeout_s: float) -> dict[str, Any]:
-    """Drive as ``mulebot drive`` does, over ``session``; the JSON summary. SIGINT and SIGTERM end the drive
-    early (with the stop commands), when called from the main thread."""
+def drive(
+    session: zenoh.Session, robot: str, command: DriveCommand, ready_timeout_s: float, reset: bool = False
+) -> dict[str, Any]:
+    """Drive as ``mulebot drive`` does, over ``session`` (after a sim reset if ``reset``); the JSON summary.
+    SIGINT and SIGTERM end the drive early (with the stop commands), when called from the main thread."""
     status = StatusLine()
     runner = Drive(session, robot, command, status)
 
@@ -234,6 +264,8 @@ def drive(session: zenoh.Session, robot: str, command: DriveCommand, ready_timeo
     start: BaseState | None = None
     try:
         start = runner.wait_ready(ready_timeout_s)
+        if reset:
+            start = runner.reset_sim(ready_timeout_s)
         try:
             runner.run(start)
         finally:
@@ -267,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
     """Drive, then print the summary (one JSON object) on stdout."""
     command = _command(args)
     with open_session(args) as session:
-        result = drive(session, args.robot, command, args.ready_timeout)
+        result = drive(session, args.robot, command, args.ready_timeout, reset=args.reset)
     DriveReport.model_validate(result)  # what it prints is what the exported schema says
     print(json.dumps(result), flush=True)
     return 0
