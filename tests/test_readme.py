@@ -56,6 +56,13 @@ def readme_python_blocks() -> list[str]:
     return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
 
 
+def readme_error_reply() -> dict[str, object]:
+    """The IK error reply the README shows (its one ``json`` block with an ``error``)."""
+    blocks = [json.loads(b) for b in re.findall(r"```json\n(.*?)```", README.read_text(), flags=re.S)]
+    (reply,) = [b for b in blocks if "error" in b]
+    return reply  # type: ignore[no-any-return]
+
+
 def _static(command: str) -> str | None:
     return next((test for prefix, test in STATIC_ONLY.items() if command.startswith(prefix)), None)
 
@@ -65,7 +72,7 @@ def _mulebot(command: str, endpoint: str) -> list[str]:
     words = shlex.split(command)
     assert words[0] == "mulebot"
     flag = "--listen" if words[1] == "up" else "--connect"
-    needs_endpoint = words[1] in ("up", "record", "replay", "health")
+    needs_endpoint = words[1] in ("up", "record", "drive", "replay", "health")
     return [sys.executable, "-m", "mulebot.cli", *words[1:], *([flag, endpoint] if needs_endpoint else [])]
 
 
@@ -94,8 +101,8 @@ def test_every_command_is_accounted_for() -> None:
 @pytest.mark.integration
 @pytest.mark.sim
 def test_readme_session(tmp_path: Path) -> None:
-    """The README's plain-process commands, in order: up, stock-client IK query, record, info, replay, plot,
-    recover, urdf, walk, deliver (recorded), info, validate."""
+    """The README's plain-process commands, in order: up, record, drive (recorded), stock-client IK queries,
+    info, replay, plot, recover, urdf, walk, deliver (recorded), info, validate."""
     commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
     session = _Session(cwd=tmp_path, endpoint=free_endpoint())  # tmp_path: the user's working directory
     try:
@@ -129,6 +136,12 @@ class _Session:
             argv, cwd=self.cwd, env=python_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
         )
 
+    def stop_recorder(self) -> None:
+        """End the recording as the user's Ctrl-C does (SIGINT): the recorder finishes the file and exits 0."""
+        if self.recorder is not None and self.recorder.poll() is None:
+            self.recorder.send_signal(signal.SIGINT)
+            assert self.recorder.wait(WAIT_S) == 0
+
     def close(self) -> None:
         """Stop what is still running."""
         for process in (self.recorder, self.up):
@@ -144,7 +157,16 @@ def _up(session: _Session, command: str) -> None:
 def _zenoh(session: _Session, command: str) -> None:
     argv = shlex.split(command.replace(DEFAULT_ENDPOINT, session.endpoint))
     argv[0] = str(Path(sys.executable).parent / "zenoh")
-    reply = json.loads(_run(argv, session.cwd).stdout.strip().splitlines()[-1])
+    result = _run(argv, session.cwd)
+    if "Received error" in result.stderr:  # the out-of-reach query: the reply the README shows
+        payload = re.search(r"Received error \(b'(.*?)'\)", result.stderr)
+        assert payload is not None, result.stderr
+        reply, shown = json.loads(payload.group(1)), readme_error_reply()
+        assert set(reply) == set(shown) and reply["message"] == shown["message"]
+        for key in ("distance_m", "reach_min_m", "reach_max_m"):
+            assert reply[key] == pytest.approx(shown[key], abs=1e-12), key
+        return
+    reply = json.loads(result.stdout.strip().splitlines()[-1])
     assert set(reply["joints"]) == {"left_front_hip", "left_front_knee"}
     for block in readme_python_blocks():  # the same query from zenoh-python, as the README shows it next
         client = block.replace(DEFAULT_ENDPOINT, session.endpoint)
@@ -153,15 +175,24 @@ def _zenoh(session: _Session, command: str) -> None:
 
 
 def _record(session: _Session, command: str) -> None:
+    """Start the recorder and leave it running (the README's second terminal), once it records."""
     session.recorder = session.start(command)
-    _wait_recorded(session.endpoint, messages=3000)
-    session.recorder.send_signal(signal.SIGTERM)
-    assert session.recorder.wait(WAIT_S) == 0
+    _wait_recorded(session.endpoint, messages=300)
+
+
+def _drive(session: _Session, command: str) -> None:
+    """The robot walks forward under `mulebot drive` and is stopped at the end; the recorder records it."""
+    summary = json.loads(session.mulebot(command))
+    assert summary["command"]["gait"] == "trot" and summary["stopped_by"] == "time" and summary["stop_acknowledged"]
+    start, end = summary["start_position_m"], summary["end_position_m"]
+    assert end[0] - start[0] > 0.1 and summary["distance_m"] > 0.0, summary
 
 
 def _info(session: _Session, command: str) -> None:
+    session.stop_recorder()  # the user ends the recording before looking at it
     out = session.mulebot(command)
     assert "state/joints" in out and ("mission/stage" in out) == (shlex.split(command)[2] == "delivery.mcap")
+    assert "log time:" in out
 
 
 def _replay(session: _Session, command: str) -> None:
@@ -207,6 +238,7 @@ _STEPS: dict[str, Callable[[_Session, str], None]] = {
     "up": _up,
     "zenoh": _zenoh,
     "record": _record,
+    "drive": _drive,
     "info": _info,
     "replay": _replay,
     "plot": _plot,
