@@ -97,6 +97,16 @@ services:
       start_period: 30s
       retries: 3
 
+  mission:
+    <<: *mulebot
+    command: ["python", "-m", "mulebot.services.mission", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    healthcheck:
+      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "mission"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
   recorder:
     <<: *mulebot
     profiles: ["record"]

@@ -32,6 +32,9 @@ services:
   viz:
     environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/viz.json5 }
     volumes: [*secrets]
+  mission:
+    environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/mission.json5 }
+    volumes: [*secrets]
   recorder:
     environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/recorder.json5 }
     volumes: [*secrets]

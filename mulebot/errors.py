@@ -77,3 +77,23 @@ class ServiceError(MulebotError):
     """A service that cannot be reached or that answered with an error."""
 
     code = "service_error"
+
+
+class ServiceLostError(ServiceError):
+    """A service the caller depends on went away mid-task (its liveliness token dropped, or it fell silent)."""
+
+    code = "service_lost"
+
+
+class MissionCancelledError(MulebotError):
+    """A mission was cancelled; the stage it interrupted fails with this, and the safe stance follows."""
+
+    code = "cancelled"
+
+
+class RemoteError(ServiceError):
+    """A task another service reported as failed; ``code`` is that service's error code (``grasp_slipped``...)."""
+
+    def __init__(self, code: str, message: str, **details: Any) -> None:
+        super().__init__(message, **details)
+        self.code = code

@@ -43,6 +43,10 @@ SERVICE_CATALOG: Final[tuple[ServiceInfo, ...]] = (
         "viz", "mulebot.services.viz", "viz", "run the viz service: foxglove.FrameTransforms and foxglove.SceneUpdate "
         "from state", True,
     ),
+    ServiceInfo(
+        "mission", "mulebot.services.mission", "mission", "run the mission service: deliveries on request, through "
+        "the arms and gait services", True,
+    ),
     ServiceInfo("recorder", "mulebot.services.recorder", "record", "record mulebot/** (or a filter) into an MCAP file",
                 False),
     ServiceInfo("replay", "mulebot.services.replay", "replay",

@@ -80,6 +80,13 @@ class BodyPoseCommand(StrictModel):
     stamp_ns: StampNs = Field(description="Sim time at which the command was made, ns.")
     height_m: float = Field(gt=0.0, description="Base origin height above the ground, m.")
     pitch_rad: float = Field(description="Base pitch about y, rad (positive: nose down, REP-103).")
+    com_x_m: float | None = Field(
+        default=None,
+        ge=-0.1,
+        le=0.1,
+        description="The robot's CoM along base x with what it carries, m; the gait centres the feet under it "
+        "(null: the robot's own).",
+    )
 
 
 class GaitCommand(StrictModel):

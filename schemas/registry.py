@@ -33,7 +33,11 @@ from mulebot.schemas.topology import (
     IK_ARM_BATCH,
     IK_LEG,
     IK_LEG_BATCH,
+    MISSION_CANCEL,
+    MISSION_DELIVER,
+    MISSION_RESULT,
     MISSION_STAGE,
+    MISSION_STATUS,
     RECORDER_CONTROL,
     REPLAYERS,
     SIM_CONTROL,
@@ -51,7 +55,8 @@ from mulebot.schemas.topology import (
 
 __all__ = [
     "ALIVE", "CLOCK", "CMD_ARM_GOAL", "CMD_BODY", "CMD_FEET", "CMD_GAIT", "CMD_JOINTS", "CMD_VELOCITY", "FK", "IK_ARM",
-    "IK_ARM_BATCH", "IK_LEG", "IK_LEG_BATCH", "MISSION_STAGE", "RECORDER_CONTROL", "RESERVED_ROBOT_IDS", "SIM_CONTROL",
+    "IK_ARM_BATCH", "IK_LEG", "IK_LEG_BATCH", "MISSION_CANCEL", "MISSION_DELIVER", "MISSION_RESULT", "MISSION_STAGE", "MISSION_STATUS",
+    "RECORDER_CONTROL", "RESERVED_ROBOT_IDS", "SIM_CONTROL",
     "STATE_ARM_STATUS", "STATE_BASE", "STATE_CONTACTS", "STATE_FRAMES", "STATE_JOINTS", "STATE_OBJECTS",
     "VIZ_SCENE", "VIZ_TF", "KeySpec",
     "all_models", "all_specs", "key_for", "liveliness_selector", "markdown_table", "match_key",

@@ -9,7 +9,7 @@ from pydantic_core import PydanticCustomError
 
 from mulebot.schemas.base import StampNs, StrictModel, Vec3
 
-SimOp = Literal["status", "reset", "pause", "resume", "step", "set_mode", "spawn_parcel"]
+SimOp = Literal["status", "reset", "pause", "resume", "step", "set_mode", "spawn_parcel", "add_doorstep"]
 SimMode = Literal["realtime", "free", "lockstep"]
 """realtime: paced to the wall clock; free: as fast as possible; lockstep: one step per ``step`` op."""
 
@@ -17,7 +17,8 @@ _FIELDS_OF_OP: dict[str, frozenset[str]] = {
     "step": frozenset({"steps"}),
     "set_mode": frozenset({"mode"}),
     "reset": frozenset({"seed", "base_position_m", "base_yaw_rad"}),
-    "spawn_parcel": frozenset({"parcel_size_m", "parcel_mass_kg", "parcel_position_m"}),
+    "spawn_parcel": frozenset({"parcel_size_m", "parcel_mass_kg", "parcel_position_m", "parcel_yaw_rad"}),
+    "add_doorstep": frozenset({"step_height_m", "step_edge_x_m"}),
 }
 _OPTIONAL = (
     "steps",
@@ -28,6 +29,9 @@ _OPTIONAL = (
     "parcel_size_m",
     "parcel_mass_kg",
     "parcel_position_m",
+    "parcel_yaw_rad",
+    "step_height_m",
+    "step_edge_x_m",
 )
 
 
@@ -47,6 +51,13 @@ class SimControlRequest(StrictModel):
     parcel_position_m: Vec3 | None = Field(
         default=None, description="op=spawn_parcel: centre of the box in the world frame, m (required)."
     )
+    parcel_yaw_rad: float | None = Field(default=None, description="op=spawn_parcel: yaw about world z, rad (0).")
+    step_height_m: float | None = Field(
+        default=None, gt=0.0, le=0.2, description="op=add_doorstep: height of the step's top, m (required)."
+    )
+    step_edge_x_m: float | None = Field(
+        default=None, description="op=add_doorstep: world x of the step's near edge, m; it spans y = ±0.5 (required)."
+    )
 
     @model_validator(mode="after")
     def _fields_match_op(self) -> SimControlRequest:
@@ -62,6 +73,8 @@ class SimControlRequest(StrictModel):
             raise PydanticCustomError(
                 "missing_parcel", "op='spawn_parcel' needs parcel_size_m, parcel_mass_kg and parcel_position_m"
             )
+        if self.op == "add_doorstep" and None in (self.step_height_m, self.step_edge_x_m):
+            raise PydanticCustomError("missing_doorstep", "op='add_doorstep' needs step_height_m and step_edge_x_m")
         if self.parcel_size_m is not None and min(self.parcel_size_m) <= 0.0:
             raise PydanticCustomError("bad_parcel_size", "parcel_size_m must be positive on every axis")
         return self

@@ -33,7 +33,15 @@ from mulebot.schemas.kinematics import (
     IkLegReply,
     IkLegRequest,
 )
-from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.mission import (
+    DeliverReply,
+    DeliverRequest,
+    MissionCancel,
+    MissionResult,
+    MissionStage,
+    MissionStatus,
+    MissionStatusRequest,
+)
 from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState, FootContacts, FrameStates, JointState, ObjectStates, SimClock
@@ -89,6 +97,10 @@ CMD_VELOCITY: Final = "mulebot/<robot>/cmd/velocity"
 CMD_BODY: Final = "mulebot/<robot>/cmd/body"
 CMD_GAIT: Final = "mulebot/<robot>/cmd/gait"
 MISSION_STAGE: Final = "mulebot/<robot>/mission/stage"
+MISSION_RESULT: Final = "mulebot/<robot>/mission/result"
+MISSION_DELIVER: Final = "mulebot/<robot>/mission/deliver"
+MISSION_CANCEL: Final = "mulebot/<robot>/mission/cancel"
+MISSION_STATUS: Final = "mulebot/<robot>/mission/status"
 SIM_CONTROL: Final = "mulebot/<robot>/sim/control"
 RECORDER_CONTROL: Final = "mulebot/<robot>/recorder/control"
 IK_LEG: Final = "mulebot/ik/leg"
@@ -110,13 +122,13 @@ _OPERATORS: tuple[ServiceName, ...] = ("client", "mission")
 
 # fmt: off
 SPECS: Final[tuple[KeySpec, ...]] = (
-    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("fk", "arms", "viz", "recorder"),
+    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("fk", "arms", "viz", "mission", "recorder"),
             "Measured joint positions, velocities and efforts."),
-    KeySpec(STATE_BASE, BaseState, "pub", ("sim",), ("gait", "viz", "recorder"),
+    KeySpec(STATE_BASE, BaseState, "pub", ("sim",), ("gait", "viz", "mission", "recorder"),
             "Base pose and velocity in the world frame, IMU-like rates and specific force."),
     KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "viz", "recorder"),
             "Contact flag and normal force of each foot."),
-    KeySpec(STATE_OBJECTS, ObjectStates, "pub", ("sim",), ("viz", "recorder"),
+    KeySpec(STATE_OBJECTS, ObjectStates, "pub", ("sim",), ("viz", "mission", "recorder"),
             "Free objects the sim tracks (parcels): size and pose in the world."),
     KeySpec(STATE_FRAMES, FrameStates, "pub", ("fk",), ("recorder",),
             "Foot and tool frames in the base frame, from FK of the measured joints."),
@@ -143,8 +155,18 @@ SPECS: Final[tuple[KeySpec, ...]] = (
             "Which gait to run."),
     KeySpec(MISSION_STAGE, MissionStage, "pub", ("mission",), ("client", "recorder"),
             "Delivery mission stage transitions: a stage starts, or ends ok, failed or skipped."),
+    KeySpec(MISSION_RESULT, MissionResult, "pub", ("mission",), ("client", "recorder"),
+            "How a delivery ended: done, failed or cancelled, with every stage's measurements."),
+    KeySpec(MISSION_DELIVER, DeliverRequest, "query", ("mission",), ("client",),
+            "Start a delivery: accepted with a mission id, or busy, invalid_request or unreachable.", DeliverReply),
+    KeySpec(MISSION_CANCEL, MissionCancel, "query", ("mission",), ("client",),
+            "Cancel the running delivery: the robot stands, the arms set the parcel down or hold it.", MissionStatus),
+    KeySpec(MISSION_STATUS, MissionStatusRequest, "query", ("mission",), ("client",),
+            "Where the mission service is: idle, running (and its stage), or how the last delivery ended.",
+            MissionStatus),
     KeySpec(SIM_CONTROL, SimControlRequest, "query", ("sim",), _OPERATORS,
-            "Status, reset, pause, resume, step and mode of the simulator.", SimControlReply),
+            "Status, reset, pause, resume, step and mode of the simulator; spawn a parcel, add a doorstep.",
+            SimControlReply),
     KeySpec(RECORDER_CONTROL, RecorderControlRequest, "query", ("recorder",), _OPERATORS,
             "Start, stop, split or inspect the MCAP recording.", RecorderStatus),
     KeySpec(IK_LEG, IkLegRequest, "query", ("ik",), _OPERATORS,

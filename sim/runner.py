@@ -21,7 +21,8 @@ sim's clock for that moment, and a controller that is gone costs that much wall 
 runs out counts as a deadline miss; a stop ends a wait at once (at shutdown the services often exit
 before the sim).
 ``spawn_parcel`` drops a box parcel into the world (:func:`.scene.add_parcel`); tracked parcels go out on
-``state/objects`` with the state, until the next reset removes them.
+``state/objects`` with the state, until the next reset removes them; ``add_doorstep`` lays a static step
+(:func:`.scene.add_doorstep`), also until the next reset.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from mulebot.errors import MulebotError, ServiceError
 from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimMode, SimTiming
 from mulebot.sim.rate import RateLimiter, RealTimeFactor
 from mulebot.sim.readouts import SimState
-from mulebot.sim.scene import add_parcel
+from mulebot.sim.scene import add_doorstep, add_parcel
 from mulebot.sim.timing import DeadlineLog
 from mulebot.sim.world import SimWorld
 
@@ -305,12 +306,22 @@ class SimRunner:
             ok, message = self._step_request(request.steps or 1)
         elif request.op == "spawn_parcel":
             message = self._spawn_parcel(request)
+        elif request.op == "add_doorstep":
+            assert request.step_height_m is not None and request.step_edge_x_m is not None  # schema-required
+            add_doorstep(self.world, request.step_height_m, request.step_edge_x_m)
+            message = f"doorstep {request.step_height_m:.3f} m high from x = {request.step_edge_x_m:.3f} m"
         return self._reply(ok, message or self.mode)
 
     def _spawn_parcel(self, request: SimControlRequest) -> str:
         assert request.parcel_size_m and request.parcel_mass_kg and request.parcel_position_m  # schema-required
         name = f"parcel_{len(self.world.tracked_objects)}"
-        parcel = add_parcel(self.world, request.parcel_size_m, request.parcel_mass_kg, request.parcel_position_m)
+        parcel = add_parcel(
+            self.world,
+            request.parcel_size_m,
+            request.parcel_mass_kg,
+            request.parcel_position_m,
+            request.parcel_yaw_rad or 0.0,
+        )
         self.world.track_object(name, parcel.body_id, parcel.size_m)
         self._publish()
         return f"spawned {name}"

@@ -51,12 +51,13 @@ def test_grip_lifts_the_parcel_clear_of_the_ground(world: SimWorld, grip: GripMo
     pick = to_base(base.position_m, base.orientation_xyzw, centre)
     arms = SimArms(world, grip)
     plan = _approach(arms, pick)
-    openings = arms.close(contact_opening_m(p), body)
+    arms.parcel = body
+    openings = arms.close(contact_opening_m(p))
     assert sum(openings.values()) == pytest.approx(2 * contact_opening_m(p), abs=0.004)
     forces = pad_forces_n(world, body)
     assert min(forces.values()) > 25.0
     arms.play(plan.segment("grasp", "lift", p.mass_kg))
-    arms.hold(500)
+    arms.hold(0.5)
     lifted, orientation = parcel_pose(world, body)
     assert lifted[2] - centre[2] >= 0.04
     assert tilt_rad(orientation) < 0.1
@@ -70,7 +71,8 @@ def test_closing_on_nothing_is_a_grasp_error(world: SimWorld) -> None:
     absent = add_parcel(world, (p.length_m, p.width_m, p.height_m), p.mass_kg, (1.5, 0.0, 0.5 * p.height_m))
     _approach(arms, (0.25, 0.0, -world.spec.stand_height_m + 0.5 * p.height_m))
     with pytest.raises(GraspError) as info:
-        arms.close(contact_opening_m(p), absent)
+        arms.parcel = absent
+        arms.close(contact_opening_m(p))
     assert min(info.value.details["openings_m"].values()) > 0.035
 
 
@@ -83,7 +85,8 @@ def test_pads_moved_together_centre_the_parcel_where_asked(world: SimWorld) -> N
     centre, _ = parcel_pose(world, body)
     arms = SimArms(world, "friction")
     _approach(arms, to_base(base.position_m, base.orientation_xyzw, centre))
-    arms.close(contact_opening_m(p), body)
+    arms.parcel = body
+    arms.close(contact_opening_m(p))
     clamped = to_base(base.position_m, base.orientation_xyzw, parcel_pose(world, body)[0])
     assert clamped[1] == pytest.approx(0.0, abs=0.002)
     arms.release()

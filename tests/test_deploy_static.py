@@ -22,7 +22,16 @@ import zenoh
 import mulebot
 from mulebot.cli import COMMANDS
 from mulebot.schemas.health import SERVICES
-from mulebot.schemas.registry import RECORDER_CONTROL, SIM_CONTROL, STATE_JOINTS, all_specs, key_for, match_key
+from mulebot.schemas.registry import (
+    MISSION_CANCEL,
+    MISSION_DELIVER,
+    RECORDER_CONTROL,
+    SIM_CONTROL,
+    STATE_JOINTS,
+    all_specs,
+    key_for,
+    match_key,
+)
 from mulebot.services.recorder.node import DEFAULT_DIR
 from mulebot.services.supervisor.catalog import ServiceEntry, runnable
 
@@ -39,7 +48,7 @@ ENV = {"ROBOT_HOST": "robot.test"}
 EXTRA_USERS = {"viewer", "operator-router"}
 OPERATOR_SITE = {"recorder", "client", "mission", "viewer"}
 """The parties on the operator host: what they may send, the ``operator-router`` user may send."""
-CONTROL_QUERIES = {SIM_CONTROL, RECORDER_CONTROL}
+CONTROL_QUERIES = {SIM_CONTROL, RECORDER_CONTROL, MISSION_DELIVER, MISSION_CANCEL}
 """Queries that change something: only their registered callers may ask. Every other query is open to all."""
 ROBOT = "mule1"
 

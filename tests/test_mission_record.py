@@ -12,8 +12,9 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from mulebot.apps.delivery.walker import WalkPlan, walk_waypoints
+from mulebot.apps.delivery.walker import walk_waypoints
 from mulebot.schemas.registry import model_for_key
+from mulebot.services.mission.route import WalkPlan
 from mulebot.sim.world import SimWorld
 from tests.zenoh_fixtures import REPO, python_env
 

@@ -54,7 +54,15 @@ from mulebot.schemas import (
 from mulebot.schemas import foxglove as fg
 from mulebot.schemas.arms import ArmGoal, ArmStatus, ToolTarget
 from mulebot.schemas.export import schema_for
-from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.mission import (
+    DeliverReply,
+    DeliverRequest,
+    MissionCancel,
+    MissionResult,
+    MissionStage,
+    MissionStatus,
+    MissionStatusRequest,
+)
 from mulebot.schemas.registry import all_models
 from mulebot.schemas.state import ObjectPose, ObjectStates, rpy_from_xyzw, xyzw_from_rpy
 
@@ -137,6 +145,12 @@ SAMPLES: list[StrictModel] = [
     ArmGoal(stamp_ns=0, goal_id="g1", tools={"left": ToolTarget(tool_in_base_m=(0.3, 0.125, -0.1))}, payload_kg=0.5),
     ArmStatus(stamp_ns=1, goal_id="g1", state="moving", progress=0.5, duration_s=2.0),
     MissionStage(stamp_ns=7, stage="set_down", event="failed", duration_s=3.5, error="unreachable", message="far"),
+    DeliverRequest(seed=3, gait="trot", parcel_mass_kg=0.4, door_distance_m=0.6),
+    DeliverReply(accepted=False, error="unreachable", message="too far", distance_m=4.0, beyond_m=1.0),
+    MissionStatus(stamp_ns=9, state="running", mission_id="m1", stage="walk"),
+    MissionCancel(mission_id="m1"),
+    MissionStatusRequest(),
+    MissionResult(stamp_ns=11, mission_id="m1", state="done", success=True, summary={"stages": []}),
     SimControlRequest(op="reset", seed=3, base_position_m=(0.0, 0.0, 0.3), base_yaw_rad=0.5),
     SimControlRequest(
         op="spawn_parcel", parcel_size_m=(0.1, 0.2, 0.12), parcel_mass_kg=0.5, parcel_position_m=(0.4, 0.0, 0.1)

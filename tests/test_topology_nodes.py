@@ -33,6 +33,9 @@ from mulebot.schemas.registry import (
     CLOCK,
     CMD_ARM_GOAL,
     CMD_VELOCITY,
+    MISSION_CANCEL,
+    MISSION_DELIVER,
+    MISSION_STAGE,
     SIM_CONTROL,
     STATE_FRAMES,
     STATE_JOINTS,
@@ -45,7 +48,7 @@ from mulebot.services.recorder.provenance import provenance
 from mulebot.services.recorder.writer import RecordingWriter
 from tests.zenoh_fixtures import TokenWatch
 
-UP: tuple[ServiceName, ...] = ("sim", "ik", "fk", "gait", "arms", "viz")
+UP: tuple[ServiceName, ...] = ("sim", "ik", "fk", "gait", "arms", "viz", "mission")
 """The services ``mulebot up`` runs."""
 WAIT_S = 30.0
 ATTEMPTS = 200
@@ -99,7 +102,7 @@ def _declared_at_readiness(service: Service, tokens: TokenWatch) -> tuple[Declar
 
 
 def test_the_catalog_is_covered() -> None:
-    """The nodes checked here are every catalogued service: the six of ``mulebot up``, the recorder and replay."""
+    """The nodes checked here are every catalogued service: the seven of ``mulebot up``, the recorder and replay."""
     assert {info.name for info in SERVICE_CATALOG if info.in_up} == set(UP)
     assert {info.name for info in SERVICE_CATALOG} == {*UP, "recorder", "replay"}
 
@@ -263,8 +266,9 @@ def up_stack(router: str, tokens: TokenWatch, tmp_path: Path) -> Iterator[dict[s
 def test_the_stack_declares_nothing_after_readiness(
     up_stack: dict[str, ServiceContext], zenoh_client: zenoh.Session
 ) -> None:
-    """The sim stepped in lock-step with a parcel, a walk command and an arm goal, until every declared publisher
-    of the six nodes has carried a sample; each node's record is then what it was at readiness."""
+    """The sim stepped in lock-step with a parcel, a walk command, an arm goal and a cancelled delivery, until every
+    declared publisher of the seven nodes has carried a sample; each node's record is then what it was at
+    readiness."""
     robot = up_stack["sim"].robot
     at_ready = {name: ctx.declarations for name, ctx in up_stack.items()}
     published = {d.key_expr for record in at_ready.values() for d in record if d.role == "publisher"}
@@ -273,18 +277,39 @@ def test_the_stack_declares_nothing_after_readiness(
     try:
         spawn = {"op": "spawn_parcel", "parcel_size_m": [0.1, 0.2, 0.12], "parcel_mass_kg": 0.5}
         query_json(zenoh_client, control_key, {**spawn, "parcel_position_m": [0.5, 0.0, 0.1]}, WAIT_S)
+        mission = _CancelledMission(zenoh_client, robot)
         walk = VelocityCommand(stamp_ns=0, vx_m_s=0.1, yaw_rate_rad_s=0.0).model_dump_json()
         for attempt in range(ATTEMPTS):
             if published <= seen.snapshot():
                 break
+            mission.advance(attempt, seen.snapshot())
             zenoh_client.put(key_for(CMD_VELOCITY, robot=robot), walk)
-            zenoh_client.put(key_for(CMD_ARM_GOAL, robot=robot), _arm_goal(f"g{attempt}"))
+            if attempt == 0:  # one goal: later ones would preempt the mission's
+                zenoh_client.put(key_for(CMD_ARM_GOAL, robot=robot), _arm_goal("g0"))
             reply = query_json(zenoh_client, control_key, {"op": "step", "steps": 20}, WAIT_S)
             assert isinstance(reply, SimControlReply) and reply.ok
         assert published <= seen.snapshot(), sorted(published - seen.snapshot())
     finally:
         seen.close()
     assert {name: ctx.declarations for name, ctx in up_stack.items()} == at_ready
+
+
+class _CancelledMission:
+    """A delivery in place, asked for once the sim has stepped (the mission needs a state/base) and cancelled once
+    its first stage started: the mission stands, reports its stages and its end."""
+
+    def __init__(self, client: zenoh.Session, robot: str) -> None:
+        self.client, self.robot = client, robot
+        self.cancelled = False
+
+    def advance(self, attempt: int, seen: set[str]) -> None:
+        if attempt == 1:
+            request = {"reset": False, "gait": None}
+            reply = query_json(self.client, key_for(MISSION_DELIVER, robot=self.robot), request, WAIT_S)
+            assert reply.accepted, reply  # type: ignore[attr-defined]
+        if not self.cancelled and key_for(MISSION_STAGE, robot=self.robot) in seen:
+            query_json(self.client, key_for(MISSION_CANCEL, robot=self.robot), {}, WAIT_S)
+            self.cancelled = True
 
 
 def _arm_goal(goal_id: str) -> str:

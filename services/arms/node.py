@@ -1,9 +1,12 @@
 """The arm-control node: ``cmd/arms/goal`` in; ``cmd/joints/{arms,grippers}`` and ``state/arms/status`` out.
 
 It keeps the latest ``state/joints``, plans each goal with :class:`.controller.ArmController`
-from them (local closed-form IK, ``mulebot.robot.kinematics``), and streams the trajectory's targets at
-``--control-hz`` in sim time (``ctx.now_ns``). Between goals it re-sends the last targets every
-``--hold-every`` ticks, so the sim's command watchdog stays quiet while the arms hold still. A goal that cannot
+from the targets it last sent (the measured joints for the others; local closed-form IK,
+``mulebot.robot.kinematics``), and streams the trajectory's targets at ``--control-hz`` of sim time: it
+ticks on the sim's clock samples (each 4 ms tick of the sim carries one), so a target is computed for the sim
+time it is meant for however the process is scheduled; without a clock it ticks on the wall clock. Between
+goals it re-sends the last targets every ``--hold-every`` ticks, so the sim's command watchdog stays quiet while
+the arms hold still. A goal that cannot
 be planned, or a clamped parcel that slips, is reported as a ``failed`` status with the error's code.
 """
 
@@ -11,14 +14,15 @@ from __future__ import annotations
 
 import argparse
 import threading
+import time
 from typing import Final
 
 from mulebot.bus import Service, ServiceContext, add_service_flags
 from mulebot.bus.service import Setup
 from mulebot.schemas.arms import ArmGoal
 from mulebot.schemas.commands import JointCommand
-from mulebot.schemas.registry import CMD_ARM_GOAL, CMD_JOINTS, STATE_ARM_STATUS, STATE_JOINTS
-from mulebot.schemas.state import JointState
+from mulebot.schemas.registry import CLOCK, CMD_ARM_GOAL, CMD_JOINTS, STATE_ARM_STATUS, STATE_JOINTS
+from mulebot.schemas.state import JointState, SimClock
 from mulebot.services.arms.controller import ArmController
 
 NAME: Final = "arms"
@@ -34,6 +38,7 @@ def setup_with(control_hz: float, hold_every: int) -> Setup:
             ctx.publisher(key)
         ctx.subscribe(STATE_JOINTS, JointState, node.on_joints)
         ctx.subscribe(CMD_ARM_GOAL, ArmGoal, node.on_goal)
+        ctx.subscribe(CLOCK, SimClock, node.on_clock)
         thread = threading.Thread(target=node.loop, name="arms-control", daemon=True)
         thread.start()
         ctx.keep(_Joiner(thread))
@@ -47,12 +52,15 @@ class _ArmsNode:
     def __init__(self, ctx: ServiceContext, control_hz: float, hold_every: int) -> None:
         self.ctx = ctx
         self.period_s = 1.0 / control_hz
+        self.period_ns = round(1e9 / control_hz)
+        self.next_tick_ns = 0
         self.hold_every = hold_every
         self.controller = ArmController()
         self.lock = threading.Lock()
         self.measured: dict[str, float] = {}
         self.last: dict[str, float] = {}
         """The arm targets last sent, re-sent every ``hold_every`` ticks while the arms hold still."""
+        self.last_grippers: dict[str, float] = {}
         self.ticks = 0
         self.status_key = ctx.key(STATE_ARM_STATUS)
 
@@ -64,21 +72,32 @@ class _ArmsNode:
     def on_goal(self, goal: ArmGoal) -> None:
         """Plan ``goal`` from the measured joints and publish the status: accepted, or failed with the error."""
         with self.lock:
-            status = self.controller.accept(goal, self.measured, self.ctx.now_ns())
+            start = {**self.measured, **self.last, **self.last_grippers}
+            status = self.controller.accept(goal, start, self.ctx.now_ns())
         self.ctx.publish(self.status_key, status)
         if status.state == "failed":
             self.ctx.log.warning("arm goal refused", goal_id=goal.goal_id, error=status.error, detail=status.message)
 
+    def on_clock(self, clock: SimClock) -> None:
+        """Tick at the sim time of a clock sample when it reaches the next control period of sim time."""
+        if clock.stamp_ns < self.next_tick_ns - self.period_ns:  # the sim went back: a reset
+            self.next_tick_ns = clock.stamp_ns
+        if clock.stamp_ns >= self.next_tick_ns:
+            self.next_tick_ns = max(self.next_tick_ns + self.period_ns, clock.stamp_ns - self.period_ns // 2)
+            self.tick(clock.stamp_ns)
+
     def loop(self) -> None:
-        """Tick every control period of the wall clock, at the sim time of the tick, until the service stops."""
+        """Without a sim clock, tick every control period of the wall clock until the service stops."""
         while not self.ctx.stop.wait(self.period_s):
-            self.tick(self.ctx.now_ns())
+            if not self.ctx.clock.following_sim(time.time_ns()):
+                self.tick(self.ctx.now_ns())
 
     def tick(self, now_ns: int) -> None:
         """Publish the trajectory's targets at ``now_ns`` (or the held ones when due) and any status change."""
         with self.lock:
             tick = self.controller.tick(now_ns, self.measured)
         if tick.grippers_m:
+            self.last_grippers.update(tick.grippers_m)
             self.ctx.publish(CMD_JOINTS["grippers"], _command(now_ns, "grippers", tick.grippers_m))
         if tick.arms_rad is not None:
             self.last.update(tick.arms_rad)
@@ -106,9 +125,11 @@ def _command(stamp_ns: int, group: str, values: dict[str, float]) -> JointComman
 def configure(parser: argparse.ArgumentParser) -> None:
     """The node's flags: the shared service flags, the control rate and the hold re-send period."""
     add_service_flags(parser)
-    parser.add_argument("--control-hz", type=float, default=100.0, help="trajectory streaming rate, Hz (default 100)")
     parser.add_argument(
-        "--hold-every", type=int, default=10, help="re-send the held targets every N ticks (default 10)"
+        "--control-hz", type=float, default=250.0, help="trajectory streaming rate in sim time, Hz (default 250)"
+    )
+    parser.add_argument(
+        "--hold-every", type=int, default=25, help="re-send the held targets every N ticks (default 25)"
     )
 
 

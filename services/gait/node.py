@@ -7,7 +7,9 @@ steps by the sim time elapsed since the last tick, so the rate follows the simul
 real time, faster or in lock-step. The default 250 Hz matches the sim's 4 ms base samples, so every sample is
 a tick: a rate the sample rate is not a multiple of ticks at uneven intervals, and that jitter slows the gait.
 A velocity command older than ``--command-timeout`` seconds of sim time counts as zero (a dead man's
-switch); the gait, body height and pitch commands latch.
+switch); the gait, body height and pitch commands latch, and so does the CoM a body command gives (the
+feet are centred under it: a carried parcel shifts it). When the sim's time goes back (a reset put the robot
+back in its stand), the planner starts over from the stand.
 
 A tick uses the contacts of its own base sample. The sim publishes the base state, then the contacts, and the
 two subscriptions' callbacks may run in either order: a base sample that finds the contacts one sample
@@ -57,6 +59,19 @@ class GaitNode:
         self.next_tick_ns = 0
         self.lock = threading.Lock()
 
+    def restart(self) -> None:
+        """Start over from the sim's stand, as after the node's start: the planner's state, its schedule, the
+        samples held (the latched commands stay)."""
+        self.state = initial_state()
+        self.contacts, self.base, self.pending, self.last_tick_ns, self.next_tick_ns = None, None, None, None, 0
+        if self.velocity_at_ns is not None:
+            self.velocity_at_ns = UNSTAMPED
+
+    def on_body(self, msg: BodyPoseCommand) -> None:
+        """Latch the body height and pitch, and the CoM the feet are centred under (the robot's own when unset)."""
+        self.command = replace(self.command, height_m=msg.height_m, pitch_rad=msg.pitch_rad)
+        self.config = replace(self.config, com_x_m=stand_com_x_m() if msg.com_x_m is None else msg.com_x_m)
+
     def on_velocity(self, msg: VelocityCommand) -> None:
         """Latch a velocity command with the sim time it came at (the next base sample's, before any)."""
         self.command = replace(self.command, vx_m_s=msg.vx_m_s, yaw_rate_rad_s=msg.yaw_rate_rad_s)
@@ -65,6 +80,8 @@ class GaitNode:
     def on_base(self, base: BaseState) -> list[FootTargets]:
         """The ticks this base sample lets out: an older sample still waiting for its contacts goes first, with the
         contacts in hand; then this one, now if its contacts are in (or no contact stream is live), else it waits."""
+        if self.base is not None and base.stamp_ns < self.base.stamp_ns - self.tick_ns:
+            self.restart()  # the sim's time went back: a reset put the robot back in the stand
         out = []
         waiting = self.pending
         if waiting is not None and waiting.stamp_ns < base.stamp_ns:
@@ -120,7 +137,7 @@ def build_setup(args: argparse.Namespace) -> tuple[GaitNode, Setup]:
 
         def on_body(msg: BodyPoseCommand) -> None:
             with node.lock:
-                node.command = replace(node.command, height_m=msg.height_m, pitch_rad=msg.pitch_rad)
+                node.on_body(msg)
 
         def on_gait(msg: GaitCommand) -> None:
             with node.lock:

@@ -19,8 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mulebot.apps.delivery.runner import MissionOptions
 from mulebot.services.arms.grasp import Parcel
+from mulebot.services.mission.run import MissionOptions
 from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
 from mulebot.sim.scene import GRIP_MODES
 
@@ -44,7 +44,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     """Run one delivery from parsed flags; return the summary."""
-    from mulebot.apps.delivery.runner import DeliveryRun
+    from mulebot.apps.delivery.sim_backend import SimMissionWorld
+    from mulebot.services.mission.run import DeliveryRun
     from mulebot.sim.world import SimWorld  # pybullet only when a delivery runs
 
     gait = None if args.gait == "none" else args.gait
@@ -52,19 +53,23 @@ def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     distance = 0.0 if gait is None else args.door_distance
     scenario = make_scenario(args.seed, parcel, args.step_height, distance)
     say = status or (lambda line: print(f"deliver seed {args.seed}: {line}", file=sys.stderr, flush=True))
-    options = MissionOptions(gait=gait, grip=args.grip)
+    options = MissionOptions(gait=gait)
     if args.record is None:
         with SimWorld(seed=args.seed, gui=args.gui) as world:
-            return DeliveryRun(world, scenario, options, say).run()
+            summary = DeliveryRun(SimMissionWorld(world, args.grip), scenario, options, say).run()
+        summary["grip"] = args.grip
+        return summary
     from mulebot.apps.delivery.recorded_world import RecordedWorld
     from mulebot.apps.delivery.recording import MissionRecorder
 
     recorder = MissionRecorder(args.record, sys.argv)
     try:
         with RecordedWorld(recorder, seed=args.seed, gui=args.gui) as world:
-            summary = DeliveryRun(world, scenario, options, say, recorder).run()
+            mission_world = SimMissionWorld(world, args.grip, recorder.write, recorder.robot)
+            summary = DeliveryRun(mission_world, scenario, options, say, recorder.stage_at(world)).run()
     finally:
         recorder.close()
+    summary["grip"] = args.grip
     summary["recording"] = str(recorder.path)
     return summary
 

@@ -18,10 +18,12 @@ from typing import Any
 from pydantic import BaseModel
 
 from mulebot.schemas.base import DEFAULT_ROBOT
-from mulebot.schemas.mission import MissionStage, MissionStageName, StageEvent
+from mulebot.schemas.mission import MissionStageName, StageEvent
 from mulebot.schemas.registry import MISSION_STAGE, key_for
+from mulebot.services.mission.run import StageSink, stage_message
 from mulebot.services.recorder.provenance import provenance
 from mulebot.services.recorder.writer import RecordingWriter
+from mulebot.sim.world import SimWorld
 
 
 class MissionRecorder:
@@ -50,15 +52,16 @@ class MissionRecorder:
     ) -> None:
         """Record that ``stage`` (begun at sim ``start_s``) starts or ends (``event``) at ``stamp_ns``; an ended
         stage's ``detail`` may carry its error code and message."""
-        message = MissionStage(
-            stamp_ns=stamp_ns,
-            stage=stage,
-            event=event,
-            duration_s=max(0.0, stamp_ns / 1e9 - start_s),
-            error=detail.get("error"),
-            message=str(detail.get("message", "")),
-        )
+        message = stage_message(stage, event, start_s, stamp_ns, detail)
         self.write(key_for(MISSION_STAGE, robot=self.robot), message, stamp_ns)
+
+    def stage_at(self, world: SimWorld) -> StageSink:
+        """The mission's stage sink that records each transition at ``world``'s sim time."""
+
+        def sink(stage: MissionStageName, event: StageEvent, start_s: float, detail: Mapping[str, Any]) -> None:
+            self.stage(stage, event, start_s, world.time_ns, detail)
+
+        return sink
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer); safe to call twice."""

@@ -1,5 +1,5 @@
-"""The arms and grippers driven directly on a :class:`~mulebot.sim.world.SimWorld` (the in-process backend of
-the mission).
+"""The arms and grippers driven directly on a :class:`~mulebot.sim.world.SimWorld`: the in-process
+:class:`~mulebot.services.mission.ports.MissionArms` (lock-step with the physics).
 
 Trajectories are played one physics step at a time: each step sets the arm targets (which also feeds the
 world's command watchdog) and advances the world. While a parcel is clamped, the pads' separation is watched:
@@ -17,17 +17,13 @@ import numpy as np
 from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, gripper_joint
 from mulebot.services.arms.errors import GraspError, GraspSlipError
 from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, centring_openings_m
-from mulebot.services.arms.trajectory import Segment, quintic
+from mulebot.services.arms.limits import arm_joint_bounds
+from mulebot.services.arms.trajectory import Segment, joint_move, quintic
+from mulebot.services.arms.transfer import TransferPlan
+from mulebot.services.mission.ports import CENTRE_HOLD_S, CENTRE_RAMP_S, GRIPPER_SETTLE_S
 from mulebot.sim.scene import GripMode, ParcelBody, release_weld, weld_to_pad
 from mulebot.sim.world import SimWorld
 
-SETTLE_STEPS = 400
-"""Physics steps (0.4 s at 1 kHz) given to the grippers to close or open."""
-RAMP_STEPS = 400
-"""Physics steps (0.4 s) over which both pads move together to the centring openings (2 cm at most: peak speed
-0.094 m/s, under the gripper's 0.1 m/s)."""
-CENTRE_HOLD_STEPS = 100
-"""Physics steps (0.1 s) the pads hold the centring openings, so the pushed parcel comes to rest."""
 HOLD_COMMAND_EVERY = 20
 """While holding still, targets are re-sent this often (steps) to keep the watchdog quiet."""
 CHECK_EVERY = 10
@@ -40,8 +36,23 @@ class SimArms:
         self.world = world
         self.grip = grip
         self.contact_m: float | None = None
+        self.parcel: ParcelBody | None = None
+        """The parcel in the world, which :meth:`close` clamps (welds, in the constraint grip)."""
         self._weld: int | None = None
-        self._parcel: ParcelBody | None = None
+
+    @property
+    def holding(self) -> bool:
+        """True while the pads clamp a parcel."""
+        return self.contact_m is not None
+
+    def follow(self, plan: TransferPlan, before: str, after: str, payload_kg: float) -> None:
+        """Play the plan's segment between two consecutive waypoints."""
+        self.play(plan.segment(before, after, payload_kg))
+
+    def move_joints(self, goal_rad: dict[str, float], payload_kg: float = 0.0) -> None:
+        """A joint move of both arms from their current targets to ``goal_rad`` (rad), carrying ``payload_kg``."""
+        bounds = arm_joint_bounds("left", 0.5 * payload_kg) + arm_joint_bounds("right", 0.5 * payload_kg)
+        self.play(joint_move(self.arm_targets(), goal_rad, bounds))
 
     def arm_targets(self) -> dict[str, float]:
         """The arms' current joint targets, rad: where the next segment must start."""
@@ -60,7 +71,14 @@ class SimArms:
                 self.check_grip()
         self.check_grip()
 
-    def hold(self, steps: int, extra: Mapping[str, float] | None = None) -> None:
+    def hold(self, duration_s: float) -> None:
+        """Hold the current targets for ``duration_s`` of sim time."""
+        self._hold_steps(self._steps(duration_s))
+
+    def _steps(self, duration_s: float) -> int:
+        return round(duration_s * self.world.physics_hz)
+
+    def _hold_steps(self, steps: int, extra: Mapping[str, float] | None = None) -> None:
         """Hold the current targets (plus ``extra``) for ``steps`` physics steps."""
         for k in range(steps):
             if k % HOLD_COMMAND_EVERY == 0:
@@ -81,18 +99,18 @@ class SimArms:
         """
         goal = {gripper_joint(arm): v for arm, v in centring_openings_m(contact_m, centre_y_m).items()}
         start = {name: self.world.targets[name] for name in GRIPPER_JOINTS}
-        for s in quintic(np.arange(1, RAMP_STEPS + 1) / RAMP_STEPS).tolist():
+        for s in quintic(np.arange(1, self._steps(CENTRE_RAMP_S) + 1) / self._steps(CENTRE_RAMP_S)).tolist():
             self.world.set_joint_targets({name: start[name] + s * (goal[name] - start[name]) for name in goal})
             self.world.step()
-        self.hold(CENTRE_HOLD_STEPS, goal)
+        self._hold_steps(self._steps(CENTRE_HOLD_S), goal)
         return self.openings_m()
 
-    def close(self, contact_m: float, parcel: ParcelBody) -> dict[str, float]:
+    def close(self, contact_m: float) -> dict[str, float]:
         """Centre the parcel between the arms, close both pads with force (target: the full stroke), and check
         that each stopped on the parcel."""
         self.centre(contact_m)
         stroke = self.world.robot.limits[gripper_joint("left")][1]
-        self.hold(SETTLE_STEPS, dict.fromkeys(GRIPPER_JOINTS, stroke))
+        self._hold_steps(self._steps(GRIPPER_SETTLE_S), dict.fromkeys(GRIPPER_JOINTS, stroke))
         openings = self.openings_m()
         past = sum(openings.values()) - 2.0 * contact_m
         if past > 2.0 * CONTACT_TOLERANCE_M:
@@ -102,9 +120,8 @@ class SimArms:
                 contact_m=contact_m,
             )
         self.contact_m = contact_m
-        self._parcel = parcel
-        if self.grip == "constraint":
-            self._weld = weld_to_pad(self.world, parcel)
+        if self.grip == "constraint" and self.parcel is not None:
+            self._weld = weld_to_pad(self.world, self.parcel)
         return openings
 
     def release(self) -> None:
@@ -113,8 +130,7 @@ class SimArms:
             release_weld(self.world, self._weld)
             self._weld = None
         self.contact_m = None
-        self._parcel = None
-        self.hold(SETTLE_STEPS, dict.fromkeys(GRIPPER_JOINTS, 0.0))
+        self._hold_steps(self._steps(GRIPPER_SETTLE_S), dict.fromkeys(GRIPPER_JOINTS, 0.0))
 
     def check_grip(self) -> None:
         """Raise GraspSlipError when the pads have closed past the clamped parcel (no-op when nothing is held)."""

@@ -1,0 +1,130 @@
+"""The walk to the door, as steering (pure): waypoints and the base pose in, gait commands out.
+
+Pure pursuit: a forward speed, and a yaw rate proportional to the heading error toward a point
+:data:`LOOK_AHEAD_M` ahead on the current leg between waypoints, so a sideways drift is walked back. At the
+last waypoint the route ends (the walker stands), then :meth:`Route.align` turns in place to the last leg's
+heading. Both are asked for a command at every control tick, from the measured base; None means the phase is
+done. Whoever walks (the in-process chain or the mission service over the bus) brings the clock and the robot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from mulebot.robot.pose import safe_stand_targets
+from mulebot.robot.spec import DEFAULT_SPEC
+from mulebot.schemas.commands import GaitName
+from mulebot.services.arms.payload import payload_com_shift
+from mulebot.services.gait.com import com_in_base_m, stand_com_x_m
+from mulebot.services.gait.planner import Command
+
+Vec3 = tuple[float, float, float]
+XY = tuple[float, float]
+Leg = tuple[XY, XY]
+HEADING_GAIN = 1.5
+MAX_YAW_RATE_RAD_S = 0.4
+LOOK_AHEAD_M = 0.2
+"""Pure pursuit: steer at the point this far ahead on the current leg, so a sideways drift is walked back."""
+STOP_TOLERANCE_M = 0.005
+"""The walk ends when the base is this close to the last waypoint along x (the doorstep work needs the stop)."""
+SETTLE_S = 1.5
+"""After each phase the robot stands this long (sim time) before the next begins."""
+ALIGN_ATTEMPTS = 3
+"""The turn in place is retried this often: settling into the stand can turn the body again."""
+HEADING_TOLERANCE_RAD = 0.02
+"""At the last waypoint the robot turns in place until its heading is the last leg's within this."""
+SPEEDS_M_S: dict[GaitName, float] = {"trot": 0.12, "walk": 0.04}
+"""The forward speed of each gait a delivery may walk with."""
+
+
+@dataclass(frozen=True)
+class WalkPlan:
+    """Where and how to walk: the waypoints (world x, y, m), the gait, the sim-time bound on the whole walk (s),
+    and the parcel carried: its mass (kg) and its centre in the base frame (m)."""
+
+    waypoints_m: tuple[XY, ...]
+    gait: GaitName
+    timeout_s: float
+    payload_kg: float = 0.0
+    payload_in_base_m: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class WalkResult:
+    """Where the walk ended (world frame) and how long it took (s of sim time)."""
+
+    arrived: bool
+    position_m: Vec3
+    yaw_rad: float
+    duration_s: float
+    com_x_m: float
+
+
+@dataclass
+class Route:
+    """The steering of one walk, from where it starts (world x, y) through the plan's waypoints."""
+
+    plan: WalkPlan
+    start_xy_m: XY
+    index: int = 0
+    legs: list[Leg] = field(init=False)
+    final_heading_rad: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        points = self.plan.waypoints_m
+        self.legs = list(zip((self.start_xy_m, *points[:-1]), points, strict=True))
+        (x0, y0), (x1, y1) = (points[-2] if len(points) > 1 else (0.0, 0.0)), points[-1]
+        self.final_heading_rad = math.atan2(y1 - y0, x1 - x0)
+
+    def follow(self, position_m: Vec3, yaw_rad: float) -> Command | None:
+        """The command that follows the route from this base pose; None once at the last waypoint."""
+        x, y, _ = position_m
+        while self.index < len(self.legs) - 1 and _along(self.legs[self.index], x, y) >= 1.0:
+            self.index += 1
+        leg = self.legs[self.index]
+        if self.index == len(self.legs) - 1 and _along(leg, x, y) * _length(leg) >= _length(leg) - STOP_TOLERANCE_M:
+            return None
+        tx, ty = _look_ahead(leg, x, y)
+        return Command(self.plan.gait, SPEEDS_M_S[self.plan.gait], _yaw_rate(math.atan2(ty - y, tx - x), yaw_rad))
+
+    def heading_error_rad(self, yaw_rad: float) -> float:
+        """How far the base's yaw is from the last leg's heading, rad (wrapped)."""
+        return math.remainder(self.final_heading_rad - yaw_rad, math.tau)
+
+    def align(self, position_m: Vec3, yaw_rad: float) -> Command | None:
+        """The turn in place to the last leg's heading; None once within half the tolerance."""
+        del position_m
+        if abs(self.heading_error_rad(yaw_rad)) <= 0.5 * HEADING_TOLERANCE_RAD:
+            return None
+        return Command(self.plan.gait, 0.0, _yaw_rate(self.final_heading_rad, yaw_rad))
+
+
+def _length(leg: Leg) -> float:
+    (x0, y0), (x1, y1) = leg
+    return max(math.hypot(x1 - x0, y1 - y0), 1e-9)
+
+
+def _along(leg: Leg, x: float, y: float) -> float:
+    """How far along ``leg`` the point (x, y) projects, as a fraction of its length (may leave [0, 1])."""
+    (x0, y0), (x1, y1) = leg
+    return ((x - x0) * (x1 - x0) + (y - y0) * (y1 - y0)) / _length(leg) ** 2
+
+
+def _look_ahead(leg: Leg, x: float, y: float) -> XY:
+    """The point :data:`LOOK_AHEAD_M` beyond the robot's projection on the leg's line (pure pursuit)."""
+    (x0, y0), (x1, y1) = leg
+    t = _along(leg, x, y) + LOOK_AHEAD_M / _length(leg)
+    return (x0 + t * (x1 - x0), y0 + t * (y1 - y0))
+
+
+def _yaw_rate(heading_rad: float, yaw_rad: float) -> float:
+    error = math.remainder(heading_rad - yaw_rad, math.tau)
+    return max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, HEADING_GAIN * error))
+
+
+def walking_com_x_m(plan: WalkPlan) -> float:
+    """Where the gait should centre the feet along base x (m): the robot's stand CoM, shifted by the parcel."""
+    robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
+    shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, plan.payload_kg, plan.payload_in_base_m)
+    return stand_com_x_m() + shift[0]
