@@ -135,6 +135,8 @@ class WalkAnalyzer:
         self.targets: list[tuple[float, FootTargets]] = []
         self.feet_in_base: list[tuple[float, JointState]] = []
         self.gait = "stand"
+        self.commanded_speed_m_s = 0.0
+        """The last commanded forward speed, m/s (for plot titles)."""
         self._yaw_rate_cmd = 0.0
         self._expected_yaw_delta = 0.0
         self._last_base: BaseState | None = None
@@ -180,6 +182,7 @@ class WalkAnalyzer:
             self.targets.append((t, msg))
         elif isinstance(msg, VelocityCommand):
             self._yaw_rate_cmd = msg.yaw_rate_rad_s
+            self.commanded_speed_m_s = msg.vx_m_s
         elif isinstance(msg, GaitCommand) and msg.gait != self.gait:
             self.gait, self._gait_since_s = msg.gait, t
 
@@ -274,6 +277,11 @@ class WalkAnalyzer:
             offset_errors_cycles=errors,
             touchdowns=dict(measured.touchdowns),
         )
+
+    @property
+    def commanded_yaw_rate_rad_s(self) -> float:
+        """The last commanded yaw rate, rad/s."""
+        return self._yaw_rate_cmd
 
     def _unwrapped_yaw_change(self) -> float:
         total = 0.0
