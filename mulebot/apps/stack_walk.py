@@ -71,7 +71,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--sync-wait-ms", type=float, default=0.0, metavar="MS",
         help="let the sim wait up to MS in all for late leg commands: repeatable, but not real time (default: 0)",
     )  # fmt: skip
-    parser.add_argument("--json", action="store_true", help="print one JSON object (command and summary) on stdout")
+    parser.add_argument(
+        "--json", action="store_true",
+        help="print one JSON object (command, pacing, summary) on stdout; every field and its unit: "
+        "WalkReport.json, written by `mulebot schemas DIR`",
+    )  # fmt: skip
     parser.add_argument("--plots", type=Path, default=None, metavar="DIR", help="also write the walk's PNG plots")
     parser.add_argument(
         "--record",
