@@ -10,7 +10,7 @@ import pytest
 import zenoh
 
 from mulebot.bus import ServiceContext, started_service
-from mulebot.bus.context import Latest
+from mulebot.bus.context import Latest, leading_stamp_ns
 from mulebot.schemas.registry import CMD_FEET, STATE_JOINTS, key_for
 from mulebot.schemas.state import JointState
 from tests.zenoh_fixtures import TokenWatch, poll_until, service_args
@@ -110,3 +110,33 @@ def test_latest_decodes_the_newest_sample_once_read(
 def _stamp(latest: Latest[JointState]) -> int | None:
     message = latest.get()
     return None if message is None else message.stamp_ns
+
+
+def test_leading_stamp_is_read_from_pydantic_json_only() -> None:
+    """The stamp at the head of a stamped model's JSON is read; any other payload gives None (decoded in full)."""
+    assert leading_stamp_ns(_joints(123_456_789).model_dump_json().encode()) == 123_456_789
+    assert leading_stamp_ns(b'{"stamp_ns": 7}') == 7
+    assert leading_stamp_ns(b'{"position_rad": {}, "stamp_ns": 7}') is None
+    assert leading_stamp_ns(b'{"stamp_ns": 1e3, "x": 1}') is None
+    assert leading_stamp_ns(b"not json") is None
+
+
+def test_unwanted_stamps_are_dropped_before_decoding(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """wants(stamp) false drops a sample undecoded (an invalid one is not counted); a payload without a leading
+    stamp is decoded and judged as usual."""
+    received: queue.Queue[JointState] = queue.Queue()
+    key = key_for(STATE_JOINTS, robot="hot5")
+
+    def setup(ctx: ServiceContext) -> None:
+        ctx.subscribe(STATE_JOINTS, JointState, received.put, wants=lambda stamp_ns: stamp_ns % 2 == 0)
+
+    with started_service("fk", service_args(router, "--robot", "hot5"), setup, follow_clock=False) as ctx:
+        tokens.wait("mulebot/hot5/alive/fk", WAIT_S)
+        zenoh_client.put(key, b'{"stamp_ns": 3, "position_rad": "not a dict"}')  # odd: dropped, never decoded
+        for stamp in (1, 2, 3, 4):
+            zenoh_client.put(key, _joints(stamp).model_dump_json())
+        zenoh_client.put(key, b'{"position_rad": {"left_front_hip": 0.1}, "stamp_ns": 5}')  # no leading stamp
+        assert [received.get(timeout=WAIT_S).stamp_ns for _ in range(3)] == [2, 4, 5]
+        assert ctx.counters[f"invalid:{key}"] == 0

@@ -1,5 +1,5 @@
 """The FK service over real Zenoh: the query agrees with frames_in_base, bad requests get typed errors, and
-joint states stream into frame states with the same stamp, at the frame rate, only while someone subscribes."""
+joint states stream into frame states with the same stamp, at the frame rate's grid of stamps."""
 
 from __future__ import annotations
 
@@ -120,31 +120,31 @@ def test_frame_rate_takes_the_first_joint_state_of_each_slot() -> None:
     late = FrameRate(50.0)
     replayed = [t for t in stamps[7:] if late.due(t)]  # the same stream again, from its 8th state
     assert replayed == [stamps[7], *(t for t in grid if t > stamps[7])]
+    assert rate.would(grid[-1] + 20_000_000) and rate.would(grid[-1] + 20_000_000)  # would() remembers nothing
+    assert not rate.would(grid[-1] + TICK_NS)
     every = FrameRate(0.0)
     assert all(every.due(t) for t in (5, 5, 5))  # 0: every joint state, repeats included
     with pytest.raises(ConfigError):
         FrameRate(-1.0)
 
 
-def test_joint_states_are_not_read_while_nobody_takes_frames(
+def test_joint_states_stream_into_frame_states_at_the_rate_grid(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
 ) -> None:
-    """Unmatched, the FK drops joint states unread (an invalid one is not even counted); matched, it answers the
-    first joint state of each 20 ms slot."""
+    """At 50 Hz the FK answers the first joint state of each 20 ms slot of stamps, wherever the stream starts.
+    (That nothing is read while nothing matches is the context's filter, tested in test_bus_hot_paths.py.)"""
     robot = "fkrate"
     args = _fk_args(router, "--robot", robot, "--frames-rate-hz", "50")
     joints_key = key_for(STATE_JOINTS, robot=robot)
     got: list[int] = []
     with started_service("fk", args, build_setup(args), follow_clock=False) as ctx:
         tokens.wait(f"mulebot/{robot}/alive/fk", WAIT_S)
-        zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
         subscriber = zenoh_client.declare_subscriber(
             key_for(STATE_FRAMES, robot=robot),
             lambda s: got.append(FrameStates.model_validate_json(s.payload.to_bytes()).stamp_ns),
         )
         try:
             assert poll_until(lambda: ctx.matched(STATE_FRAMES), WAIT_S)
-            assert ctx.counters[f"invalid:{joints_key}"] == 0  # the earlier sample was dropped unread
             joints = _joints(np.random.default_rng(7))
             start = 10_000 * 20_000_000 + 2 * TICK_NS  # mid-slot: the grid, not the first stamp, sets the picks
             sent = [start + i * TICK_NS for i in range(25)]
@@ -153,7 +153,7 @@ def test_joint_states_are_not_read_while_nobody_takes_frames(
             expected = [sent[0], *(t for t in sent[1:] if t % 20_000_000 == 0)]
             assert poll_until(lambda: len(got) >= len(expected), WAIT_S)
             zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
-            assert poll_until(lambda: ctx.counters[f"invalid:{joints_key}"] == 1, WAIT_S)  # read again, matched
+            assert poll_until(lambda: ctx.counters[f"invalid:{joints_key}"] == 1, WAIT_S)  # all handled by now
         finally:
             subscriber.undeclare()  # type: ignore[no-untyped-call]
     assert got == expected

@@ -1,6 +1,6 @@
 """The viz service as a process, fed by the sim service over Zenoh: transforms for every link, and scene
 entities for the terrain, the support polygon and a spawned parcel, all valid Foxglove messages; and in
-process, that it reads nothing while nobody subscribes to what it draws."""
+process, that a late subscriber gets the terrain at once and the transforms come at their rate of stamps."""
 
 from __future__ import annotations
 
@@ -14,10 +14,12 @@ import zenoh
 
 from mulebot.bus import query_json, started_service
 from mulebot.robot.model import build_model
+from mulebot.robot.names import ALL_JOINTS
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
 from mulebot.schemas.registry import SIM_CONTROL, STATE_JOINTS, VIZ_SCENE, VIZ_TF, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
+from mulebot.schemas.state import JointState
 from mulebot.services.viz.node import build_setup, configure
 from tests.zenoh_fixtures import TokenWatch, poll_until, service_process
 
@@ -79,29 +81,48 @@ def test_viz_draws_the_robot_terrain_support_and_parcels(
     assert len(parcels.cubes) == 1 and parcels.cubes[0].size.y == 0.2
 
 
-def test_viz_reads_nothing_until_someone_subscribes_then_sends_the_terrain(
+def test_a_late_scene_subscriber_gets_the_terrain_and_tf_comes_on_the_stamp_grid(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
 ) -> None:
-    """Unmatched, the viz drops joint states unread (an invalid one is not even counted); the first subscriber
-    of viz/scene gets the terrain entity, and then joint states are read again."""
-    robot = "vizidle"
+    """The first subscriber of viz/scene gets the terrain entity (no sim running); joint states at 250 Hz of
+    stamps give viz/tf at 30 Hz, the first joint state of each 1/30 s slot. (That nothing is read while nothing
+    matches is the context's filter, tested in test_bus_hot_paths.py: unmatched, there is nothing to observe.)"""
+    robot = "vizlate"
     parser = argparse.ArgumentParser()
     configure(parser)
     args = parser.parse_args(["--connect", router, "--robot", robot])
-    joints_key = key_for(STATE_JOINTS, robot=robot)
     scenes: list[SceneUpdate] = []
+    tf_stamps: list[int] = []
     with started_service("viz", args, build_setup(args)) as ctx:
         tokens.wait(f"mulebot/{robot}/alive/viz", WAIT_S)
-        zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
-        subscriber = zenoh_client.declare_subscriber(
-            key_for(VIZ_SCENE, robot=robot),
-            lambda s: scenes.append(SceneUpdate.model_validate_json(s.payload.to_bytes())),
-        )
+        subscribers = [
+            zenoh_client.declare_subscriber(
+                key_for(VIZ_SCENE, robot=robot),
+                lambda s: scenes.append(SceneUpdate.model_validate_json(s.payload.to_bytes())),
+            ),
+            zenoh_client.declare_subscriber(
+                key_for(VIZ_TF, robot=robot),
+                lambda s: tf_stamps.append(_stamp_ns(FrameTransforms.model_validate_json(s.payload.to_bytes()))),
+            ),
+        ]
         try:
             assert poll_until(lambda: bool(scenes), WAIT_S)
             assert scenes[0].entities[0].id == "terrain"
-            assert ctx.counters[f"invalid:{joints_key}"] == 0  # dropped unread while nobody subscribed
-            zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
-            assert poll_until(lambda: ctx.counters[f"invalid:{joints_key}"] == 1, WAIT_S)
+            assert poll_until(lambda: ctx.matched(VIZ_TF), WAIT_S)
+            zero = dict.fromkeys(ALL_JOINTS, 0.0)
+            sent = [1_000_000_000 + i * 4_000_000 for i in range(50)]
+            for stamp in sent:
+                joints = JointState(stamp_ns=stamp, position_rad=zero)
+                zenoh_client.put(key_for(STATE_JOINTS, robot=robot), joints.model_dump_json())
+            slot_ns = round(1e9 / 30)
+            expected = [t for i, t in enumerate(sent) if i == 0 or t // slot_ns != sent[i - 1] // slot_ns]
+            assert poll_until(lambda: len(tf_stamps) >= len(expected), WAIT_S)
         finally:
-            subscriber.undeclare()  # type: ignore[no-untyped-call]
+            for subscriber in subscribers:
+                subscriber.undeclare()  # type: ignore[no-untyped-call]
+    assert tf_stamps == expected
+
+
+def _stamp_ns(message: FrameTransforms) -> int:
+    stamp = message.transforms[0].timestamp
+    return stamp.sec * 1_000_000_000 + stamp.nsec

@@ -42,6 +42,22 @@ LOGGED_REPEATS = 10
 LOG_EVERY = 1000
 
 
+STAMP_PREFIX = b'{"stamp_ns":'
+"""How every stamped message's JSON starts as pydantic writes it (``stamp_ns`` is each model's first field)."""
+
+
+def leading_stamp_ns(payload: bytes) -> int | None:
+    """The stamp of a JSON message that starts with its ``stamp_ns`` field, read without decoding the rest;
+    None for any other payload (it is then decoded, and judged, in full)."""
+    if not payload.startswith(STAMP_PREFIX):
+        return None
+    end = payload.find(b",", len(STAMP_PREFIX))
+    try:
+        return int(payload[len(STAMP_PREFIX) : end if end > 0 else -1])
+    except ValueError:
+        return None
+
+
 def should_log(count: int) -> bool:
     """True for the first ``LOGGED_REPEATS`` occurrences of a problem, then every ``LOG_EVERY``-th."""
     return count <= LOGGED_REPEATS or count % LOG_EVERY == 0
@@ -160,11 +176,12 @@ class ServiceContext:
     def publish(self, key: str, message: BaseModel) -> None:
         """Put ``message`` as JSON on ``key`` (a pattern or a concrete key).
 
-        Once :meth:`close` has begun the message is dropped and counted (``dropped_closing``), not raised:
-        subscriber callbacks still in flight during shutdown publish too.
+        The JSON is pydantic's serializer's bytes, the same as ``model_dump_json()`` without its decode to
+        ``str`` (and Zenoh's encode back). Once :meth:`close` has begun the message is dropped and counted
+        (``dropped_closing``), not raised: subscriber callbacks still in flight during shutdown publish too.
         """
         try:
-            self._cached(key).put(message.model_dump_json())
+            self._cached(key).put(type(message).__pydantic_serializer__.to_json(message))
         except Exception:  # zenoh's own errors on an undeclared publisher or a closing session, and ours
             if not self._closed:
                 raise
@@ -192,8 +209,11 @@ class ServiceContext:
 
     def _decode(self, concrete: str, model: type[M], sample: zenoh.Sample) -> M | None:
         """``sample`` validated as ``model``, or None when invalid (logged and counted as ``invalid:<key>``)."""
+        return self._decode_bytes(concrete, model, sample.payload.to_bytes(), sample)
+
+    def _decode_bytes(self, concrete: str, model: type[M], payload: bytes, sample: zenoh.Sample) -> M | None:
         try:
-            return model.model_validate_json(sample.payload.to_bytes())
+            return model.model_validate_json(payload)
         except ValidationError as exc:
             n = self.count(f"invalid:{concrete}")
             if should_log(n):
@@ -204,21 +224,34 @@ class ServiceContext:
             return None
 
     def subscribe(
-        self, key: str, model: type[M], callback: Callable[[M], None], when: Callable[[], bool] | None = None
+        self,
+        key: str,
+        model: type[M],
+        callback: Callable[[M], None],
+        when: Callable[[], bool] | None = None,
+        wants: Callable[[int], bool] | None = None,
     ) -> zenoh.Subscriber[None]:
         """Call ``callback`` with each sample on ``key`` validated as ``model``.
 
-        With ``when``, a sample that arrives while ``when()`` is false is dropped before it is validated (e.g.
-        ``lambda: ctx.matched(OUT)``: nobody takes what the callback would make of it). An invalid sample, or
-        an exception in ``callback``, is logged and counted (``invalid:<key>``, ``callback_error:<key>``),
-        never raised into Zenoh.
+        Two filters drop a sample before it is validated, for a service that uses only some of a stream:
+        ``when()`` false (e.g. ``lambda: ctx.matched(OUT)``: nobody takes what the callback would make of it),
+        and ``wants(stamp_ns)`` false for the stamp read from the payload's head (:func:`leading_stamp_ns`;
+        e.g. not yet due at the output's rate). ``wants`` must not change state: it is a pre-filter, and a
+        payload whose stamp cannot be read that way reaches ``callback`` unfiltered, which still decides.
+        An invalid sample, or an exception in ``callback``, is logged and counted (``invalid:<key>``,
+        ``callback_error:<key>``), never raised into Zenoh.
         """
         concrete = self.resolve(key)
 
         def on_sample(sample: zenoh.Sample) -> None:
             if when is not None and not when():
                 return
-            message = self._decode(concrete, model, sample)
+            payload = sample.payload.to_bytes()
+            if wants is not None:
+                stamp_ns = leading_stamp_ns(payload)
+                if stamp_ns is not None and not wants(stamp_ns):
+                    return
+            message = self._decode_bytes(concrete, model, payload, sample)
             if message is None:
                 return
             with self._idle:

@@ -54,12 +54,14 @@ class FrameRate:
             )
         self._slot_ns = round(NS_PER_S / self.rate_hz) if self.rate_hz else 0
 
+    def would(self, stamp_ns: int) -> bool:
+        """Whether :meth:`due` would be true for ``stamp_ns`` (remembers nothing)."""
+        return not self._slot_ns or stamp_ns // self._slot_ns != self._slot
+
     def due(self, stamp_ns: int) -> bool:
         """True when the joint state stamped ``stamp_ns`` is the first seen of its slot (then remembered)."""
-        if not self._slot_ns:
-            return True
-        slot = stamp_ns // self._slot_ns
-        if slot == self._slot:
+        if not self.would(stamp_ns):
             return False
-        self._slot = slot
+        if self._slot_ns:
+            self._slot = stamp_ns // self._slot_ns
         return True

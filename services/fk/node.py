@@ -2,7 +2,8 @@
 
 Frame states are derived data (the joint states they come from are on the bus and in every recording, and the
 query gives the frames of any joint state), so the node makes them only while some subscriber matches
-``state/frames``, and at ``--frames-rate-hz`` of message time (:class:`.frames.FrameRate`).
+``state/frames``, and at ``--frames-rate-hz`` of message time (:class:`.frames.FrameRate`); a joint state
+that is not due is dropped on its stamp, before it is decoded.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def build_setup(args: argparse.Namespace) -> Setup:
             if frames is not None:
                 ctx.publish(STATE_FRAMES, frames)
 
-        ctx.subscribe(STATE_JOINTS, JointState, on_joints, when=lambda: ctx.matched(STATE_FRAMES))
+        ctx.subscribe(STATE_JOINTS, JointState, on_joints, when=lambda: ctx.matched(STATE_FRAMES), wants=rate.would)
 
     return setup
 

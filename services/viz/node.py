@@ -5,9 +5,10 @@ Subscribes ``state/base``, ``state/contacts``, ``state/joints`` and ``state/obje
 when a subscriber first matches it and every :data:`TERRAIN_REPEAT_S`, stamped with ``ctx.now_ns()`` (it
 follows the sim clock).
 
-It draws for someone or not at all: while nothing matches ``viz/tf`` and ``viz/scene`` the state samples are
-dropped unread, and the base state and contacts, which only the drawings at their lower rates use, are decoded
-only when one is due (:meth:`mulebot.bus.ServiceContext.latest`).
+It draws for someone or not at all, at its rates: a joint state that would give no drawing somebody takes
+(none matches ``viz/tf`` or ``viz/scene``, or none is due at its stamp) is dropped on its stamp, before it is
+decoded; the base state and contacts, which only the drawings use, are decoded only when one is due
+(:meth:`mulebot.bus.ServiceContext.latest`); the parcels only while the scene is matched.
 """
 
 from __future__ import annotations
@@ -72,9 +73,11 @@ class _VizNode:
         self.contacts = contacts
         self.lock = threading.Lock()
 
-    def drawing(self) -> bool:
-        """True while some subscriber takes the transforms or the scene."""
-        return self.ctx.matched(VIZ_TF) or self.ctx.matched(VIZ_SCENE)
+    def wants(self, stamp_ns: int) -> bool:
+        """Whether a joint state stamped ``stamp_ns`` would give a drawing that somebody takes (a pre-filter on
+        the stamp; :meth:`on_joints` decides again, under the lock)."""
+        tf_on, scene_on = self.ctx.matched(VIZ_TF), self.ctx.matched(VIZ_SCENE)
+        return self.core.wants(stamp_ns, tf=tf_on, scene=scene_on)
 
     def on_joints(self, joints: JointState) -> None:
         """Publish the transforms and the support scene due at this joint state, those somebody takes."""
@@ -123,7 +126,7 @@ def build_setup(args: argparse.Namespace) -> Setup:
             ctx.publisher(key)
         base, contacts = ctx.latest(STATE_BASE, BaseState), ctx.latest(STATE_CONTACTS, FootContacts)
         node = _VizNode(ctx, core, terrain, base, contacts)
-        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints, when=node.drawing)
+        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints, wants=node.wants)
         ctx.subscribe(STATE_OBJECTS, ObjectStates, node.on_objects, when=lambda: ctx.matched(VIZ_SCENE))
         ctx.on_matching(VIZ_SCENE, node.on_scene_matching)
         node.publish_terrain()
