@@ -7,8 +7,8 @@ through a trot that an outside client commands, each figure beside its anchor fr
    base-sized and a contacts-sized message at 250 Hz, an echo standing in for the gait answers each pair with
    a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one, back
    here; all through a router process opened as ``mulebot up`` opens it. Its round-trip percentiles.
-3. The stack: ``mulebot up`` (router, sim, ik, fk, gait, arms, viz; the sim without a sync wait) and
-   ``mulebot record``; this process sends ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over
+3. The stack: ``mulebot up`` (its router and every service the catalog starts with it, the sim without a sync
+   wait) and ``mulebot record``; this process sends ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over
    ``--seconds`` of wall time measures the real-time factor (``clock`` stamps against the wall clock), each
    process's CPU (``/proc``), each key's messages and bytes per second (counted in the recording over the
    window, by the recorder's receive time: an observer of its own on ``mulebot/**`` would double the
@@ -50,6 +50,7 @@ from bench.bench_ik_service import wait_token
 from bench.results import Run, add_results_flags
 from mulebot.bus import free_loopback_endpoint, query_json, router_config
 from mulebot.robot.pose import stand_leg_targets
+from mulebot.schemas.catalog import SERVICE_CATALOG
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CLOCK, CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimTiming
@@ -63,7 +64,8 @@ PHYSICS_STEPS_PER_TICK = 4
 READY_S = 180.0  # bounds a failing run only: a loaded machine starts the services slowly
 WARMUP_S = 5.0
 VELOCITY_EVERY_S = 0.1
-STACK_SERVICES = ("sim", "ik", "fk", "gait", "arms", "viz", "recorder")
+STACK_SERVICES = (*(info.name for info in SERVICE_CATALOG if info.in_up), "recorder")
+"""What ``mulebot up`` starts (the catalog says), and the recorder: the processes waited for and measured."""
 PAYLOAD_BYTES = {"base": 580, "contacts": 305, "feet": 450, "legs": 365}
 """Payload sizes of the chain's messages, as the stack's JSON messages are on the wire (rounded)."""
 BARS = {"cpu_over_bare": 2.0, "control_over_bare": 0.6, "latency_p99_over_chain": 1.5, "latency_p99_ms": 4.0,
