@@ -54,6 +54,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "mulebot.apps.live.bridge",
         "serve the live robot to Foxglove or Lichtblick over WebSocket (ws://127.0.0.1:8765)",
     ),
+    "console": (
+        "mulebot.apps.live.console",
+        "a browser console on viser: the live robot, gait, speed, stop, body height, parcels (http://127.0.0.1:8080)",
+    ),
     "info": ("mulebot.services.recorder.info", "describe an MCAP recording: channels, schemas, counts, rates, gaps"),
     "recover": ("mulebot.services.recorder.recover", "rewrite a truncated MCAP recording into a valid, indexed one"),
     "plot": (

@@ -19,7 +19,8 @@ from typing import IO, Any
 import pytest
 import zenoh
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms as FrameTransformsPb
-from websockets.sync.client import ClientConnection, connect
+from websockets.sync.client import connect
+from websockets.sync.connection import Connection
 from websockets.typing import Subprotocol
 
 from mulebot.apps.live.bridge import SERVICE_NAMES, TOPICS
@@ -51,7 +52,7 @@ class Data:
 class FoxgloveClient:
     """Just enough of the Foxglove WebSocket protocol (v1) to subscribe, client-publish and call services."""
 
-    def __init__(self, ws: ClientConnection) -> None:
+    def __init__(self, ws: Connection) -> None:
         self.ws = ws
         self.channels: dict[str, dict[str, Any]] = {}
         self.services: dict[str, int] = {}
