@@ -59,7 +59,7 @@ VELOCITY_EVERY_S = 0.2
 STATUS_EVERY_S = 0.25
 SETTLE_S = 1.0
 """Sim seconds after the gait command that the summary leaves out (the gait starts and accelerates)."""
-STALE_S = 3.0
+STALE_S = 5.0
 """Wall seconds without a ``state/base`` after which the drive gives up (the sim is gone)."""
 ACK_TIMEOUT_S = 2.0
 
@@ -176,7 +176,8 @@ class Drive:
     def reset_sim(self, timeout_s: float) -> BaseState:
         """Reset the sim (the robot stands at its start again) and wait for its first base state after that."""
         self._drain()
-        self.published_before_reset_ns = self._stamp()
+        before = self._stamp()  # a sim less than a second old is told apart from its own reset by nothing; skip none
+        self.published_before_reset_ns = before if before > NS_PER_S else None
         query_json(self.session, key_for(SIM_CONTROL, robot=self.robot), SimControlRequest(op="reset"),
                    timeout_s=timeout_s, reply_model=SimControlReply)  # fmt: skip
         self.base, self.window = None, SpeedWindow()
