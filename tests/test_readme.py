@@ -30,6 +30,9 @@ from tests.zenoh_fixtures import REPO, client_session, free_endpoint, python_env
 README = REPO / "README.md"
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 WAIT_S = 90.0
+UP_READY_S = 300.0
+"""`mulebot up`'s readiness bound here: on a loaded machine seven services take longer than its default 60 s to
+start, and the test checks that they start, not how fast."""
 PAUSE = threading.Event()  # never set: its wait() is a bounded pause between polls
 
 RUN_BY_CI = {"make demo", "make test"}
@@ -73,7 +76,8 @@ def _mulebot(command: str, endpoint: str) -> list[str]:
     assert words[0] == "mulebot"
     flag = "--listen" if words[1] == "up" else "--connect"
     needs_endpoint = words[1] in ("up", "record", "drive", "replay", "health")
-    return [sys.executable, "-m", "mulebot.cli", *words[1:], *([flag, endpoint] if needs_endpoint else [])]
+    slow = ["--ready-timeout", str(UP_READY_S)] if words[1] == "up" else []
+    return [sys.executable, "-m", "mulebot.cli", *words[1:], *([flag, endpoint] if needs_endpoint else []), *slow]
 
 
 def _run(argv: list[str], cwd: Path, **kwargs: object) -> subprocess.CompletedProcess[str]:
