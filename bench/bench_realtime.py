@@ -30,6 +30,7 @@ import argparse
 import json
 import os
 import signal
+import socket
 import statistics
 import subprocess
 import sys
@@ -226,6 +227,7 @@ def stack_run(endpoint: str, args: argparse.Namespace, out: Path) -> Figures:
     command = [sys.executable, "-m", "mulebot.cli", "up", "--listen", endpoint, "--log-level", "warning"]
     up = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL)
     try:
+        _wait_listening(endpoint, READY_S)
         with zenoh.open(_client_config(endpoint)) as session:
             return _trot(session, endpoint, args, [up], out)
     finally:
@@ -238,9 +240,11 @@ def _trot(
     traffic = Traffic(session)
     drive = threading.Event()
     try:
-        processes.append(subprocess.Popen([sys.executable, "-m", "mulebot.cli", "record", "--connect", endpoint,
-                                           "--out", str(out), "--log-level", "warning"], cwd=ROOT))  # fmt: skip
+        record = [sys.executable, "-m", "mulebot.cli", "record", "--connect", endpoint, "--out", str(out),
+                  "--log-level", "warning"]  # fmt: skip
         for service in STACK_SERVICES:
+            if service == "recorder":  # started once the router and the services are up: it cannot race them
+                processes.append(subprocess.Popen(record, cwd=ROOT))
             wait_token(session, f"mulebot/{ROBOT}/alive/{service}", READY_S)
         session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
         threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True).start()
@@ -306,6 +310,21 @@ def _timing(session: zenoh.Session) -> SimTiming:
 
 
 # --- plumbing ---------------------------------------------------------------------------------------------
+
+
+def _wait_listening(endpoint: str, timeout_s: float) -> None:
+    """Block until something accepts TCP connections at ``endpoint`` (``tcp/host:port``): ``mulebot up``'s
+    router, which a loaded machine starts slowly."""
+    host, port = endpoint.removeprefix("tcp/").rsplit(":", 1)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            socket.create_connection((host, int(port)), timeout=1.0).close()
+            return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"nothing listens at {endpoint} within {timeout_s} s") from None
+            time.sleep(0.2)
 
 
 def _client_config(endpoint: str) -> zenoh.Config:
