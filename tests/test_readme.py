@@ -30,6 +30,9 @@ from tests.zenoh_fixtures import REPO, client_session, free_endpoint, python_env
 README = REPO / "README.md"
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 WAIT_S = 90.0
+COMMAND_S = 300.0
+"""The bound on one README command's run: only a failing run meets it (the delivery alone takes minutes on a
+loaded machine)."""
 UP_READY_S = 300.0
 """`mulebot up`'s readiness bound here: on a loaded machine seven services take longer than its default 60 s to
 start, and the test checks that they start, not how fast."""
@@ -82,7 +85,7 @@ def _mulebot(command: str, endpoint: str) -> list[str]:
 
 def _run(argv: list[str], cwd: Path, **kwargs: object) -> subprocess.CompletedProcess[str]:
     result = subprocess.run(
-        argv, cwd=cwd, env=python_env(), capture_output=True, text=True, timeout=WAIT_S, check=False, **kwargs
+        argv, cwd=cwd, env=python_env(), capture_output=True, text=True, timeout=COMMAND_S, check=False, **kwargs
     )  # type: ignore[call-overload]
     assert result.returncode == 0, f"{argv}: {result.stderr[-2000:]}"
     return result  # type: ignore[no-any-return]
@@ -104,6 +107,7 @@ def test_every_command_is_accounted_for() -> None:
 
 @pytest.mark.integration
 @pytest.mark.sim
+@pytest.mark.timeout(1800)  # a dozen commands, a walk and a delivery among them; only a failing run meets it
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, record, drive (recorded), stock-client IK queries,
     info, replay, plot, recover, urdf, walk, deliver (recorded), info, validate."""
