@@ -240,7 +240,8 @@ def test_the_urdf_and_the_state_channels_carry_their_schemas(live: str) -> None:
         assert set(client.channels) == set(TOPICS) and set(client.services) == set(SERVICE_NAMES)
         for topic, schema in (("/base", "mulebot.BaseState"), ("/joint_states", "mulebot.JointState"),
                               ("/contacts", "mulebot.FootContacts"), ("/mission/stage", "mulebot.MissionStage"),
-                              ("/gait", "mulebot.GaitCommand"), ("/scene", "foxglove.SceneUpdate")):  # fmt: skip
+                              ("/gait", "mulebot.GaitCommand"), ("/scene", "foxglove.SceneUpdate"),
+                              ("/mission/result", "mulebot.MissionResult")):  # fmt: skip
             channel = client.channels[topic]
             assert channel["schemaName"] == schema and channel["encoding"] == "json"
             assert channel["schemaEncoding"] == "jsonschema" and json.loads(channel["schema"])["type"] == "object"
@@ -271,6 +272,10 @@ def test_bad_input_gets_a_clear_error_and_the_bridge_goes_on(live: str) -> None:
         assert not ok and "mass_kg" in message, message
         ok, message = client.call("sim/reset", b"[1, 2")
         assert not ok and "sim/reset" in message, message
+        ok, message = client.call("mission/deliver", b'{"parcel_mass_kg": 5}')
+        assert not ok and "parcel_mass_kg" in message, message
+        ok, message = client.call("mission/status", b"{}")  # no mission service in this stack
+        assert not ok and "mission/status: no reply" in message, message
         ok, reply = client.call("sim/spawn_parcel", b'{"position_m": [1.0, 0.5, 0.1]}')
         assert ok and SimControlReply.model_validate_json(reply).ok, reply
         ok, reply = client.call("sim/reset", b"")

@@ -8,7 +8,8 @@ A client of the bus like any operator tool: it subscribes ``state/*``, ``cmd/gai
 - ``/tf``: ``foxglove.FrameTransforms`` (protobuf), world → base_link → every URDF link, from the measured base and
   joints by the viz core (:func:`mulebot.services.viz.transforms.frame_transforms`);
 - ``/scene``: ``foxglove.SceneUpdate`` (JSON): terrain, parcels, support polygon and CoM (the viz core's scene);
-- ``/joint_states``, ``/base``, ``/contacts``, ``/gait``, ``/cmd_velocity``, ``/mission/stage``: the bus's
+- ``/joint_states``, ``/base``, ``/contacts``, ``/gait``, ``/cmd_velocity``, ``/mission/stage``,
+  ``/mission/result``: the bus's
   messages as JSON, each with its pydantic JSON Schema.
 
 The state streams come at the sim's tick rate; the bridge takes at most ``--state-rate-hz`` (``/tf`` and
@@ -18,7 +19,8 @@ reset, which sends sim time back to zero, does not leave the 3D panel on transfo
 
 Client publish: a ``geometry_msgs/Twist`` in JSON on ``/cmd_vel`` (the Teleop panel) becomes ``cmd/velocity``
 (bounded); when the twists stop for ``--deadman-s`` a zero is sent once. Services (JSON): ``sim/reset``,
-``sim/spawn_parcel``, ``gait/set``. A malformed publish gets a status message back, a bad service call an error
+``sim/spawn_parcel``, ``gait/set``, and ``mission/deliver``, ``mission/cancel``, ``mission/status`` (forwarded to
+the mission service). A malformed publish gets a status message back, a bad service call an error
 reply; neither stops the bridge.
 """
 
@@ -60,6 +62,7 @@ from mulebot.apps.live.bridge_core import (
     TwistDeadMan,
     TwistLimits,
     gait_command,
+    parse_args,
     reset_request,
     service_schema_text,
     spawn_request,
@@ -74,13 +77,25 @@ from mulebot.schemas.base import StrictModel
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
-from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.mission import (
+    DeliverReply,
+    DeliverRequest,
+    MissionCancel,
+    MissionResult,
+    MissionStage,
+    MissionStatus,
+    MissionStatusRequest,
+)
 from mulebot.schemas.registry import (
     ALIVE,
     CLOCK,
     CMD_GAIT,
     CMD_VELOCITY,
+    MISSION_CANCEL,
+    MISSION_DELIVER,
+    MISSION_RESULT,
     MISSION_STAGE,
+    MISSION_STATUS,
     SIM_CONTROL,
     STATE_BASE,
     STATE_CONTACTS,
@@ -111,9 +126,17 @@ TOPICS: Final = (
     "/gait",
     "/cmd_velocity",
     "/mission/stage",
+    "/mission/result",
 )
 """Every channel the bridge serves."""
-SERVICE_NAMES: Final = ("sim/reset", "sim/spawn_parcel", "gait/set")
+SERVICE_NAMES: Final = (
+    "sim/reset",
+    "sim/spawn_parcel",
+    "gait/set",
+    "mission/deliver",
+    "mission/cancel",
+    "mission/status",
+)
 ALIVE_TIMEOUT_S: Final = 2.0
 SCENE_RATE_HZ: Final = 10.0
 CLOCK_RATE_HZ: Final = 20.0
@@ -220,6 +243,7 @@ class LiveBridge(ServerListener):
         self.gait = _json_channel("/gait", GaitCommand, self.fox)
         self.velocity = _json_channel("/cmd_velocity", VelocityCommand, self.fox)
         self.stage = _json_channel("/mission/stage", MissionStage, self.fox)
+        self.result = _json_channel("/mission/result", MissionResult, self.fox)
         self._client_topics: dict[tuple[int, int], str] = {}
         self._driver: tuple[int, int] | None = None
 
@@ -240,6 +264,7 @@ class LiveBridge(ServerListener):
         self.ctx.subscribe(CMD_GAIT, GaitCommand, lambda m: self._log(self.gait, m))
         self.ctx.subscribe(CMD_VELOCITY, VelocityCommand, lambda m: self._log(self.velocity, m))
         self.ctx.subscribe(MISSION_STAGE, MissionStage, lambda m: self._log(self.stage, m))
+        self.ctx.subscribe(MISSION_RESULT, MissionResult, lambda m: self._log(self.result, m))
 
     def _subscribe(
         self,
@@ -389,7 +414,26 @@ class LiveBridge(ServerListener):
             self._service("sim/reset", ResetArgs, SimControlReply, lambda p: self._sim(reset_request(p))),
             self._service("sim/spawn_parcel", SpawnParcelArgs, SimControlReply, lambda p: self._sim(spawn_request(p))),
             self._service("gait/set", SetGaitArgs, GaitCommand, self._set_gait),
+            self._service(
+                "mission/deliver", DeliverRequest, DeliverReply, self._mission(MISSION_DELIVER, DeliverRequest)
+            ),
+            self._service("mission/cancel", MissionCancel, MissionStatus, self._mission(MISSION_CANCEL, MissionCancel)),
+            self._service(
+                "mission/status",
+                MissionStatusRequest,
+                MissionStatus,
+                self._mission(MISSION_STATUS, MissionStatusRequest),
+            ),
         ]
+
+    def _mission(self, key: str, model: type[StrictModel]) -> Callable[[bytes], BaseModel]:
+        """A call forwarded to the mission service's query ``key`` (its reply, or its error as the call's)."""
+
+        def call(payload: bytes) -> BaseModel:
+            request = parse_args(model, payload, key.rsplit("/", 2)[-2] + "/" + key.rsplit("/", 1)[-1])
+            return query_json(self.ctx.session, self.ctx.key(key), request, QUERY_TIMEOUT_S)
+
+        return call
 
     def _service(
         self, name: str, args: type[StrictModel], reply: type[StrictModel], call: Callable[[bytes], BaseModel]

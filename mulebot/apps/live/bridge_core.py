@@ -138,7 +138,8 @@ class SetGaitArgs(StrictModel):
     gait: GaitName = Field(description="stand, walk, trot, pace, bound, canter or gallop.")
 
 
-def _parse_args(model: type[M], payload: bytes, service: str) -> M:
+def parse_args(model: type[M], payload: bytes, service: str) -> M:
+    """``payload`` (empty: ``{}``) as ``model``, or :class:`BridgeInputError` naming ``service`` and each bad field."""
     text = payload.strip() or b"{}"
     try:
         return model.model_validate_json(text)
@@ -148,7 +149,7 @@ def _parse_args(model: type[M], payload: bytes, service: str) -> M:
 
 def reset_request(payload: bytes) -> SimControlRequest:
     """The ``sim/control`` reset asked for by a ``sim/reset`` call (empty payload: the defaults)."""
-    args = _parse_args(ResetArgs, payload, "sim/reset")
+    args = parse_args(ResetArgs, payload, "sim/reset")
     return SimControlRequest(
         op="reset", seed=args.seed, base_position_m=args.base_position_m, base_yaw_rad=args.base_yaw_rad
     )
@@ -156,7 +157,7 @@ def reset_request(payload: bytes) -> SimControlRequest:
 
 def spawn_request(payload: bytes) -> SimControlRequest:
     """The ``sim/control`` spawn asked for by a ``sim/spawn_parcel`` call."""
-    args = _parse_args(SpawnParcelArgs, payload, "sim/spawn_parcel")
+    args = parse_args(SpawnParcelArgs, payload, "sim/spawn_parcel")
     try:
         return SimControlRequest(
             op="spawn_parcel",
@@ -170,7 +171,7 @@ def spawn_request(payload: bytes) -> SimControlRequest:
 
 def gait_command(payload: bytes, stamp_ns: int) -> GaitCommand:
     """The ``cmd/gait`` asked for by a ``gait/set`` call."""
-    return GaitCommand(stamp_ns=stamp_ns, gait=_parse_args(SetGaitArgs, payload, "gait/set").gait)
+    return GaitCommand(stamp_ns=stamp_ns, gait=parse_args(SetGaitArgs, payload, "gait/set").gait)
 
 
 def service_schema_text(model: type[StrictModel]) -> str:

@@ -30,11 +30,12 @@ from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.robot.urdf import committed_urdf_path
 from mulebot.schemas.commands import BodyPoseCommand, GaitCommand, GaitName, VelocityCommand
 from mulebot.schemas.foxglove import Color, Pose, SceneEntity, SceneUpdate
-from mulebot.schemas.mission import MissionStage
+from mulebot.schemas.mission import DeliverReply, DeliverRequest, MissionStage
 from mulebot.schemas.registry import (
     CMD_BODY,
     CMD_GAIT,
     CMD_VELOCITY,
+    MISSION_DELIVER,
     MISSION_STAGE,
     SIM_CONTROL,
     STATE_BASE,
@@ -156,7 +157,8 @@ class Console:
         self.height.on_update(lambda _event: self.send_body())
         self.spawn = gui.add_button("spawn parcel")
         self.spawn.on_click(lambda _event: self.spawn_parcel())
-        self.deliver = gui.add_button("deliver", disabled=True, hint="needs the mission service on the bus")
+        self.deliver = gui.add_button("deliver", hint="mission/deliver with its defaults (needs the mission service)")
+        self.deliver.on_click(lambda _event: self.start_delivery())
         self.follow = gui.add_checkbox("camera follows the robot", initial_value=True)
         self.stage = gui.add_markdown("mission: no stage yet")
         self.message = gui.add_markdown("")
@@ -210,6 +212,17 @@ class Console:
         for client in self.server.get_clients().values():
             client.camera.look_at = (x, y, z - 0.05)
             client.camera.position = (x + CAMERA_OFFSET_M[0], y + CAMERA_OFFSET_M[1], z + CAMERA_OFFSET_M[2])
+
+    def start_delivery(self) -> None:
+        """Ask the mission service for a delivery (its defaults); show the reply."""
+        try:
+            reply = query_json(self.ctx.session, self.ctx.key(MISSION_DELIVER), DeliverRequest(), 10.0)
+            assert isinstance(reply, DeliverReply)
+            self.message.content = f"deliver: {'accepted ' + str(reply.mission_id) if reply.accepted else reply.error}"
+            if reply.message:
+                self.message.content += f" ({reply.message})"
+        except MulebotError as exc:
+            self.message.content = f"deliver failed: {exc.message}"
 
     def resend(self) -> None:
         """Until the stop: the held command every :data:`RESEND_S`; a zero when the last browser tab has gone."""
