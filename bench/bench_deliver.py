@@ -5,11 +5,14 @@ Reported per seed: every stage's outcome, the platform and doorstep placement er
 wall time; then the totals: grasp success (both pick-ups lifted the parcel clear), placements within 3 cm
 and upright, whole missions.
 
-The mission's walk runs the gait chain in process, lock-step (the sim steps once the controller has
-answered). Results: ``bench/results/deliver.json`` (:mod:`bench.results`); a variant (``--gait trot``,
-``--grip constraint``, ...) belongs in a file of its own (``--results bench/results/deliver_trot.json``).
+By default each mission runs in process, lock-step (the sim steps once the controller has answered).
+``--stack`` runs each through the stack instead: ``mulebot deliver`` starts the router and the services as
+separate processes, and the mission service drives the arms and gait services over Zenoh in true real time
+(each summary carries its real-time factor). Results: ``bench/results/deliver.json`` and
+``deliver_stack.json`` (:mod:`bench.results`); a variant (``--gait trot``, ``--grip constraint``, ...) belongs
+in a file of its own (``--results bench/results/deliver_trot.json``).
 
-``python -m bench deliver [--seeds 10] [--first 0] [--gait walk|trot|none] [--grip friction|constraint]
+``python -m bench deliver [--stack] [--seeds 10] [--first 0] [--gait walk|trot|none] [--grip friction|constraint]
 [--results FILE] [--record FILE]`` (``--record``: one MCAP per seed, ``<stem>-seed<N>.mcap``)
 """
 
@@ -21,7 +24,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags
+from bench.results import LOCKSTEP_IN_PROCESS, REALTIME, Run, add_results_flags
 from mulebot.apps.delivery.command import configure, deliver
 
 
@@ -89,8 +92,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure(parser)
     parser.add_argument("--seeds", type=int, default=10, help="how many seeds (default 10)")
     parser.add_argument("--first", type=int, default=0, help="first seed (default 0)")
-    add_results_flags(parser, "deliver")
+    parser.add_argument("--stack", action="store_true", help="each mission through the stack, in real time")
+    stack = "--stack" in argv
+    add_results_flags(parser, "deliver_stack" if stack else "deliver")
     args = parser.parse_args(argv)
+    args.in_process = not args.stack
     run = Run("deliver", argv, args)
     f = totals(args, trials(args))
     n = len(f["seeds"])
@@ -103,7 +109,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         errors = "" if not within else f"; error median {median:.4f} m, max {worst:.4f} m"
         print(f"{label} placements within 3 cm and upright: {within}/{n}{errors}")
     print(f"whole missions: {f['missions']}/{n}")
-    run.write(f, pacing=LOCKSTEP_IN_PROCESS)
+    if args.stack:
+        factors = [r["pacing"]["real_time_factor"] for r in f["per_seed"] if r["pacing"].get("real_time_factor")]
+        f["real_time_factor_median"] = statistics.median(factors) if factors else None
+        print(f"real-time factor, median over the missions: {f['real_time_factor_median']}")
+        run.write(f, pacing=REALTIME)
+    else:
+        run.write(f, pacing=LOCKSTEP_IN_PROCESS)
     return 0
 
 

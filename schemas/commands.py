@@ -25,6 +25,11 @@ class JointCommand(StrictModel):
         min_length=1, description="Joint -> target position, rad (prismatic gripper joints: m)."
     )
     source: str = Field(min_length=1, description="Who sent the command, e.g. 'ik' or 'arms'.")
+    velocity_rad_s: JointPositions | None = Field(
+        default=None,
+        description="Joint -> target velocity at stamp_ns, rad/s, for some of position_rad's joints: the receiver "
+        "may carry the target on along it until the next command comes (a trajectory streamed with its slope).",
+    )
 
     @model_validator(mode="after")
     def _joints_in_group(self) -> JointCommand:
@@ -35,6 +40,13 @@ class JointCommand(StrictModel):
                 "wrong_group",
                 "joint(s) {wrong} are not in group {group!r}; its joints: {valid}",
                 {"wrong": ", ".join(wrong), "group": self.group, "valid": ", ".join(valid)},
+            )
+        stray = sorted(set(self.velocity_rad_s or {}) - set(self.position_rad))
+        if stray:
+            raise PydanticCustomError(
+                "velocity_without_position",
+                "velocity_rad_s names joints with no position: {stray}",
+                {"stray": ", ".join(stray)},
             )
         return self
 

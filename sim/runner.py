@@ -52,7 +52,10 @@ IDLE_POLL_S: Final = 0.05
 
 Publish = Callable[[SimState, float], None]
 """Called with the state and the real-time factor at each publish point."""
-PullTargets = Callable[[], Iterable[Mapping[str, float]]]
+Targets = tuple[Mapping[str, float], Mapping[str, float] | None]
+"""One joint command's targets (rad; grippers m) and the velocities to carry some of them on with (or None)."""
+PullTargets = Callable[[int], Iterable[Targets]]
+"""The joint targets to apply at a sim time (ns): every command received since the last call, in order."""
 """Returns the joint-target commands that arrived since the last call, oldest first."""
 SYNC_ACTIVE_NS: Final = 250_000_000
 """Leg commands count as flowing while the newest answers a state at most this old (the watchdog's window)."""
@@ -216,9 +219,9 @@ class SimRunner:
                 return
 
     def _apply_targets(self) -> None:
-        for targets in self.io.pull_targets():
+        for targets, velocities in self.io.pull_targets(self.world.time_ns):
             try:
-                self.world.set_joint_targets(targets)
+                self.world.set_joint_targets(targets, velocities)
             except MulebotError as exc:
                 self.log.warning("joint command rejected", **exc.to_dict())
 

@@ -64,6 +64,9 @@ VELOCITY_GAIN: Final = 1.0
 NS_PER_S: Final = 1_000_000_000
 HOLD_RAMP_NS: Final = 500_000_000
 """How long the watchdog takes to blend the last targets into the safe stand, ns of sim time."""
+CARRY_S: Final = 0.05
+"""The longest a joint target is carried along its command's velocity after the command (a late next sample
+costs a short straight line, a lost stream only this much)."""
 HOLD_RAMP_EVERY_STEPS: Final = 10
 """The blend's targets are refreshed every this many physics steps (100 Hz at 1 kHz)."""
 RAY_TOP_M: Final = 100.0
@@ -174,6 +177,7 @@ class SimWorld:
         self._previous_velocity = (0.0, 0.0, 0.0)
         self._watchdog.reset()
         self._ramp: tuple[int, dict[str, float], dict[str, float]] | None = None  # (start ns, from, to)
+        self._carry: dict[str, tuple[float, int]] = {}  # joint -> (velocity, steps left)
         self._objects: dict[str, tuple[int, Vec3]] = {}  # name -> (body id, box size m); a reset removes them
 
     def close(self) -> None:
@@ -190,8 +194,14 @@ class SimWorld:
 
     # --- commands and stepping -------------------------------------------------------------------------
 
-    def set_joint_targets(self, targets_rad: Mapping[str, float]) -> None:
+    def set_joint_targets(
+        self, targets_rad: Mapping[str, float], velocities_rad_s: Mapping[str, float] | None = None
+    ) -> None:
         """Set position targets (rad; grippers m) for any subset of joints; the others keep theirs.
+
+        ``velocities_rad_s`` (for some of those joints) carries their targets on at each physics step along
+        that velocity, for at most :data:`CARRY_S` of sim time or until the joint's next target: a trajectory
+        streamed slower than the physics is followed as a line between samples, not as a staircase.
 
         Raises :class:`UnknownNameError` for a name outside ``mulebot.robot.names.ALL_JOINTS``,
         :class:`NonFiniteInputError` for NaN or infinity, :class:`JointLimitError` for a target outside the
@@ -215,6 +225,11 @@ class SimWorld:
                 )
         self._ramp = None
         self._targets.update({name: float(value) for name, value in targets_rad.items()})
+        for name in targets_rad:
+            self._carry.pop(name, None)
+        for name, velocity in (velocities_rad_s or {}).items():
+            if name in targets_rad and velocity != 0.0 and math.isfinite(velocity):
+                self._carry[name] = (float(velocity), max(1, round(CARRY_S / self.dt_s)))
         self._send_targets()
         if self._watchdog.command(self.time_ns):
             self.on_watchdog(False, self.time_ns)
@@ -230,6 +245,8 @@ class SimWorld:
                 self.on_watchdog(True, self.time_ns)
             elif self._ramp is not None and self._steps % HOLD_RAMP_EVERY_STEPS == 0:
                 self._advance_ramp()
+            elif self._carry:
+                self._advance_carry()
             if i == n - 1:  # the IMU's finite difference needs the velocity one step before the readout
                 self._previous_velocity = p.getBaseVelocity(body, physicsClientId=client)[0]
             p.stepSimulation(physicsClientId=client)
@@ -249,6 +266,7 @@ class SimWorld:
         next :meth:`set_joint_targets` ends the blend and applies on top of it.
         """
         goal = safe_stand_targets(self.spec)
+        self._carry.clear()
         self._ramp = (self.time_ns, {name: self._targets[name] for name in goal}, goal)
         self._advance_ramp()
 
@@ -262,8 +280,21 @@ class SimWorld:
         if s >= 1.0:
             self._ramp = None
 
-    def _send_targets(self) -> None:
-        names = list(self._targets)
+    def _advance_carry(self) -> None:
+        """One physics step of the carried targets, each kept within its joint's limits."""
+        names = list(self._carry)
+        for name, (velocity, left) in list(self._carry.items()):
+            low, high = self.robot.limits[name]
+            self._targets[name] = min(high, max(low, self._targets[name] + velocity * self.dt_s))
+            if left <= 1:
+                del self._carry[name]
+            else:
+                self._carry[name] = (velocity, left - 1)
+        self._send_targets(names)
+
+    def _send_targets(self, names: list[str] | None = None) -> None:
+        """Hand the targets (of ``names``, default every joint) to pybullet's motors."""
+        names = list(self._targets) if names is None else names
         self._p.setJointMotorControlArray(
             self.robot.body_id,
             [self.robot.joint_index[n] for n in names],

@@ -112,7 +112,7 @@ def test_slipping_clamp_fails_with_grasp_slipped(arms: ServiceContext, zenoh_cli
     statuses = Inbox(zenoh_client, key_for(STATE_ARM_STATUS, robot=ROBOT), ArmStatus)
     publish_joints(zenoh_client, {**dict.fromkeys(ARM_JOINTS, 0.3), **dict.fromkeys(GRIPPER_JOINTS, 0.04)})
     first = first_planned_status(zenoh_client, statuses, "slip", 0.2, 0.0, clamp_width_m=0.2, payload_kg=0.5)
-    assert first.state == "moving"
+    assert first.state == "moving", first
     failed = statuses.wait_for(lambda s: s.goal_id == first.goal_id and s.state != "moving")
     assert failed.state == "failed" and failed.error == "grasp_slipped" and failed.progress < 1.0
     statuses.subscriber.undeclare()  # type: ignore[no-untyped-call]

@@ -27,7 +27,18 @@ ROBOT = "mulebot/mule1/"
 def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     """One in-place mission (seed 0, no walk) recorded to a file; its path and the JSON summary."""
     path = tmp_path_factory.mktemp("deliver") / "mission.mcap"
-    command = [sys.executable, "-m", "mulebot.cli", "deliver", "--seed", "0", "--gait", "none", "--json"]
+    command = [
+        sys.executable,
+        "-m",
+        "mulebot.cli",
+        "deliver",
+        "--in-process",
+        "--seed",
+        "0",
+        "--gait",
+        "none",
+        "--json",
+    ]
     done = subprocess.run(
         [*command, "--record", str(path)], cwd=REPO, env=python_env(), capture_output=True, timeout=300, check=False
     )

@@ -15,7 +15,18 @@ pytestmark = pytest.mark.sim
 
 def test_in_place_delivery_command_reports_every_stage() -> None:
     """Seed 0 in place: every manipulation stage succeeds within 3 cm, upright; the walk is skipped, so exit 1."""
-    command = [sys.executable, "-m", "mulebot.cli", "deliver", "--seed", "0", "--gait", "none", "--json"]
+    command = [
+        sys.executable,
+        "-m",
+        "mulebot.cli",
+        "deliver",
+        "--in-process",
+        "--seed",
+        "0",
+        "--gait",
+        "none",
+        "--json",
+    ]
     done = subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, timeout=300, check=False)
     summary = json.loads(done.stdout)
     stages = {s["stage"]: s for s in summary["stages"]}
@@ -23,7 +34,7 @@ def test_in_place_delivery_command_reports_every_stage() -> None:
     for name in ("spawn", "pick_up", "place_on_platform", "take_off", "set_down"):
         assert stages[name]["success"], stages[name]
     assert stages["walk"]["outcome"] == "skipped"
-    assert stages["pick_up"]["grip"] == "friction" and stages["pick_up"]["rise_m"] >= 0.04
+    assert summary["grip"] == "friction" and stages["pick_up"]["rise_m"] >= 0.04
     assert stages["place_on_platform"]["error_m"] <= 0.03
     final = summary["parcel_final"]
     assert final["error_m"] <= 0.03 and final["tilt_rad"] <= 0.09

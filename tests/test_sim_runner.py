@@ -15,7 +15,7 @@ import pytest
 
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.sim.readouts import SimState
-from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner
+from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner, Targets
 from mulebot.sim.world import SimWorld
 from tests.fake_clock import FakeClock
 
@@ -65,10 +65,10 @@ class _Controller:
         arrived = self._arrived()
         return arrived[-1][0] if arrived else None
 
-    def pull(self) -> list[dict[str, float]]:
+    def pull(self, _now_ns: int) -> list[Targets]:
         arrived = len(self._arrived())
         fresh, self._applied = arrived - self._applied, arrived
-        return [stand_leg_targets()] * fresh
+        return [(stand_leg_targets(), None)] * fresh
 
     # the LegFeed
     def newest_stamp_ns(self) -> int | None:
@@ -89,6 +89,11 @@ class _Controller:
         return fresh
 
 
+def _nothing(_now_ns: int) -> list[Targets]:
+    """No joint commands."""
+    return []
+
+
 @pytest.fixture
 def world() -> Iterator[SimWorld]:
     with SimWorld() as w:
@@ -106,7 +111,7 @@ def _run(world: SimWorld, controller: _Controller | None, clock: FakeClock, sync
         if published[0] >= TICKS:
             stop.set()
 
-    io = SimIO(publish, controller.pull if controller else list, controller)
+    io = SimIO(publish, controller.pull if controller else _nothing, controller)
     runner = SimRunner(world, io, _QuietLog(), RunnerConfig(sync_wait_s=sync_wait_s), clock)
     thread = threading.Thread(target=runner.run, args=(stop,))
     thread.start()
@@ -206,7 +211,7 @@ def test_a_stop_ends_a_wait_at_once_and_counts_no_miss(world: SimWorld) -> None:
     runs on the real clock: the stop comes from this thread while the loop waits."""
     feed = _StuckFeed()
     stop = threading.Event()
-    runner = SimRunner(world, SimIO(lambda _s, _f: None, list, feed), _QuietLog(), RunnerConfig(sync_wait_s=60.0))
+    runner = SimRunner(world, SimIO(lambda _s, _f: None, _nothing, feed), _QuietLog(), RunnerConfig(sync_wait_s=60.0))
     thread = threading.Thread(target=runner.run, args=(stop,))
     thread.start()
     assert feed.waiting.wait(JOIN_S)

@@ -25,15 +25,19 @@ from mulebot.services.arms.limits import arm_joint_bounds
 from mulebot.services.arms.trajectory import Segment, ToolGoal, joint_move, line_move, quintic
 
 NS_PER_S = 1_000_000_000
+SLOPE_DT_S = 0.001
+"""The trajectory's velocity is its forward difference over this time."""
 
 
 @dataclass(frozen=True)
 class Tick:
-    """One control step: arm joint targets (None when idle), gripper targets (None: unchanged), a status or None."""
+    """One control step: arm joint targets (None when idle) and their velocities (rad/s), gripper targets (None:
+    unchanged), a status or None."""
 
     arms_rad: dict[str, float] | None
     grippers_m: dict[str, float] | None
     status: ArmStatus | None
+    arms_rad_s: dict[str, float] | None = None
 
 
 class ArmController:
@@ -68,7 +72,9 @@ class ArmController:
         """Targets at ``now_ns`` and, when the goal ends or fails now, its status."""
         if self.goal is None or self._finished:
             return Tick(None, None, None)
-        elapsed_s = max(0.0, (now_ns - self.started_ns) / NS_PER_S)
+        if now_ns < self.started_ns:  # the sim's time went back (a reset): the goal starts over from now
+            self.started_ns = now_ns
+        elapsed_s = (now_ns - self.started_ns) / NS_PER_S
         grippers = None if self._ramp is None else self._ramp.at(elapsed_s)
         if self._ramp is not None and elapsed_s >= self._ramp.ramp_s:
             self._ramp = None  # the final openings went out: the sim holds them
@@ -80,15 +86,20 @@ class ArmController:
                 return Tick(
                     None, grippers, self._status(now_ns, "failed", self._progress(now_ns), error.code, error.message)
                 )
-        targets = None
+        targets = velocities = None
         if self.segment is not None:
-            row = self.segment.positions(np.array([min(elapsed_s, self.segment.duration_s)]))[0]
-            targets = {name: float(v) for name, v in zip(self.segment.joint_names, row, strict=True)}
+            segment = self.segment
+            t_s = min(elapsed_s, segment.duration_s)
+            after_s = min(t_s + SLOPE_DT_S, segment.duration_s)
+            rows = segment.positions(np.array([t_s, after_s]))
+            slope = (rows[1] - rows[0]) / SLOPE_DT_S if after_s > t_s else np.zeros_like(rows[0])
+            targets = {name: float(v) for name, v in zip(segment.joint_names, rows[0], strict=True)}
+            velocities = {name: float(v) for name, v in zip(segment.joint_names, slope, strict=True)}
         status = None
         if elapsed_s >= self.duration_s:
             self._finished = True
             status = self._status(now_ns, "done", 1.0)
-        return Tick(targets, grippers, status)
+        return Tick(targets, grippers, status, velocities)
 
     def _plan(self, goal: ArmGoal, start: Mapping[str, float]) -> Segment | None:
         if goal.joints_rad:

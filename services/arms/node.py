@@ -4,7 +4,8 @@ It keeps the latest ``state/joints``, plans each goal with :class:`.controller.A
 from the targets it last sent (the measured joints for the others; local closed-form IK,
 ``mulebot.robot.kinematics``), and streams the trajectory's targets at ``--control-hz`` of sim time: it
 ticks on the sim's clock samples (each 4 ms tick of the sim carries one), so a target is computed for the sim
-time it is meant for however the process is scheduled; without a clock it ticks on the wall clock. Between
+time it is meant for however the process is scheduled, and each arm command carries the trajectory's velocity
+there, so the sim carries the target on between commands; without a clock it ticks on the wall clock. Between
 goals it re-sends the last targets every ``--hold-every`` ticks, so the sim's command watchdog stays quiet while
 the arms hold still. A goal that cannot
 be planned, or a clamped parcel that slips, is reported as a ``failed`` status with the error's code.
@@ -54,6 +55,7 @@ class _ArmsNode:
         self.period_s = 1.0 / control_hz
         self.period_ns = round(1e9 / control_hz)
         self.next_tick_ns = 0
+        self.clock_ns: int | None = None
         self.hold_every = hold_every
         self.controller = ArmController()
         self.lock = threading.Lock()
@@ -73,13 +75,20 @@ class _ArmsNode:
         """Plan ``goal`` from the measured joints and publish the status: accepted, or failed with the error."""
         with self.lock:
             start = {**self.measured, **self.last, **self.last_grippers}
-            status = self.controller.accept(goal, start, self.ctx.now_ns())
-        self.ctx.publish(self.status_key, status)
+            status = self.controller.accept(goal, start, self.now_ns())
+            self.ctx.publish(self.status_key, status)  # under the lock: no tick's status of this goal comes first
         if status.state == "failed":
             self.ctx.log.warning("arm goal refused", goal_id=goal.goal_id, error=status.error, detail=status.message)
 
+    def now_ns(self) -> int:
+        """The latest clock sample's sim time while the sim runs, else the service's time."""
+        if self.clock_ns is not None and self.ctx.clock.following_sim(time.time_ns()):
+            return self.clock_ns
+        return self.ctx.now_ns()
+
     def on_clock(self, clock: SimClock) -> None:
         """Tick at the sim time of a clock sample when it reaches the next control period of sim time."""
+        self.clock_ns = clock.stamp_ns
         if clock.stamp_ns < self.next_tick_ns - self.period_ns:  # the sim went back: a reset
             self.next_tick_ns = clock.stamp_ns
         if clock.stamp_ns >= self.next_tick_ns:
@@ -96,6 +105,8 @@ class _ArmsNode:
         """Publish the trajectory's targets at ``now_ns`` (or the held ones when due) and any status change."""
         with self.lock:
             tick = self.controller.tick(now_ns, self.measured)
+            if tick.status is not None and tick.status.state != "moving":
+                self.ctx.publish(self.status_key, tick.status)
         if tick.grippers_m:
             self.last_grippers.update(tick.grippers_m)
             self.ctx.publish(CMD_JOINTS["grippers"], _command(now_ns, "grippers", tick.grippers_m))
@@ -103,9 +114,7 @@ class _ArmsNode:
             self.last.update(tick.arms_rad)
         self.ticks += 1
         if self.last and (tick.arms_rad is not None or self.ticks % self.hold_every == 0):
-            self.ctx.publish(CMD_JOINTS["arms"], _command(now_ns, "arms", self.last))
-        if tick.status is not None:
-            self.ctx.publish(self.status_key, tick.status)
+            self.ctx.publish(CMD_JOINTS["arms"], _command(now_ns, "arms", self.last, tick.arms_rad_s))
 
 
 class _Joiner:
@@ -118,8 +127,16 @@ class _Joiner:
         self.thread.join(timeout=5.0)
 
 
-def _command(stamp_ns: int, group: str, values: dict[str, float]) -> JointCommand:
-    return JointCommand(stamp_ns=stamp_ns, group=group, position_rad=dict(values), source=SOURCE)  # type: ignore[arg-type]
+def _command(
+    stamp_ns: int, group: str, values: dict[str, float], velocities: dict[str, float] | None = None
+) -> JointCommand:
+    return JointCommand(
+        stamp_ns=stamp_ns,
+        group=group,  # type: ignore[arg-type]
+        position_rad=dict(values),
+        source=SOURCE,
+        velocity_rad_s=dict(velocities) if velocities else None,
+    )
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -151,14 +151,19 @@ class DeliveryRun:
     # --- stages -----------------------------------------------------------------------------------------
 
     def _spawn(self) -> dict[str, Any]:
-        s = self.scenario
         self.world.settle(SETTLE_S)
+        (x, y, _), _ = self.world.base_pose()
+        s = self.scenario = self.scenario.moved(x, y)
         self.world.spawn_parcel(s.parcel, s.parcel_centre_m, s.parcel_yaw_rad)
         self.parcel_placed = True
         if self.options.gait is not None:  # in place, the doorstep appears once the parcel is off the ground
             self.world.add_doorstep(s.step_height_m, s.step_edge_x_m)
         self.world.arms.hold(SETTLE_S)
-        return {"parcel_centre_m": list(s.parcel_centre_m), "parcel_yaw_rad": round(s.parcel_yaw_rad, 4)}
+        return {
+            "robot_at_m": [round(x, 4), round(y, 4)],
+            "parcel_centre_m": list(s.parcel_centre_m),
+            "parcel_yaw_rad": round(s.parcel_yaw_rad, 4),
+        }
 
     def _pick_up(self) -> dict[str, Any]:
         pick = self._parcel_in_base()

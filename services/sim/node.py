@@ -36,6 +36,7 @@ from mulebot.schemas.registry import (
     STATE_OBJECTS,
 )
 from mulebot.schemas.sim import SimControlRequest, SimMode
+from mulebot.sim.extrapolation import caught_up
 from mulebot.sim.messages import (
     base_state_message,
     clock_message,
@@ -44,7 +45,7 @@ from mulebot.sim.messages import (
     objects_message,
 )
 from mulebot.sim.readouts import SimState
-from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner, SystemClock
+from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner, SystemClock, Targets
 from mulebot.sim.world import DEFAULT_PHYSICS_HZ, SimWorld
 from mulebot.terrain import Terrain, parse_terrain
 
@@ -201,17 +202,18 @@ class _CommandInbox:
             arrived, self._arrivals = self._arrivals, []
         return arrived
 
-    def pending(self) -> list[dict[str, float]]:
-        """The targets of every valid command received since the last call; bad ones are logged and dropped."""
+    def pending(self, now_ns: int) -> list[Targets]:
+        """The targets (and velocities) of every valid command received since the last call, bad ones logged and
+        dropped; a command with velocities caught up with sim time ``now_ns`` (:mod:`mulebot.sim.extrapolation`)."""
         with self._arrived:
             legs, self._legs = self._legs, []
-        targets = [dict(command.position_rad) for command in legs]
+        commands = list(legs)
         for group, subscriber in self.subscribers.items():
             while (sample := subscriber.try_recv()) is not None:
                 command = self._parse(group, sample.payload.to_bytes())
                 if command is not None:
-                    targets.append(dict(command.position_rad))
-        return targets
+                    commands.append(command)
+        return [_targets(command, now_ns) for command in commands]
 
     def _parse(self, group: JointGroup, payload: bytes) -> JointCommand | None:
         try:
@@ -229,6 +231,13 @@ class _CommandInbox:
         n = self.ctx.count(counter)
         if should_log(n):
             self.ctx.log.warning(msg, count=n, **fields)
+
+
+def _targets(command: JointCommand, now_ns: int) -> Targets:
+    if not command.velocity_rad_s:
+        return dict(command.position_rad), None
+    positions = caught_up(command.position_rad, command.velocity_rad_s, command.stamp_ns, now_ns)
+    return positions, dict(command.velocity_rad_s)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -1,11 +1,17 @@
-"""``mulebot deliver``: one delivery in the pybullet sim, start to finish; live status on stderr.
+"""``mulebot deliver``: one delivery, start to finish; live stages on stderr.
 
 Stages (see :mod:`mulebot.services.mission.machine`): spawn → pick up the parcel from the ground → place it on the
 platform → walk the waypoints to the door → take it off → set it down on the doorstep; a safe stance on any
-failure. ``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against
-its goal, top-level ``success``) on stdout. Exit code 0 on success, 1 on a failed mission. ``--record FILE``
-writes the whole mission into an MCAP file (:mod:`mulebot.apps.delivery.recording`) that ``mulebot info``,
-``replay`` and ``plot`` read; an existing file is never overwritten.
+failure. By default it runs through the stack: the mission service drives the arms and gait services over
+Zenoh in real time (:mod:`.client`; ``--connect`` uses a running stack, else it starts one). ``--in-process``
+runs the same stages in this process on the sim core, lock-step (:mod:`.sim_backend`): repeatable, faster than
+real time, what the delivery bench and tests tune against.
+
+``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against its goal,
+top-level ``success``, ``transport``) on stdout. Exit code 0 on success, 1 on a failed mission. ``--record
+FILE`` records the whole mission into an MCAP file that ``mulebot info``, ``replay`` and ``plot`` read (through
+the stack the recorder service writes it; in process the mission writes what the bus would carry, see
+:mod:`.recording`); an existing file is never overwritten.
 
 ``--gait none`` runs the manipulation in place (the doorstep appears in front of the robot once the parcel is
 on the platform); the walk stage then counts as skipped and ``success`` is false.
@@ -19,6 +25,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mulebot.errors import ConfigError
+from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.services.arms.grasp import Parcel
 from mulebot.services.mission.run import MissionOptions
 from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
@@ -32,18 +40,61 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--gait", choices=("walk", "trot", "none"), default="walk", help="walking gait, or none to stay in place"
     )
-    parser.add_argument("--grip", choices=GRIP_MODES, default="friction", help="friction grip, or the weld fallback")
-    parser.add_argument("--step-height", type=float, default=None, metavar="M", help="doorstep height, m")
-    parser.add_argument("--door-distance", type=float, default=None, metavar="M", help="walk length to the door, m")
-    parser.add_argument("--parcel-mass", type=float, default=DEFAULT_PARCEL.mass_kg, metavar="KG")
-    parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
+    parser.add_argument("--step-height", type=float, default=None, metavar="M", help="doorstep height, m (seeded)")
+    parser.add_argument(
+        "--door-distance", type=float, default=None, metavar="M", help="walk length to the door, m (seeded)"
+    )
+    parser.add_argument(
+        "--parcel-mass",
+        type=float,
+        default=DEFAULT_PARCEL.mass_kg,
+        metavar="KG",
+        help=f"mass of the parcel, kg (default {DEFAULT_PARCEL.mass_kg})",
+    )
     parser.add_argument(
         "--record", type=Path, default=None, metavar="FILE", help="record the whole mission into this MCAP file"
     )
+    stack = parser.add_argument_group("through the stack (the default)")
+    stack.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="use the stack behind this router (mulebot up, compose) instead of starting one",
+    )
+    stack.add_argument("--robot", default=DEFAULT_ROBOT, help=f"robot id (default {DEFAULT_ROBOT})")
+    stack.add_argument(
+        "--ready-timeout", type=float, default=120.0, metavar="S", help="wait for the services' tokens (default 120)"
+    )
+    local = parser.add_argument_group("in process")
+    local.add_argument(
+        "--in-process", action="store_true", help="run the stages in this process on the sim core, lock-step"
+    )
+    local.add_argument(
+        "--grip", choices=GRIP_MODES, default="friction", help="friction grip, or the weld fallback (in process)"
+    )
+    local.add_argument("--gui", action="store_true", help="show the pybullet GUI (in process)")
 
 
 def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     """Run one delivery from parsed flags; return the summary."""
+    say = status or (lambda line: print(f"deliver seed {args.seed}: {line}", file=sys.stderr, flush=True))
+    if not args.in_process:
+        if args.grip != "friction" or args.gui:
+            raise ConfigError("--grip constraint and --gui work only with --in-process")
+        from mulebot.apps.delivery.client import deliver_through_stack
+
+        return deliver_through_stack(args, say)
+    if args.connect:
+        raise ConfigError("--connect and --in-process exclude each other")
+    summary = _deliver_in_process(args, say)
+    summary["transport"] = "in_process"
+    summary["pacing"] = {"lockstep": True, "note": "in process: sim time, each step after its command; no wall clock"}
+    summary["grip"] = args.grip
+    return summary
+
+
+def _deliver_in_process(args: argparse.Namespace, say: Any) -> dict[str, Any]:
     from mulebot.apps.delivery.sim_backend import SimMissionWorld
     from mulebot.services.mission.run import DeliveryRun
     from mulebot.sim.world import SimWorld  # pybullet only when a delivery runs
@@ -52,13 +103,10 @@ def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
     parcel = Parcel(DEFAULT_PARCEL.length_m, DEFAULT_PARCEL.width_m, DEFAULT_PARCEL.height_m, args.parcel_mass)
     distance = 0.0 if gait is None else args.door_distance
     scenario = make_scenario(args.seed, parcel, args.step_height, distance)
-    say = status or (lambda line: print(f"deliver seed {args.seed}: {line}", file=sys.stderr, flush=True))
     options = MissionOptions(gait=gait)
     if args.record is None:
         with SimWorld(seed=args.seed, gui=args.gui) as world:
-            summary = DeliveryRun(SimMissionWorld(world, args.grip), scenario, options, say).run()
-        summary["grip"] = args.grip
-        return summary
+            return DeliveryRun(SimMissionWorld(world, args.grip), scenario, options, say).run()
     from mulebot.apps.delivery.recorded_world import RecordedWorld
     from mulebot.apps.delivery.recording import MissionRecorder
 
@@ -69,7 +117,6 @@ def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
             summary = DeliveryRun(mission_world, scenario, options, say, recorder.stage_at(world)).run()
     finally:
         recorder.close()
-    summary["grip"] = args.grip
     summary["recording"] = str(recorder.path)
     return summary
 

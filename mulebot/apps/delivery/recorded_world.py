@@ -52,9 +52,11 @@ class RecordedWorld(SimWorld):
         self._pending: dict[JointGroup, dict[str, float]] = {}
         super().__init__(*args, **kwargs)
 
-    def set_joint_targets(self, targets_rad: Mapping[str, float]) -> None:
+    def set_joint_targets(
+        self, targets_rad: Mapping[str, float], velocities_rad_s: Mapping[str, float] | None = None
+    ) -> None:
         """As :meth:`SimWorld.set_joint_targets`; an accepted command is recorded at the next sample."""
-        super().set_joint_targets(targets_rad)
+        super().set_joint_targets(targets_rad, velocities_rad_s)
         for name, value in targets_rad.items():
             self._pending.setdefault(self._group_of[name], {})[name] = float(value)
 
