@@ -4,10 +4,10 @@ World frame: the robot spawns standing over the origin, facing +x; a robot that 
 axes (the gait's stand centres the feet under the CoM, which sets the base back) gets the scenario
 :meth:`Scenario.moved` to where it stands, so the parcel lies where the arms expect it. The parcel lies on
 the ground in front of it, its centre :data:`PICK_X_M` ahead (the front knees reach x ≈ 0.18 m, the clamp's
-ground reach ends near 0.27 m), with small seeded offsets in x, y and yaw. The doorstep is laid out from a stop point: its near edge
-:data:`STEP_EDGE_AHEAD_M` and the parcel's goal on the step top :data:`PLACE_AHEAD_M` beyond it. The route runs
-straight along +x to :data:`STAND_OFF_M` short of that stop point. The platform
-goal is :data:`PLATFORM_GOAL_X_M` on the tray in the base frame.
+ground reach ends near 0.27 m), with small seeded offsets in x, y and yaw. The doorstep is laid out from a
+stop point: its near edge :data:`STEP_EDGE_AHEAD_M` and the parcel's goal on the step top
+:data:`PLACE_AHEAD_M` beyond it. The route runs straight along +x to :data:`STAND_OFF_M` short of that stop
+point. The platform goal is :data:`PLATFORM_GOAL_X_M` on the tray in the base frame.
 
 Parcel size default 0.10 × 0.20 × 0.12 m (length x, width y, height z), 0.5 kg. Why 0.12 m tall rather than
 0.08: with the ±2.8 rad arm joints, the grasp that carries a parcel from the ground onto the platform points
