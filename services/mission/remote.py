@@ -59,8 +59,8 @@ POLL_S = 0.1
 """Wall time between the checks a wait makes (cancel, the arms service's liveliness)."""
 MIN_REAL_TIME_FACTOR = 0.2
 """A wait for sim time gives up (the sim is stalled) after that time at this real-time factor, plus slack."""
-STALL_SLACK_S = 5.0
-ACK_TIMEOUT_S = 2.0
+STALL_SLACK_S = 20.0
+ACK_TIMEOUT_S = 10.0
 """Wall time within which the arms service must answer a goal with its first status."""
 SETTLE_MAX_S = 3.0
 STILL_M_S = 0.002

@@ -151,9 +151,9 @@ class DeliveryRun:
     # --- stages -----------------------------------------------------------------------------------------
 
     def _spawn(self) -> dict[str, Any]:
+        s = self.scenario
         self.world.settle(SETTLE_S)
         (x, y, _), _ = self.world.base_pose()
-        s = self.scenario = self.scenario.moved(x, y)
         self.world.spawn_parcel(s.parcel, s.parcel_centre_m, s.parcel_yaw_rad)
         self.parcel_placed = True
         if self.options.gait is not None:  # in place, the doorstep appears once the parcel is off the ground
