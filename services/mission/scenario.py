@@ -1,9 +1,8 @@
 """The delivery scenario of one seed (pure): where the parcel starts, the route, the doorstep and the goals.
 
-World frame: the robot spawns standing over the origin, facing +x; a robot that stands elsewhere along the
-axes (the gait's stand centres the feet under the CoM, which sets the base back) gets the scenario
-:meth:`Scenario.moved` to where it stands, so the parcel lies where the arms expect it. The parcel lies on
-the ground in front of it, its centre :data:`PICK_X_M` ahead (the front knees reach x ≈ 0.18 m, the clamp's
+World frame: the robot spawns standing over the origin, facing +x (through the stack the gait's stand, which
+centres the feet under the CoM, sets the base a little back; the arms plan from where it stands). The parcel
+lies on the ground in front of it, its centre :data:`PICK_X_M` ahead (the front knees reach x ≈ 0.18 m, the clamp's
 ground reach ends near 0.27 m), with small seeded offsets in x, y and yaw. The doorstep is laid out from a
 stop point: its near edge :data:`STEP_EDGE_AHEAD_M` and the parcel's goal on the step top
 :data:`PLACE_AHEAD_M` beyond it. The route runs straight along +x to :data:`STAND_OFF_M` short of that stop
@@ -19,7 +18,7 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Final
 
 from mulebot.robot.spec import DEFAULT_SPEC, RobotSpec
@@ -59,20 +58,6 @@ class Scenario:
     step_height_m: float
     step_edge_x_m: float
     doorstep_goal_m: Vec3
-
-    def moved(self, dx_m: float, dy_m: float) -> Scenario:
-        """The same scenario laid out from a robot that stands (dx, dy) from the origin (world frame, m)."""
-
-        def point(p: Vec3) -> Vec3:
-            return (p[0] + dx_m, p[1] + dy_m, p[2])
-
-        return replace(
-            self,
-            parcel_centre_m=point(self.parcel_centre_m),
-            waypoints_m=tuple((x + dx_m, y + dy_m) for x, y in self.waypoints_m),
-            step_edge_x_m=self.step_edge_x_m + dx_m,
-            doorstep_goal_m=point(self.doorstep_goal_m),
-        )
 
     def platform_goal_in_base_m(self, spec: RobotSpec = DEFAULT_SPEC) -> Vec3:
         """Where the parcel's centre should rest on the tray, in the base frame."""
