@@ -12,10 +12,9 @@ import shlex
 import subprocess
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Generic, TypeVar
 
 import pytest
 import yaml
@@ -30,7 +29,7 @@ from mulebot.schemas.kinematics import IkLegReply
 from mulebot.schemas.registry import ALIVE, CMD_FEET, CMD_JOINTS, CMD_VELOCITY, SIM_CONTROL, STATE_JOINTS, key_for
 from mulebot.schemas.sim import SimControlReply
 from mulebot.schemas.state import JointState
-from tests.zenoh_fixtures import TokenWatch, free_endpoint, has_match, python_env, service_process
+from tests.zenoh_fixtures import Inbox, TokenWatch, free_endpoint, has_match, python_env, service_process
 
 pytestmark = pytest.mark.integration
 
@@ -93,34 +92,6 @@ def put_until(publisher: zenoh.Publisher, payload: str, arrived: threading.Event
         if arrived.wait(0.1):
             return True
     return False
-
-
-M = TypeVar("M", JointCommand, JointState)
-
-
-class Inbox(Generic[M]):
-    """Every sample on one key, parsed as ``model``, with a bounded wait for a condition on them."""
-
-    def __init__(self, session: zenoh.Session, key: str, model: type[M]) -> None:
-        self.items: list[M] = []
-        self._changed = threading.Condition()
-        self._model: type[M] = model
-        self._subscriber = session.declare_subscriber(key, self._on_sample)
-
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        with self._changed:
-            self.items.append(self._model.model_validate_json(sample.payload.to_bytes()))
-            self._changed.notify_all()
-
-    def wait(self, ready: Callable[[list[M]], bool]) -> list[M]:
-        """Block (at most WAIT_S) until ``ready(items)``; return a copy of the items."""
-        with self._changed:
-            assert self._changed.wait_for(lambda: ready(self.items), WAIT_S), f"have {len(self.items)} samples"
-            return list(self.items)
-
-    def close(self) -> None:
-        """Undeclare the subscriber."""
-        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
 @dataclass(frozen=True)

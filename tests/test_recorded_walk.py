@@ -3,7 +3,8 @@
 * Validity: an independent reader (the ``mcap`` library's indexed ``make_reader``) opens it, and every
   message validates against its channel's JSON Schema (``foxglove.*`` channels: Foxglove's official ones).
 * Replay: its joint states, replayed and remapped onto another robot id into a fresh FK service, give
-  exactly the frame states the live FK service published for the same stamps.
+  exactly the frame states the live FK service published, at the same stamps: the first joint state of each
+  50 Hz slot (the FK's default frame rate).
 """
 
 from __future__ import annotations
@@ -23,11 +24,13 @@ from mcap.reader import make_reader
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
 from mulebot.schemas.registry import STATE_FRAMES, STATE_JOINTS, key_for
-from mulebot.schemas.state import FrameStates
+from mulebot.schemas.state import FrameStates, JointState
 from mulebot.services.recorder.reader import iter_messages
 from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_process
 
 LIVE, REPLAYED = "mule1", "replayed"
+FRAME_SLOT_NS = 20_000_000
+"""The FK service's default --frames-rate-hz, 50: it answers the first joint state of each 20 ms slot."""
 WAIT_S = 120.0
 
 
@@ -62,21 +65,28 @@ def test_every_message_validates_against_its_channel_schema(recording: Path) -> 
     assert {"mulebot.JointState", "mulebot.BaseState", "mulebot.FootContacts", "mulebot.FrameStates"} <= set(counts)
 
 
+def _live_frames(recording: Path) -> tuple[dict[int, object], int]:
+    """The live FK's frames by stamp, and how many frame-rate slots the recorded joint states fill."""
+    live_key, joints_key = key_for(STATE_FRAMES, robot=LIVE), key_for(STATE_JOINTS, robot=LIVE)
+    live: dict[int, object] = {}
+    slots: set[int] = set()
+    for message in iter_messages(recording):
+        if message.key == live_key:
+            frames = FrameStates.model_validate_json(message.payload)
+            live[frames.stamp_ns] = frames.frames
+        elif message.key == joints_key:
+            slots.add(JointState.model_validate_json(message.payload).stamp_ns // FRAME_SLOT_NS)
+    return live, len(slots)
+
+
 @pytest.mark.integration
 @pytest.mark.sim
 def test_replayed_joint_states_reproduce_the_live_fk_frames(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session, recording: Path
 ) -> None:
     """Every FrameStates from replayed joint states equals the live one of the same stamp."""
-    live_key, joints_key = key_for(STATE_FRAMES, robot=LIVE), key_for(STATE_JOINTS, robot=LIVE)
-    live = {}
-    n_joints = 0
-    for message in iter_messages(recording):
-        if message.key == live_key:
-            frames = FrameStates.model_validate_json(message.payload)
-            live[frames.stamp_ns] = frames.frames
-        n_joints += message.key == joints_key
-    assert n_joints > 500 and len(live) > 0.9 * n_joints  # the live FK answered (nearly) every joint state
+    live, n_slots = _live_frames(recording)
+    assert n_slots > 100 and len(live) > 0.9 * n_slots  # the live FK answered (nearly) every slot
 
     replayed: dict[int, object] = {}
     done = threading.Event()
@@ -84,7 +94,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
     def on_frames(sample: zenoh.Sample) -> None:
         frames = FrameStates.model_validate_json(sample.payload.to_bytes())
         replayed[frames.stamp_ns] = frames.frames
-        if len(replayed) >= n_joints:
+        if len(replayed) >= n_slots:
             done.set()
 
     subscriber = zenoh_client.declare_subscriber(key_for(STATE_FRAMES, robot=REPLAYED), on_frames)
@@ -100,7 +110,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
                     "--connect",
                     router,
                     "--include",
-                    joints_key,
+                    key_for(STATE_JOINTS, robot=LIVE),
                     "--remap",
                     f"mulebot/{LIVE}/=mulebot/{REPLAYED}/",
                 ],
@@ -113,7 +123,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
             done.wait(WAIT_S)  # the event it needs; the bound only ends a failing run
     finally:
         subscriber.undeclare()  # type: ignore[no-untyped-call]
-    assert len(replayed) == n_joints  # one frame state per replayed joint state, none lost
+    assert len(replayed) == n_slots  # one frame state per replayed joint state, none lost
     common = set(live) & set(replayed)
     assert len(common) == len(live)
     assert all(replayed[stamp] == live[stamp] for stamp in common)

@@ -14,9 +14,10 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import zenoh
+from pydantic import BaseModel
 
 from mulebot.bus import add_service_flags, free_loopback_endpoint, router_config, zenoh_config
 
@@ -152,3 +153,32 @@ def has_match(publisher: zenoh.Publisher) -> bool:
     ``matching_status`` as a bool; it is a ``MatchingStatus``, whose truth is always True)."""
     status: Any = publisher.matching_status
     return bool(status.matching)
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+class Inbox(Generic[M]):
+    """Every sample on one key, parsed as ``model``, with a bounded wait for a condition on them."""
+
+    def __init__(self, session: zenoh.Session, key: str, model: type[M], wait_s: float = 60.0) -> None:
+        self.items: list[M] = []
+        self.wait_s = wait_s
+        self._changed = threading.Condition()
+        self._model: type[M] = model
+        self._subscriber = session.declare_subscriber(key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        with self._changed:
+            self.items.append(self._model.model_validate_json(sample.payload.to_bytes()))
+            self._changed.notify_all()
+
+    def wait(self, ready: Callable[[list[M]], bool]) -> list[M]:
+        """Block (at most ``wait_s``) until ``ready(items)``; return a copy of the items."""
+        with self._changed:
+            assert self._changed.wait_for(lambda: ready(self.items), self.wait_s), f"have {len(self.items)} samples"
+            return list(self.items)
+
+    def close(self) -> None:
+        """Undeclare the subscriber."""
+        self._subscriber.undeclare()  # type: ignore[no-untyped-call]
