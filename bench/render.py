@@ -377,8 +377,20 @@ def _mm(m: float | None) -> str:
     return "–" if m is None else f"{m * 1e3:.1f} mm"
 
 
-DELIVER_VARIANTS = ("deliver", "deliver_trot", "deliver_constraint", "deliver_none", "deliver_first10")
+DELIVER_VARIANTS = (
+    "deliver",
+    "deliver_stack",
+    "deliver_trot",
+    "deliver_constraint",
+    "deliver_none",
+    "deliver_first10",
+)
 """The delivery results files, the plain one first; a variant's row appears once its file exists."""
+
+
+def _through_stack(figures: dict[str, Any]) -> str:
+    factor = figures.get("real_time_factor_median")
+    return "through the stack, real time" + ("" if factor is None else f", real-time factor {factor:.2f}")
 
 
 def render_arms_deliver(results: Loader) -> list[str]:
@@ -396,9 +408,10 @@ def render_arms_deliver(results: Loader) -> list[str]:
         n = len(f["seeds"])
         seeds = f"seeds {f['seeds'][0]}–{f['seeds'][-1]}" if n > 1 else f"seed {f['seeds'][0]}"
         missions = "walk skipped" if f["gait"] == "none" else f"**{f['missions']}/{n}**"
+        how = "in process, lock-step" if r["pacing"]["lockstep"] else _through_stack(f)
         rows.append(
             [
-                f"`{r['command']}` ({f['gait']}, {f['grip']} grip, {seeds})",
+                f"`{r['command']}` ({how}; {f['gait']}, {f['grip']} grip, {seeds})",
                 f"{f['grasps_lifted']}/{f['grasps_attempted']}",
                 f"{f['platform_within_3cm_upright']}/{n} (median {_mm(f['platform_error_median_m'])}, "
                 f"max {_mm(f['platform_error_max_m'])})",
@@ -549,14 +562,16 @@ def _readme_walk_rows(walk: Results | None, stack: Results | None, synced: Resul
     return rows
 
 
-def _readme_deliver_row(deliver: Results) -> list[str]:
-    f = deliver["figures"]
-    n = len(f["seeds"])
-    return [
-        f"delivery, {n} seeds",
-        f"{f['missions']}/{n} missions, doorstep error ≤ {_mm(f['doorstep_error_max_m'])}",
-        "[arms.md](docs/arms.md)",
-    ]
+def _readme_deliver_row(deliver: Results, stack: Results | None) -> list[str]:
+    def missions(r: Results) -> str:
+        f = r["figures"]
+        n = len(f["seeds"])
+        return f"{f['missions']}/{n} missions, doorstep error ≤ {_mm(f['doorstep_error_max_m'])}"
+
+    result = f"in process (lock-step): {missions(deliver)}"
+    if stack is not None:
+        result += f"; {_through_stack(stack['figures'])}: {missions(stack)}"
+    return [f"delivery, {len(deliver['figures']['seeds'])} seeds", result, "[arms.md](docs/arms.md)"]
 
 
 def _readme_payload_row(payload: Results) -> list[str]:
@@ -593,14 +608,15 @@ def render_readme_results(results: Loader) -> list[str]:
     ik, sim, rec = _get(results, "ik_service"), _get(results, "sim"), _get(results, "recorder")
     walk, stack, synced = _get(results, "walk"), _get(results, "walk_stack"), _get(results, "walk_stack_sync")
     deliver, payload = _get(results, "deliver"), _get(results, "payload")
+    deliver_stack = _get(results, "deliver_stack")
     rows: list[list[str]] = []
     rows += [] if ik is None else _readme_ik_rows(ik)
     rows += [] if sim is None else [_readme_sim_row(sim)]
     rows += [] if rec is None else [_readme_recorder_row(rec)]
     rows += _readme_walk_rows(walk, stack, synced)
-    rows += [] if deliver is None else [_readme_deliver_row(deliver)]
+    rows += [] if deliver is None else [_readme_deliver_row(deliver, deliver_stack)]
     rows += [] if payload is None else [_readme_payload_row(payload)]
-    files = [r for r in (ik, sim, rec, walk, stack, synced, deliver, payload) if r is not None]
+    files = [r for r in (ik, sim, rec, walk, stack, synced, deliver, deliver_stack, payload) if r is not None]
     return [*_table(["what", "result", "details"], rows), "", _readme_note(files)]
 
 

@@ -26,6 +26,7 @@ from typing import Any
 import zenoh
 from pydantic import BaseModel
 
+from mulebot.apps.local_stack import LocalStack
 from mulebot.bus import ServiceLogger, free_loopback_endpoint, query_json, router_config
 from mulebot.bus.log import StatusLine
 from mulebot.errors import ConfigError, ServiceError
@@ -39,9 +40,6 @@ from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decod
 from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
 from mulebot.services.supervisor.catalog import entry
-from mulebot.services.supervisor.children import Child
-from mulebot.services.supervisor.policy import ChildState
-from mulebot.services.supervisor.up import Supervisor
 from mulebot.terrain import parse_terrain
 
 NS_PER_S = 1_000_000_000
@@ -109,8 +107,6 @@ class Walk:
             "sim", "--terrain", args.terrain, "--seed", str(args.seed), "--sim-mode", args.sim_mode,
             "--sync-wait-ms", str(args.sync_wait_ms),
         )  # fmt: skip
-        connect = args.listen.replace("0.0.0.0", "127.0.0.1")
-        flags = ["--connect", connect, "--robot", args.robot, "--log-level", "warning"]
         entries = [sim, entry("ik"), entry("gait")]
         if args.record is not None:
             entries += [
@@ -118,8 +114,7 @@ class Walk:
                 entry("viz", "--terrain", args.terrain),
                 entry("recorder", "--out", str(args.record)),
             ]
-        children = [Child(child, flags) for child in entries]
-        self.supervisor = Supervisor(session, children, args.robot, log)
+        self.stack = LocalStack(session, entries, args.listen, args.robot, log)
         self.base: BaseState | None = None
         self.window = SpeedWindow()
         self.status_line = StatusLine()
@@ -150,16 +145,7 @@ class Walk:
 
     def start(self) -> None:
         """Start the children and wait for all their liveliness tokens."""
-        now = time.monotonic()
-        for child in self.supervisor.children.values():
-            child.start(now)
-        deadline = now + self.args.ready_timeout
-        while not all(c.status.state is ChildState.READY for c in self.supervisor.children.values()):
-            if time.monotonic() > deadline:
-                missing = [n for n, c in self.supervisor.children.items() if c.status.state is not ChildState.READY]
-                raise ServiceError(f"no liveliness token from {missing} within {self.args.ready_timeout:g} s")
-            self.supervisor.step(time.monotonic())
-            time.sleep(POLL_S)
+        self.stack.start(self.args.ready_timeout)
 
     def walk(self) -> WalkAnalyzer:
         """Command the gait and collect until ``--duration`` of sim time has passed; the analyzer. It also
@@ -184,7 +170,7 @@ class Walk:
             if now >= next_status:
                 self._status(t0)
                 next_status = now + STATUS_EVERY_S
-            self.supervisor.step(now)
+            self.stack.step()
             time.sleep(POLL_S)
             self._drain()
         self.status_line.end()
@@ -244,7 +230,7 @@ class Walk:
     def close(self) -> None:
         """End the status line; stop the children (by pid) and the subscriber."""
         self.status_line.end()
-        self.supervisor.close()
+        self.stack.close()
         self.subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 

@@ -1,10 +1,12 @@
-"""``mulebot demo``: the main job on the embedded default, in three steps.
+"""``mulebot demo``: the main job on the embedded default, in four steps.
 
 1. The kinematics against pybullet (``mulebot validate``'s check, on fewer random configurations).
 2. Walks through the whole stack (router in this process; sim, IK, gait, FK, viz and recorder as
    supervised children), the crawl and the trot, each recorded to MCAP, each summarised from the
    message stream by the walk-analysis core.
-3. Where the recordings and the plots are, and what the recordings hold.
+3. One delivery through the stack (``mulebot deliver``: the mission service drives the arms and gait
+   services; sim, IK, gait, arms, mission, FK, viz and recorder as children), recorded.
+4. Where the recordings and the plots are, and what the recordings hold.
 """
 
 from __future__ import annotations
@@ -87,13 +89,50 @@ def _table(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _deliver(record: Path) -> dict[str, Any]:
+    """Seed 0's delivery through a stack of its own, recorded to ``record``; its summary, told in a few lines."""
+    from mulebot.apps.delivery import command as deliver_command
+
+    parser = argparse.ArgumentParser()
+    deliver_command.configure(parser)
+    summary = deliver_command.deliver(parser.parse_args(["--seed", "0", "--record", str(record)]))
+    for stage in summary["stages"]:
+        note = f" [{stage['error']}] {stage.get('message', '')}" if stage.get("error") else ""
+        _say(f"  {stage['stage']:<18} {stage['outcome']:<7} {stage['duration_s']:6.2f} s{note}")
+    final = summary.get("parcel_final") or {}
+    pacing = summary.get("pacing", {})
+    _say(
+        f"delivered: {summary['success']}; the parcel {final.get('error_m', float('nan')):.3f} m from its goal on "
+        f"the doorstep, tilted {final.get('tilt_rad', float('nan')):.3f} rad; real-time factor "
+        f"{pacing.get('real_time_factor')}; {pacing.get('wall_s')} s of wall time"
+    )
+    return summary
+
+
+def _recordings(results: list[dict[str, Any]], delivery: dict[str, Any]) -> None:
+    """Step 4: what each recording holds, and where the plots are."""
+    _say("\n== 4/4 recordings ==")
+    for result in results:
+        info = describe(Path(result["recording"]))
+        _say(
+            f"{result['recording']}: {info.messages} messages on {len(info.channels)} channels, "
+            f"{info.duration_s:.1f} s; plots in {Path(result['plots'][0]).parent}"
+        )
+    info = describe(Path(delivery["recording"]))
+    _say(f"{delivery['recording']}: {info.messages} messages on {len(info.channels)} channels, {info.duration_s:.1f} s")
+    _say(
+        f"\nOpen a recording in Foxglove with the URDF from `mulebot urdf` (see the README), or run "
+        f"`mulebot info {results[0]['recording']}`."
+    )
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the three steps; exit 1 if a check fails or the robot fell."""
+    """Run the four steps; exit 1 if a check fails, the robot fell or the delivery failed."""
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     out = args.out / f"demo-{stamp}"
     out.mkdir(parents=True, exist_ok=True)
 
-    _say("== 1/3 kinematics: our FK/IK against pybullet on the same URDF ==")
+    _say("== 1/4 kinematics: our FK/IK against pybullet on the same URDF ==")
     rows = collect_rows(200, seed=0)
     worst_fk, worst_ik = max(r.fk_error_m for r in rows), max(r.ik_error_m for r in rows)
     _say(
@@ -101,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
         f"FK error ≤ {worst_fk:.1e} m, IK round trip ≤ {worst_ik:.1e} m"
     )
 
-    _say("\n== 2/3 walking through the whole stack (gait → IK → sim), recorded ==")
+    _say("\n== 2/4 walking through the whole stack (gait → IK → sim), recorded ==")
     walk_parser = argparse.ArgumentParser()
     stack_walk.configure(walk_parser)
     results = []
@@ -126,18 +165,11 @@ def run(args: argparse.Namespace) -> int:
         results.append(result)
     _say(_table(results))
 
-    _say("\n== 3/3 recordings ==")
-    for result in results:
-        info = describe(Path(result["recording"]))
-        _say(
-            f"{result['recording']}: {info.messages} messages on {len(info.channels)} channels, "
-            f"{info.duration_s:.1f} s; plots in {Path(result['plots'][0]).parent}"
-        )
-    _say(
-        f"\nOpen a recording in Foxglove with the URDF from `mulebot urdf` (see the README), or run "
-        f"`mulebot info {results[0]['recording']}`."
-    )
-    ok = max(worst_fk, worst_ik) <= 1e-9 and not any(r["fell"] for r in results)
+    _say("\n== 3/4 a delivery through the stack: pick up, carry on the platform, walk, set down on a doorstep ==")
+    delivery = _deliver(out / "delivery.mcap")
+
+    _recordings(results, delivery)
+    ok = max(worst_fk, worst_ik) <= 1e-9 and not any(r["fell"] for r in results) and delivery["success"]
     if not ok:
         print("mulebot demo: a check failed (see above)", file=sys.stderr)
     return 0 if ok else 1
