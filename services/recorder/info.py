@@ -79,6 +79,20 @@ class RecordingInfo:
     channels: list[ChannelInfo] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: list[dict[str, Any]] = field(default_factory=list)
+    mission: list[dict[str, Any]] = field(default_factory=list)
+    """Each delivery stage transition on ``mission/stage``: its key, sim time (s), stage, event and error."""
+
+
+def _mission_stage(key: str, payload: bytes) -> dict[str, Any]:
+    stage = json.loads(payload)
+    return {
+        "key": key,
+        "sim_s": stage["stamp_ns"] / 1e9,
+        "stage": stage["stage"],
+        "event": stage["event"],
+        "error": stage.get("error"),
+        "message": stage.get("message", ""),
+    }
 
 
 def _add_message(info: RecordingInfo, channel: ChannelInfo, last: _Last | None, message: Message) -> _Last:
@@ -97,6 +111,8 @@ def _add_message(info: RecordingInfo, channel: ChannelInfo, last: _Last | None, 
     if last is not None and message.publish_time < last.publish_ns:
         channel.publish_time_regressions += 1
     channel.last_log_ns = message.log_time
+    if channel.key.endswith("/mission/stage"):
+        info.mission.append(_mission_stage(channel.key, message.data))
     channel.messages += 1
     info.messages += 1
     info.start_ns = min(info.start_ns, message.log_time)
@@ -123,8 +139,8 @@ def describe(path: Path) -> RecordingInfo:
                 record.message_encoding,
             )  # fmt: skip
         elif isinstance(record, Message):
-            cid = record.channel_id
-            lasts[cid] = _add_message(info, channels[cid], lasts.get(cid), record)
+            channel = channels[record.channel_id]
+            lasts[record.channel_id] = _add_message(info, channel, lasts.get(record.channel_id), record)
         elif isinstance(record, Metadata):
             info.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
@@ -177,6 +193,11 @@ def as_text(info: RecordingInfo) -> str:
             f"{c.max_interval_s:>10.4f} {c.max_interval_at_s:>8.3f} {c.sequence_gaps:>8} "
             f"{c.publish_time_regressions:>10}"
         )
+    if info.mission:
+        lines += ["", "mission:     each stage transition on mission/stage, at its sim time"]
+        for m in info.mission:
+            error = f" [{m['error']}] {m['message']}" if m["error"] else ""
+            lines.append(f"  {m['sim_s']:8.3f} s  {m['stage']}: {m['event']}{error}")
     lines += ["", f"metadata:    {', '.join(info.metadata) or 'none'}"]
     attached = [f"{a['name']} ({a['media_type']}, {a['bytes']} B)" for a in info.attachments]
     lines.append(f"attachments: {', '.join(attached) or 'none'}")
