@@ -92,9 +92,11 @@ def _run(argv: list[str], cwd: Path, **kwargs: object) -> subprocess.CompletedPr
 
 
 def test_every_command_is_accounted_for() -> None:
-    """Each README command is run below, run by .ci/run, or checked by a named deploy test; and the one Python
-    client the README shows is the IK query that the session runs after the stock client's."""
-    assert len(readme_python_blocks()) == 1 and "mulebot/ik/leg" in readme_python_blocks()[0]
+    """Each README command is run below, run by .ci/run, or checked by a named deploy test; and the two Python
+    clients the README shows are the IK query (run after the stock client's) and the delivery (run before
+    `mulebot deliver`, against `mulebot up`)."""
+    ik, delivery = readme_python_blocks()
+    assert "mulebot/ik/leg" in ik and "mission/deliver" in delivery
     ci_lines = [line.strip() for line in (REPO / ".ci" / "run").read_text().splitlines()]
     for command in readme_commands():
         if command in RUN_BY_CI:
@@ -110,7 +112,8 @@ def test_every_command_is_accounted_for() -> None:
 @pytest.mark.timeout(1800)  # a dozen commands, a walk and a delivery among them; only a failing run meets it
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, record, drive (recorded), stock-client IK queries,
-    info, replay, plot, recover, urdf, walk, deliver (recorded), info, validate."""
+    the zenoh-python delivery against up, deliver (recorded), info, replay, plot, recover, urdf, walk,
+    validate."""
     commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
     session = _Session(cwd=tmp_path, endpoint=free_endpoint())  # tmp_path: the user's working directory
     try:
@@ -176,10 +179,9 @@ def _zenoh(session: _Session, command: str) -> None:
         return
     reply = json.loads(result.stdout.strip().splitlines()[-1])
     assert set(reply["joints"]) == {"left_front_hip", "left_front_knee"}
-    for block in readme_python_blocks():  # the same query from zenoh-python, as the README shows it next
-        client = block.replace(DEFAULT_ENDPOINT, session.endpoint)
-        printed = _run([sys.executable, "-c", client], session.cwd).stdout
-        assert "'left_front_hip'" in printed and "'left_front_knee'" in printed
+    ik_client = readme_python_blocks()[0]  # the same query from zenoh-python, as the README shows it next
+    printed = _run([sys.executable, "-c", ik_client.replace(DEFAULT_ENDPOINT, session.endpoint)], session.cwd).stdout
+    assert "'left_front_hip'" in printed and "'left_front_knee'" in printed
 
 
 def _record(session: _Session, command: str) -> None:
@@ -199,7 +201,9 @@ def _drive(session: _Session, command: str) -> None:
 def _info(session: _Session, command: str) -> None:
     session.stop_recorder()  # the user ends the recording before looking at it
     out = session.mulebot(command)
-    assert "state/joints" in out and ("mission/stage" in out) == (shlex.split(command)[2] == "delivery.mcap")
+    assert "state/joints" in out
+    if shlex.split(command)[2] == "delivery.mcap":
+        assert "mission/stage" in out and "cmd/arms/goal" in out
     assert "log time:" in out
 
 
@@ -234,8 +238,13 @@ def _walk(session: _Session, command: str) -> None:
 
 
 def _deliver(session: _Session, command: str) -> None:
+    """First the README's zenoh-python delivery against `mulebot up` (it ends done), then `mulebot deliver` on a
+    stack of its own, recorded."""
+    client = readme_python_blocks()[1].replace(DEFAULT_ENDPOINT, session.endpoint)
+    printed = _run([sys.executable, "-c", client], session.cwd).stdout
+    assert "accepted=True" in printed and "set_down: ok" in printed and "done {" in printed, printed
     summary = json.loads(session.mulebot(command))
-    assert summary["success"] and (session.cwd / summary["recording"]).is_file()
+    assert summary["success"] and summary["transport"] == "stack" and (session.cwd / summary["recording"]).is_file()
 
 
 def _validate(session: _Session, command: str) -> None:
