@@ -145,3 +145,15 @@ def parcel_centre_y_m(left_opening_m: float, right_opening_m: float) -> float:
 def grip_lost_by_m(gripper_m: float, contact_m: float) -> float:
     """How far (m) a pad has closed past the parcel's side; > :data:`CONTACT_TOLERANCE_M` means no parcel held."""
     return gripper_m - contact_m
+
+
+def check_clamped(openings_m: dict[str, float], contact_m: float) -> None:
+    """Raise :class:`GraspError` when the pads closed past the parcel's sides (nothing between them): the
+    openings add up to ``2 × contact`` while a parcel sits between the pads, anywhere across."""
+    past = sum(openings_m.values()) - 2.0 * contact_m
+    if past > 2.0 * CONTACT_TOLERANCE_M:
+        raise GraspError(
+            f"the pads closed {past:.4f} m past the parcel's sides: nothing clamped",
+            openings_m=openings_m,
+            contact_m=contact_m,
+        )

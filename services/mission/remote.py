@@ -31,8 +31,7 @@ from mulebot.schemas.commands import BodyPoseCommand, GaitCommand, GaitName, Vel
 from mulebot.schemas.registry import CMD_ARM_GOAL, CMD_BODY, CMD_GAIT, CMD_VELOCITY
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState, JointState, ObjectStates
-from mulebot.services.arms.errors import GraspError
-from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, Parcel, centring_openings_m, pad_face_y_m
+from mulebot.services.arms.grasp import Parcel, centring_openings_m, check_clamped, pad_face_y_m
 from mulebot.services.arms.limits import DEFAULT_SPEED_FRACTION
 from mulebot.services.arms.transfer import CARRY_SPEED_FRACTION, TransferPlan
 from mulebot.services.gait.planner import Command
@@ -210,13 +209,7 @@ class BusArms:
         stroke = DEFAULT_SPEC.arm.gripper_limit.upper
         self._run("closing", gripper_m=dict.fromkeys(("left", "right"), stroke), hold_s=GRIPPER_SETTLE_S)
         openings = self.openings_m()
-        past = sum(openings.values()) - 2.0 * contact_m
-        if past > 2.0 * CONTACT_TOLERANCE_M:
-            raise GraspError(
-                f"the pads closed {past:.4f} m past the parcel's sides: nothing clamped",
-                openings_m=openings,
-                contact_m=contact_m,
-            )
+        check_clamped(openings, contact_m)
         self.clamp_width_m = _width_for_contact(contact_m)
         return openings
 

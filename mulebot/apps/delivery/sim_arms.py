@@ -15,8 +15,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, gripper_joint
-from mulebot.services.arms.errors import GraspError, GraspSlipError
-from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, centring_openings_m
+from mulebot.services.arms.errors import GraspSlipError
+from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, centring_openings_m, check_clamped
 from mulebot.services.arms.limits import arm_joint_bounds
 from mulebot.services.arms.trajectory import Segment, joint_move, quintic
 from mulebot.services.arms.transfer import TransferPlan
@@ -112,13 +112,7 @@ class SimArms:
         stroke = self.world.robot.limits[gripper_joint("left")][1]
         self._hold_steps(self._steps(GRIPPER_SETTLE_S), dict.fromkeys(GRIPPER_JOINTS, stroke))
         openings = self.openings_m()
-        past = sum(openings.values()) - 2.0 * contact_m
-        if past > 2.0 * CONTACT_TOLERANCE_M:
-            raise GraspError(
-                f"the pads closed {past:.4f} m past the parcel's sides: nothing clamped",
-                openings_m=openings,
-                contact_m=contact_m,
-            )
+        check_clamped(openings, contact_m)
         self.contact_m = contact_m
         if self.grip == "constraint" and self.parcel is not None:
             self._weld = weld_to_pad(self.world, self.parcel)
