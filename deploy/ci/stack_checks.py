@@ -268,8 +268,7 @@ def _legs(payload: bytes) -> list[float]:
     return [float(positions.get(name, 0.0)) for name in LEG_JOINTS]
 
 
-def _rest_pose(inbox: Inbox, seconds: float) -> list[float]:
-    """The mean leg joint positions over ``seconds``."""
+def _window(inbox: Inbox, seconds: float) -> list[list[float]]:
     samples: list[list[float]] = []
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
@@ -277,7 +276,18 @@ def _rest_pose(inbox: Inbox, seconds: float) -> list[float]:
         samples.extend(_legs(p) for p in inbox.drain())
     if not samples:
         raise CheckFailedError(f"forge-legs: no state/joints within {seconds:g} s, so the check would prove nothing")
-    return [sum(column) / len(column) for column in zip(*samples, strict=True)]
+    return samples
+
+
+def _rest_pose(inbox: Inbox, seconds: float, still_rad: float, settle_s: float = 30.0) -> list[float]:
+    """The mean leg joint positions over the first ``seconds`` window in which no leg joint moved more than
+    ``still_rad`` (a robot still settling from a walk into its stand is not at rest), within ``settle_s``."""
+    deadline = time.monotonic() + settle_s
+    while True:
+        samples = _window(inbox, seconds)
+        columns = list(zip(*samples, strict=True))
+        if max(max(c) - min(c) for c in columns) <= still_rad or time.monotonic() > deadline:
+            return [sum(column) / len(column) for column in columns]
 
 
 def _forge(session: zenoh.Session, inbox: Inbox, rest: list[float], args: argparse.Namespace) -> tuple[float, int, int]:
@@ -304,7 +314,7 @@ def forge_legs(args: argparse.Namespace) -> None:
     with _session(args) as session:
         inbox = Inbox(session, key_for(STATE_JOINTS, robot=args.robot))
         try:
-            rest = _rest_pose(inbox, 1.0)
+            rest = _rest_pose(inbox, 1.0, 0.5 * args.still_rad)
             moved, seen, sent = _forge(session, inbox, rest, args)
         finally:
             inbox.close()
