@@ -16,7 +16,7 @@ from mulebot.apps.delivery.walker import walk_waypoints
 from mulebot.schemas.registry import model_for_key
 from mulebot.services.mission.route import WalkPlan
 from mulebot.sim.world import SimWorld
-from tests.zenoh_fixtures import REPO, python_env
+from tests.zenoh_fixtures import IN_PLACE_DELIVERY, REPO, python_env
 
 pytestmark = pytest.mark.sim
 
@@ -27,18 +27,7 @@ ROBOT = "mulebot/mule1/"
 def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     """One in-place mission (seed 0, no walk) recorded to a file; its path and the JSON summary."""
     path = tmp_path_factory.mktemp("deliver") / "mission.mcap"
-    command = [
-        sys.executable,
-        "-m",
-        "mulebot.cli",
-        "deliver",
-        "--in-process",
-        "--seed",
-        "0",
-        "--gait",
-        "none",
-        "--json",
-    ]
+    command = list(IN_PLACE_DELIVERY)
     done = subprocess.run(
         [*command, "--record", str(path)], cwd=REPO, env=python_env(), capture_output=True, timeout=300, check=False
     )

@@ -4,29 +4,17 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 import pytest
 
-from tests.zenoh_fixtures import REPO, python_env
+from tests.zenoh_fixtures import IN_PLACE_DELIVERY, REPO, python_env
 
 pytestmark = pytest.mark.sim
 
 
 def test_in_place_delivery_command_reports_every_stage() -> None:
     """Seed 0 in place: every manipulation stage succeeds within 3 cm, upright; the walk is skipped, so exit 1."""
-    command = [
-        sys.executable,
-        "-m",
-        "mulebot.cli",
-        "deliver",
-        "--in-process",
-        "--seed",
-        "0",
-        "--gait",
-        "none",
-        "--json",
-    ]
+    command = list(IN_PLACE_DELIVERY)
     done = subprocess.run(command, cwd=REPO, env=python_env(), capture_output=True, timeout=300, check=False)
     summary = json.loads(done.stdout)
     stages = {s["stage"]: s for s in summary["stages"]}

@@ -182,3 +182,9 @@ class Inbox(Generic[M]):
     def close(self) -> None:
         """Undeclare the subscriber."""
         self._subscriber.undeclare()  # type: ignore[no-untyped-call]
+
+
+IN_PLACE_DELIVERY: tuple[str, ...] = (
+    sys.executable, "-m", "mulebot.cli", "deliver", "--in-process", "--seed", "0", "--gait", "none", "--json",
+)  # fmt: skip
+"""``mulebot deliver`` of seed 0 in place and in process (no walk, lock-step): the quick whole mission."""

@@ -48,7 +48,7 @@ from mulebot.schemas.registry import (
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.report import DriveReport
-from mulebot.services.analysis.summary import WalkAnalyzer, decode
+from mulebot.services.analysis.summary import WalkAnalyzer, drained
 from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
 
@@ -138,12 +138,7 @@ class Drive:
         self.inbox.put((str(sample.key_expr), sample.payload.to_bytes()))
 
     def _drain(self) -> None:
-        while True:
-            try:
-                key, payload = self.inbox.get_nowait()
-            except queue.Empty:
-                return
-            message = decode(key, payload)
+        for key, message in drained(self.inbox):
             stamp = getattr(message, "stamp_ns", None)
             if isinstance(stamp, int) and self.published_before_reset_ns is not None:
                 if stamp >= self.published_before_reset_ns:

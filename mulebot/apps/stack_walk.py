@@ -36,7 +36,7 @@ from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_fo
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
 from mulebot.services.analysis.report import WalkReport
-from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, decode
+from mulebot.services.analysis.summary import USED_SUFFIXES, WalkAnalyzer, drained
 from mulebot.services.analysis.window import SpeedWindow
 from mulebot.services.gait.gaits import GAITS, canonical_gait_name
 from mulebot.services.supervisor.catalog import entry
@@ -127,12 +127,7 @@ class Walk:
             self.inbox.put((key, sample.payload.to_bytes()))
 
     def _drain(self) -> None:
-        while True:
-            try:
-                key, payload = self.inbox.get_nowait()
-            except queue.Empty:
-                return
-            message = decode(key, payload)
+        for key, message in drained(self.inbox):
             if isinstance(message, BaseState):
                 self.base = message
                 self.window.feed(message)

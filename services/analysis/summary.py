@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable
+import queue
+from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -115,6 +116,16 @@ def decode(key: str, message: BaseModel | str | bytes | dict[str, Any]) -> BaseM
     if isinstance(message, dict):
         return model.model_validate(message)
     return model.model_validate_json(message)
+
+
+def drained(inbox: queue.Queue[tuple[str, bytes]]) -> Iterator[tuple[str, BaseModel]]:
+    """Each (key, payload) waiting in ``inbox`` now, decoded (:func:`decode`); ends when the queue is empty."""
+    while True:
+        try:
+            key, payload = inbox.get_nowait()
+        except queue.Empty:
+            return
+        yield key, decode(key, payload)
 
 
 class WalkAnalyzer:

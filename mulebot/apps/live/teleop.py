@@ -169,12 +169,12 @@ def measured_velocity(base: BaseState) -> Velocity:
     return Velocity(forward, base.angular_velocity_rad_s[2])
 
 
-def status_line(core: TeleopCore, measured: Velocity | None, gait_service_up: bool = True) -> str:
-    """One line: the commanded and measured speed and yaw rate, the speed setting, the gait (and whether the gait
-    service is up: without it nothing moves)."""
+def status_line(core: TeleopCore, sensed: Velocity | None, gait_service_up: bool = True) -> str:
+    """One line: the commanded speed and yaw rate against ``sensed`` (from ``state/base``), the speed setting, the
+    gait (and whether the gait service is up: without it nothing moves)."""
     cmd = core.command
-    seen = "  --  " if measured is None else f"{measured.vx_m_s:+.2f}"
-    seen_yaw = "  --  " if measured is None else f"{measured.yaw_rate_rad_s:+.2f}"
+    seen = "  --  " if sensed is None else f"{sensed.vx_m_s:+.2f}"
+    seen_yaw = "  --  " if sensed is None else f"{sensed.yaw_rate_rad_s:+.2f}"
     return (
         f"cmd vx {cmd.vx_m_s:+.2f} m/s yaw {cmd.yaw_rate_rad_s:+.2f} rad/s | "
         f"measured vx {seen} m/s yaw {seen_yaw} rad/s | speed {core.speed_m_s:.2f} | "

@@ -50,7 +50,8 @@ class _Teleop:
         self.ctx = ctx
         self.core = core
         self.window = SpeedWindow()
-        self.measured: Velocity | None = None
+        self.sensed: Velocity | None = None
+        """The robot's speed and yaw rate from ``state/base`` over the last second (None before any)."""
         self.gait_service_up = False
         self._lock = threading.Lock()
 
@@ -68,7 +69,7 @@ class _Teleop:
             if self.window.samples and base.stamp_ns < self.window.samples[-1].stamp_ns:
                 self.window = SpeedWindow()
             self.window.feed(base)
-            self.measured = Velocity(*self.window.speeds())
+            self.sensed = Velocity(*self.window.speeds())
 
     def send(self, step: Step) -> None:
         """Publish what ``step`` asks for."""
@@ -87,8 +88,8 @@ class _Teleop:
     def status(self) -> str:
         """The status line now."""
         with self._lock:
-            measured, gait_up = self.measured, self.gait_service_up
-        return status_line(self.core, measured, gait_up)
+            sensed, gait_up = self.sensed, self.gait_service_up
+        return status_line(self.core, sensed, gait_up)
 
     def loop(self, terminal: KeyTerminal) -> None:
         """Read keys and tick until a quit key (or end of input)."""
