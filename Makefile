@@ -25,8 +25,11 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy --explicit-package-bases mulebot bench tests
 
+# Tests marked `realtime` walk the whole stack on the wall clock: two of them side by side on a 2-core machine slow
+# each other's sim, so they run alone, after the parallel batch.
 unit: $(STAMP)
-	$(BIN)/pytest -q -n auto
+	$(BIN)/pytest -q -n auto -m "not realtime"
+	$(BIN)/pytest -q -m realtime
 
 # The pure unit layer (no Zenoh session, no pybullet, no wheel build): the quick loop while editing.
 check: $(STAMP)

@@ -109,6 +109,7 @@ def test_every_command_is_accounted_for() -> None:
 
 @pytest.mark.integration
 @pytest.mark.sim
+@pytest.mark.realtime
 @pytest.mark.timeout(1800)  # a dozen commands, a walk and a delivery among them; only a failing run meets it
 def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, record, drive (recorded), stock-client IK queries,

@@ -4,7 +4,10 @@
   message validates against its channel's JSON Schema (``foxglove.*`` channels: Foxglove's official ones).
 * Replay: its joint states, replayed and remapped onto another robot id into a fresh FK service, give
   exactly the frame states the live FK service published, at the same stamps: the first joint state of each
-  50 Hz slot (the FK's default frame rate).
+  50 Hz slot (the FK's default frame rate). The live FK answers the first joint state *it received* in a slot;
+  one the recorder took before the live FK's subscription was routed (at start-up) makes that slot's live frame
+  a later one, which the replay rightly does not reproduce, so the exact claim covers the slots whose live frame
+  answers the slot's first recorded joint state, and those must be nearly all.
 """
 
 from __future__ import annotations
@@ -66,17 +69,20 @@ def test_every_message_validates_against_its_channel_schema(recording: Path) -> 
 
 
 def _live_frames(recording: Path) -> tuple[dict[int, object], int]:
-    """The live FK's frames by stamp, and how many frame-rate slots the recorded joint states fill."""
+    """The live FK's frames that answer their slot's first recorded joint state, by stamp, and how many
+    frame-rate slots the recorded joint states fill."""
     live_key, joints_key = key_for(STATE_FRAMES, robot=LIVE), key_for(STATE_JOINTS, robot=LIVE)
     live: dict[int, object] = {}
-    slots: set[int] = set()
+    first_of_slot: dict[int, int] = {}
     for message in iter_messages(recording):
         if message.key == live_key:
             frames = FrameStates.model_validate_json(message.payload)
             live[frames.stamp_ns] = frames.frames
         elif message.key == joints_key:
-            slots.add(JointState.model_validate_json(message.payload).stamp_ns // FRAME_SLOT_NS)
-    return live, len(slots)
+            stamp = JointState.model_validate_json(message.payload).stamp_ns
+            first_of_slot[stamp // FRAME_SLOT_NS] = min(stamp, first_of_slot.get(stamp // FRAME_SLOT_NS, stamp))
+    firsts = set(first_of_slot.values())
+    return {stamp: frames for stamp, frames in live.items() if stamp in firsts}, len(first_of_slot)
 
 
 @pytest.mark.integration
@@ -86,7 +92,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
 ) -> None:
     """Every FrameStates from replayed joint states equals the live one of the same stamp."""
     live, n_slots = _live_frames(recording)
-    assert n_slots > 100 and len(live) > 0.9 * n_slots  # the live FK answered (nearly) every slot
+    assert n_slots > 100 and len(live) > 0.9 * n_slots  # the live FK answered (nearly) every slot's first
 
     replayed: dict[int, object] = {}
     done = threading.Event()

@@ -44,12 +44,13 @@ from mulebot.services.mission.ports import (
     Vec3,
 )
 from mulebot.services.mission.route import (
-    ALIGN_ATTEMPTS,
-    HEADING_TOLERANCE_RAD,
     SETTLE_S,
     Route,
+    Steer,
+    Walking,
     WalkPlan,
     WalkResult,
+    walk_route,
     walking_com_x_m,
 )
 
@@ -66,7 +67,6 @@ STILL_M_S = 0.002
 """The base counts as still below this horizontal speed."""
 STEER_PERIOD_S = 0.05
 """Sim time between the walk's steering commands (well inside the gait's dead man's timeout)."""
-Steer = Callable[[Vec3, float], "Command | None"]
 
 
 class Port(Protocol):
@@ -372,18 +372,14 @@ class BusWorld:
         self.context.port.publish(CMD_BODY, pose)
 
     def walk(self, plan: WalkPlan) -> WalkResult:
-        """Steer the gait service along the route, stand, and turn to the last heading, within the plan's time."""
+        """Steer the gait service through the walk's phases (:func:`.route.walk_route`), within the plan's time."""
         com_x_m = walking_com_x_m(plan)
         self.body(com_x_m)
         start_s = self.time_s()
         deadline_s = start_s + plan.timeout_s
         (x, y, _), _ = self.base_pose()
-        route = Route(plan, (x, y))
-        arrived = self._drive(route.follow, deadline_s)
-        for _ in range(ALIGN_ATTEMPTS):
-            if not arrived or abs(route.heading_error_rad(self._yaw())) <= HEADING_TOLERANCE_RAD:
-                break
-            arrived = self._drive(route.align, deadline_s)
+        walking = Walking(lambda steer: self._drive(steer, deadline_s), self._yaw, self.joint_positions, self.time_s)
+        arrived = walk_route(Route(plan, (x, y)), walking)
         position, _ = self.base_pose()
         return WalkResult(arrived, position, self._yaw(), self.time_s() - start_s, com_x_m)
 

@@ -3,25 +3,33 @@
 Pure pursuit: a forward speed, and a yaw rate proportional to the heading error toward a point
 :data:`LOOK_AHEAD_M` ahead on the current leg between waypoints, so a sideways drift is walked back. At the
 last waypoint the route ends (the walker stands), then :meth:`Route.align` turns in place to the last leg's
-heading. Both are asked for a command at every control tick, from the measured base; None means the phase is
-done. Whoever walks (the in-process chain or the mission service over the bus) brings the clock and the robot.
+heading, and :func:`step_in_place` squares the stance when the stop left a foot out of line. Each steer is asked
+for a command at every control tick, from the measured base; None means the phase is done. :func:`walk_route`
+orders the phases once; whoever walks (the in-process chain or the mission service over the bus) brings the
+clock, the robot and the drive.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from mulebot.robot.kinematics import foot_in_base_m
+from mulebot.robot.names import LEGS, leg_joints
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.schemas.commands import GaitName
 from mulebot.services.arms.payload import payload_com_shift
 from mulebot.services.gait.com import com_in_base_m, stand_com_x_m
+from mulebot.services.gait.gaits import gait_named
 from mulebot.services.gait.planner import Command
 
 Vec3 = tuple[float, float, float]
 XY = tuple[float, float]
 Leg = tuple[XY, XY]
+Steer = Callable[[Vec3, float], "Command | None"]
+"""The command for the current base position (world, m) and yaw (rad), or None when this phase is done."""
 HEADING_GAIN = 1.5
 MAX_YAW_RATE_RAD_S = 0.4
 LOOK_AHEAD_M = 0.2
@@ -34,6 +42,13 @@ ALIGN_ATTEMPTS = 3
 """The turn in place is retried this often: settling into the stand can turn the body again."""
 HEADING_TOLERANCE_RAD = 0.02
 """At the last waypoint the robot turns in place until its heading is the last leg's within this."""
+SQUARE_TOLERANCE_M = 0.02
+"""A stop leaves each foot where its last step landed; the arms' paths to a doorstep pass close to the front
+legs, so the walk ends with every foot's offset from its hip (base x) within this of the others'."""
+SQUARE_ATTEMPTS = 2
+SQUARE_CYCLES = 2.0
+"""Stepping in place lasts this many gait cycles: a crawl's sway fades in over most of one, then each foot
+steps once and lands under its hip (the touchdown rule at zero speed)."""
 SPEEDS_M_S: dict[GaitName, float] = {"trot": 0.12, "walk": 0.04}
 """The forward speed of each gait a delivery may walk with."""
 
@@ -128,3 +143,49 @@ def walking_com_x_m(plan: WalkPlan) -> float:
     robot_com = com_in_base_m(safe_stand_targets(DEFAULT_SPEC))
     shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, plan.payload_kg, plan.payload_in_base_m)
     return stand_com_x_m() + shift[0]
+
+
+def stance_spread_m(joint_positions_rad: Mapping[str, float]) -> float:
+    """How far apart the feet's offsets from their hips are along base x (m): 0 for a square stance."""
+    offsets = []
+    for leg in LEGS:
+        hip, knee = (joint_positions_rad[name] for name in leg_joints(leg))
+        offsets.append(foot_in_base_m(leg, hip, knee)[0] - DEFAULT_SPEC.hip_in_base_m(leg)[0])
+    return max(offsets) - min(offsets)
+
+
+def step_in_place(gait: GaitName, now_s: Callable[[], float]) -> Steer:
+    """Steer ``gait`` at zero speed for :data:`SQUARE_CYCLES` of its cycles from now (sim time, ``now_s()``)."""
+    end_s = now_s() + SQUARE_CYCLES * gait_named(gait).period_s
+
+    def steer(position_m: Vec3, yaw_rad: float) -> Command | None:
+        del position_m, yaw_rad
+        return Command(gait, 0.0, 0.0) if now_s() < end_s else None
+
+    return steer
+
+
+@dataclass(frozen=True)
+class Walking:
+    """What :func:`walk_route` needs of whoever walks: ``drive(steer)`` runs a phase, True when it ended
+    before the walk's deadline, and then stands for :data:`SETTLE_S`; the others sense the robot now."""
+
+    drive: Callable[[Steer], bool]
+    yaw_rad: Callable[[], float]
+    joint_positions_rad: Callable[[], Mapping[str, float]]
+    now_s: Callable[[], float]
+
+
+def walk_route(route: Route, walking: Walking) -> bool:
+    """The walk's phases in order: follow the route, turn to its last heading, square the stance; each phase
+    retried while its check fails (a bounded number of times). True when every phase ended before the deadline."""
+    arrived = walking.drive(route.follow)
+    for _ in range(ALIGN_ATTEMPTS):
+        if not arrived or abs(route.heading_error_rad(walking.yaw_rad())) <= HEADING_TOLERANCE_RAD:
+            break
+        arrived = walking.drive(route.align)
+    for _ in range(SQUARE_ATTEMPTS):
+        if not arrived or stance_spread_m(walking.joint_positions_rad()) <= SQUARE_TOLERANCE_M:
+            break
+        arrived = walking.drive(step_in_place(route.plan.gait, walking.now_s))
+    return arrived

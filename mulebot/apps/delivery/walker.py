@@ -17,26 +17,25 @@ from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, key_for
 from mulebot.services.gait.planner import Command, PlannerConfig
 from mulebot.services.mission.route import (
-    ALIGN_ATTEMPTS,
-    HEADING_TOLERANCE_RAD,
     SETTLE_S,
     Route,
+    Steer,
+    Walking,
     WalkPlan,
     WalkResult,
+    walk_route,
     walking_com_x_m,
 )
 from mulebot.sim.world import SimWorld
 
 Vec3 = tuple[float, float, float]
-Steer = Callable[[Vec3, float], "Command | None"]
-"""The command for the current base position and yaw, or None when this phase is done."""
 Sink = Callable[[str, BaseModel, int], None]
 """Takes the chain's command messages (key, message, sim stamp ns): foot targets, gait and velocity commands."""
 COMMAND_KEYS = (CMD_FEET, CMD_GAIT, CMD_VELOCITY)
 
 
 def walk_waypoints(world: SimWorld, plan: WalkPlan, sink: Sink | None = None, robot: str = DEFAULT_ROBOT) -> WalkResult:
-    """Walk through the plan's waypoints with its gait, stand, and turn in place to the last leg's heading.
+    """Walk the plan's phases (:func:`mulebot.services.mission.route.walk_route`) with its gait.
 
     Everything is bounded by the plan's timeout of sim time. ``sink`` (if given) gets the chain's command messages
     on ``robot``'s keys; the state messages are left to the world (:mod:`mulebot.apps.delivery.recorded_world`).
@@ -45,12 +44,13 @@ def walk_waypoints(world: SimWorld, plan: WalkPlan, sink: Sink | None = None, ro
     start_s = world.time_ns / 1e9
     chain = _Chain(world, config, start_s + plan.timeout_s, sink, robot)
     x, y, _ = world.base_state().position_m
-    route = Route(plan, (x, y))
-    arrived = _drive(chain, route.follow)
-    for _ in range(ALIGN_ATTEMPTS):
-        if not arrived or abs(route.heading_error_rad(world.base_state().yaw_rad)) <= HEADING_TOLERANCE_RAD:
-            break
-        arrived = _drive(chain, route.align)
+    walking = Walking(
+        lambda steer: _drive(chain, steer),
+        lambda: world.base_state().yaw_rad,
+        lambda: world.joint_state().position_rad,
+        lambda: world.time_ns / 1e9,
+    )
+    arrived = walk_route(Route(plan, (x, y)), walking)
     base = world.base_state()
     return WalkResult(arrived, base.position_m, base.yaw_rad, world.time_ns / 1e9 - start_s, config.com_x_m)
 
