@@ -9,6 +9,10 @@ Each rendered region of a doc sits between two comment lines::
 ``python -m bench.render`` rewrites every region of every doc in :data:`REGIONS` from the results files;
 ``python -m bench.render --check`` exits 1 if a committed doc differs (``tests/test_results_docs.py`` does the
 same). A region whose results file is missing says which command makes it.
+
+A region's source lines say where its numbers come from (file, command, machine, pacing, whether the machine
+was busy) but not the commit or the date: those stay in the results file, so a doc never reads as a dated run
+(``tests/test_doc_hygiene.py``).
 """
 
 from __future__ import annotations
@@ -71,21 +75,49 @@ def _missing(command: str) -> str:
     return f"_not measured: run `{command}`_"
 
 
+def busy(r: Results) -> bool:
+    """Whether the machine was busy: its 1-minute load average above its core count at the run's start or end."""
+    m = r["machine"]
+    return bool(max(m["load_avg_1m"], m["load_avg_1m_end"]) > m["cpu_count"])
+
+
 def source(r: Results) -> str:
-    """Where a table's numbers come from: file, command, commit, date, machine, pacing."""
-    c, m = r["commit"], r["machine"]
-    dirty = f" + uncommitted changes to {len(c['dirty_paths'])} files" if c["dirty"] else ""
-    date = r["date_utc"].replace("T", " ").removesuffix("Z")[:16] + " UTC"
+    """Where a table's numbers come from: the file, the command, the machine, the pacing, and whether the machine
+    was busy.
+
+    No commit and no date: they stay in the file, where they belong to the numbers. Printed in a doc they would
+    make it a dated log that reads as stale after the next run (``tests/test_doc_hygiene.py`` refuses both).
+    """
+    m = r["machine"]
+    dirty = "; from a tree with uncommitted changes" if r["commit"]["dirty"] else ""
     pacing = r["pacing"]
-    paced = f"; the sim {PACING_WORDS.get(pacing['mode'], pacing['mode'])}" if pacing["mode"] != "no sim" else ""
-    if pacing["lockstep"] and "lock-step" not in paced:
-        paced += " (lock-step)"
-    notes = "".join(f"; {n}" for n in r["notes"])
-    load_avg = f"load {m['load_avg_1m']:.1f}→{m['load_avg_1m_end']:.1f}"
-    return (
-        f"`bench/results/{r['_name']}.json`: `{r['command']}`, on `{c['sha'][:7]}`{dirty}, {date}, "
-        f"{m['cpu_count']} × {m['cpu_model']}, Python {m['python']}, {load_avg}, {r['wall_s']:.0f} s{paced}{notes}."
+    if pacing["mode"] == "no sim":
+        paced = "no sim"
+    else:
+        paced = f"the sim {PACING_WORDS.get(pacing['mode'], pacing['mode'])}"
+        if pacing["lockstep"] and "lock-step" not in paced:
+            paced += " (lock-step)"
+    cores = f"{m['cpu_count']} cores"
+    load = (
+        f"the machine busy (load average above its {cores})"
+        if busy(r)
+        else f"the machine not busy (load average within its {cores})"
     )
+    notes = "; more in the file's notes" if r["notes"] else ""
+    return (
+        f"`bench/results/{r['_name']}.json`: `{r['command']}`; {m['cpu_count']} × {m['cpu_model']}, Python "
+        f"{m['python']}; {paced}; {load}; {r['wall_s']:.0f} s of wall time{dirty}{notes}."
+    )
+
+
+IN_THE_FILE = "Each results file also holds the commit it ran on, its UTC date and time, and the load averages."
+"""Said once under each region's sources, in place of the commit and date that the lines leave out."""
+
+
+def _sources(lines: Iterable[str]) -> list[str]:
+    """A region's source lines as a list, then :data:`IN_THE_FILE` (nothing when there are none)."""
+    items = [f"* {line}" for line in lines]
+    return [*items, "", IN_THE_FILE] if items else []
 
 
 def _table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
@@ -228,7 +260,64 @@ def render_services_speed(results: Loader) -> list[str]:
         else:
             rows += make(r)
             sources.append(source(r))
-    return [*_table(["what", "anchor", "result", "aim"], rows), "", *(f"* {s}" for s in sources)]
+    return [*_table(["what", "anchor", "result", "aim"], rows), "", *_sources(sources)]
+
+
+def render_services_realtime(results: Loader) -> list[str]:
+    """The real-time table of docs/services.md: the whole stack in true real time beside its anchors, each against
+    its bar, then each process's CPU and each key's traffic."""
+    r = _get(results, "realtime")
+    if r is None:
+        return [_missing("python -m bench realtime")]
+    f = r["figures"]
+    stack, ratios, bars, met = f["stack"], f["ratios"], f["bars"], f["met"]
+    cpu, bare = stack["cpu_s_per_sim_s"], f["bare_physics_cpu_s_per_sim_s"]
+    lat, chain = stack["latency_ms"], f["chain_rtt_ms"]
+    quantiles = ", ".join(f"{q} {lat[q]:.1f} vs {chain[q]:.1f} ms" for q in ("p50", "p90", "max"))
+    misses = stack["deadline_miss_fraction"]
+    missed = "–" if misses is None else f"{100 * misses:.1f} %"
+    rows = [
+        [
+            "real time",
+            f"real-time factor **{stack['real_time_factor']:.2f}** ({stack['sim_s']:.1f} s of sim time in "
+            f"{stack['wall_s']:.1f} s of wall time); {stack['deadline_misses']:,} of {stack['ticks']:,} ticks "
+            f"without their leg command ({missed})",
+            f"factor ≥ {bars['real_time_factor']:.2f}, < {100 * bars['deadline_miss_fraction']:g} % of ticks "
+            f"missed: {_met(met['real_time'])}",
+        ],
+        [
+            "CPU of the whole stack / the bare physics",
+            f"**{ratios['cpu_over_bare']:.2f}×** ({sum(cpu.values()):.2f} vs {bare:.2f} CPU s per sim s)",
+            f"≤ {bars['cpu_over_bare']:.1f}×: {_met(met['cpu'])}",
+        ],
+        [
+            "CPU of gait + IK / the bare physics",
+            f"**{ratios['control_over_bare']:.2f}×**",
+            f"≤ {bars['control_over_bare']:.1f}×: {_met(met['control'])}",
+        ],
+        [
+            "sense → act latency / the bare chain's round trip",
+            f"p99 **{ratios['latency_p99_over_chain']:.2f}×** ({lat['p99']:.0f} vs {chain['p99']:.0f} ms); {quantiles}",
+            f"≤ {bars['latency_p99_over_chain']:.1f}× and ≤ {bars['latency_p99_ms']:g} ms: {_met(met['latency'])}",
+        ],
+    ]
+    total = sum(cpu.values())
+    processes = [
+        [name, f"{value:.3f}", f"{100 * value / total:.0f} %"]
+        for name, value in sorted(cpu.items(), key=lambda kv: -kv[1])
+    ]
+    keys = [
+        [f"`{key}`", f"{rate['msg_per_s']:,.1f}", f"{rate['kB_per_s']:,.1f}"] for key, rate in stack["keys"].items()
+    ]
+    return [
+        *_table(["what", "result", "bar"], rows),
+        "",
+        *_table(["process", "CPU s per sim s", "share of the stack's CPU"], processes),
+        "",
+        *_table(["key (as recorded)", "messages/s (wall clock)", "kB/s"], keys),
+        "",
+        *_sources([source(r)]),
+    ]
 
 
 # --- walking.md: the acceptance scenarios -----------------------------------------------------------------
@@ -364,10 +453,8 @@ def render_walking_results(results: Loader) -> list[str]:
             runs = _runs_by_scenario(r)
             cells.append(_walk_cell(name, runs[name]) if name in runs else _missing(f"{command} --only {name}"))
         rows.append([_scenario_label(name, sc), sc["bar"], *cells])
-    sources = [
-        f"* {source(r)}" if r is not None else f"* {what}: {_missing(command)}" for _, r, what, command, _ in columns
-    ]
-    return [*_table(header, rows), "", *sources]
+    sources = [source(r) if r is not None else f"{what}: {_missing(command)}" for _, r, what, command, _ in columns]
+    return [*_table(header, rows), "", *_sources(sources)]
 
 
 # --- arms.md: the delivery trials and the payload ride -----------------------------------------------------
@@ -395,7 +482,7 @@ def _through_stack(figures: dict[str, Any]) -> str:
 
 def render_arms_deliver(results: Loader) -> list[str]:
     """The delivery table of docs/arms.md, one row per results file, then the per-seed errors of the first."""
-    rows, sources = [], []
+    rows, sources, failed = [], [], []
     first: Results | None = None
     for name in DELIVER_VARIANTS:
         r = _get(results, name)
@@ -420,33 +507,58 @@ def render_arms_deliver(results: Loader) -> list[str]:
                 missions,
             ]
         )
-        sources.append(f"* {source(r)}")
+        sources.append(source(r))
+        failed.extend(_failed_missions(r))
     header = ["command", "grasps lifted clear", "platform ≤ 3 cm, upright", "doorstep ≤ 3 cm, upright", "missions"]
     lines = [*_table(header, rows), ""]
     if first is not None:
-        per_seed = []
-        for s in first["figures"]["per_seed"]:
-            stages = {st["stage"]: st for st in s["stages"]}
-            walk = stages.get("walk", {})
-            down = stages.get("set_down", {})
-            per_seed.append(
-                [
-                    str(s["seed"]),
-                    _mm(stages.get("place_on_platform", {}).get("error_m")),
-                    _mm(down.get("error_m")),
-                    f"{_deg(s['parcel_final']['tilt_rad']):.1f}°" if "parcel_final" in s else "–",
-                    _mm(down.get("carried_y_m")),
-                    f"{_mm(down.get('centre_goal_y_m'))} → {_mm(down.get('centred_y_m'))}",
-                    f"{walk.get('duration_s', math.nan):.1f} s",
-                    f"{sum(st['duration_s'] for st in s['stages']):.1f} s",
-                    f"{s['wall_s']:.1f} s",
-                    "ok" if s["success"] else next((st["stage"] for st in s["stages"] if not st["success"]), "failed"),
-                ]
-            )
-        header = ["seed", "platform error", "doorstep error", "final tilt", "doorstep carry: y in the pads"]
-        header += ["centring asked → reached (y)", "walk (sim)", "mission (sim)", "wall", "outcome"]
-        lines += [f"Per seed, `{first['command']}`:", "", *_table(header, per_seed), ""]
-    return lines + sources
+        lines += _per_seed(first)
+    if failed:
+        header = ["failed mission", "stage", "its message", "real-time factor"]
+        lines += ["Each failed mission:", "", *_table(header, failed), ""]
+    return lines + _sources(sources)
+
+
+def _per_seed(first: Results) -> list[str]:
+    """The per-seed errors, centring and times of one delivery results file."""
+    per_seed = []
+    for s in first["figures"]["per_seed"]:
+        stages = {st["stage"]: st for st in s["stages"]}
+        walk = stages.get("walk", {})
+        down = stages.get("set_down", {})
+        per_seed.append(
+            [
+                str(s["seed"]),
+                _mm(stages.get("place_on_platform", {}).get("error_m")),
+                _mm(down.get("error_m")),
+                f"{_deg(s['parcel_final']['tilt_rad']):.1f}°" if "parcel_final" in s else "–",
+                _mm(down.get("carried_y_m")),
+                f"{_mm(down.get('centre_goal_y_m'))} → {_mm(down.get('centred_y_m'))}",
+                f"{walk.get('duration_s', math.nan):.1f} s",
+                f"{sum(st['duration_s'] for st in s['stages']):.1f} s",
+                f"{s['wall_s']:.1f} s",
+                "ok" if s["success"] else next((st["stage"] for st in s["stages"] if not st["success"]), "failed"),
+            ]
+        )
+    header = ["seed", "platform error", "doorstep error", "final tilt", "doorstep carry: y in the pads"]
+    header += ["centring asked → reached (y)", "walk (sim)", "mission (sim)", "wall", "outcome"]
+    return [f"Per seed, `{first['command']}`:", "", *_table(header, per_seed), ""]
+
+
+def _failed_missions(r: Results) -> list[list[str]]:
+    """A table row per failed seed of a delivery results file: the stage that failed, its message, the pacing."""
+    rows = []
+    for s in r["figures"]["per_seed"]:
+        if s["success"]:
+            continue
+        stage = next((st for st in s["stages"] if not st["success"]), None)
+        if stage is None:
+            where, message = "–", f"status {s['status']}, no stage failed"
+        else:
+            where, message = f"`{stage['stage']}`", stage["message"] if "message" in stage else stage["error"]
+        factor = "lock-step" if r["pacing"]["lockstep"] else f"{s['real_time_factor']:.2f}"
+        rows.append([f"`{r['_name']}`, seed {s['seed']}", where, message, factor])
+    return rows
 
 
 def render_arms_payload(results: Loader) -> list[str]:
@@ -466,7 +578,7 @@ def render_arms_payload(results: Loader) -> list[str]:
         ]
     ]
     header = ["ride", "covered", "robot", "parcel's largest slide on the tray", "parcel"]
-    return [*_table(header, rows), "", f"* {source(r)}"]
+    return [*_table(header, rows), "", *_sources([source(r)])]
 
 
 # --- README.md: where it stands ---------------------------------------------------------------------------
@@ -587,19 +699,12 @@ def _readme_payload_row(payload: Results) -> list[str]:
 def _readme_note(files: list[Results]) -> str:
     if not files:
         return _missing("python -m bench NAME")
-    dates = sorted(r["date_utc"][:10] for r in files)
-    span = dates[0] if dates[0] == dates[-1] else f"{dates[0]} to {dates[-1]}"
-    shas = ", ".join(f"`{s}`" for s in sorted({r["commit"]["sha"][:7] for r in files}))
     lockstep = ", ".join(f"`{r['_name']}`" for r in files if r["pacing"]["lockstep"]) or "none"
-    loaded = ", ".join(
-        f"`{r['_name']}` ({r['machine']['load_avg_1m']:.1f}→{r['machine']['load_avg_1m_end']:.1f})"
-        for r in files
-        if max(r["machine"]["load_avg_1m"], r["machine"]["load_avg_1m_end"]) > r["machine"]["cpu_count"]
-    )
-    busy = f"; run while the machine's load average exceeded its {files[0]['machine']['cpu_count']} cores: {loaded}"
+    loaded = ", ".join(f"`{r['_name']}`" for r in files if busy(r))
+    busy_note = f"; run while the machine was busy (load average above its core count): {loaded}" if loaded else ""
     return (
-        f"From `bench/results/` ({len(files)} files, {span}, commits {shas}); lock-step runs: {lockstep}"
-        f"{busy if loaded else ''}."
+        f"From `bench/results/` ({len(files)} files, each with its command, commit, UTC date and time, machine "
+        f"and load averages); lock-step runs: {lockstep}{busy_note}."
     )
 
 
@@ -624,7 +729,7 @@ def render_readme_results(results: Loader) -> list[str]:
 
 Renderer = Callable[[Loader], list[str]]
 REGIONS: dict[str, dict[str, Renderer]] = {
-    "docs/services.md": {"services-speed": render_services_speed},
+    "docs/services.md": {"services-speed": render_services_speed, "services-realtime": render_services_realtime},
     "docs/walking.md": {"walking-results": render_walking_results},
     "docs/arms.md": {"arms-deliver": render_arms_deliver, "arms-payload": render_arms_payload},
     "README.md": {"readme-results": render_readme_results},

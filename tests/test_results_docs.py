@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from bench import render
-from bench.results import RESULTS_DIR, ROOT
+from bench.results import RESULTS_DIR, ROOT, load
 
 REGENERATE = "python -m bench.render"
 RESULTS = sorted(RESULTS_DIR.glob("*.json"))
@@ -50,10 +50,37 @@ def test_a_missing_marker_is_an_error() -> None:
 def test_a_missing_results_file_says_which_command_makes_it(tmp_path: Path) -> None:
     """With no results file, a region names the bench to run instead of showing a number."""
     region = "services-speed"
-    text = f"{render.BEGIN.format(region=region)}\nold\n{render.END.format(region=region)}\n"
+    text = f"{render.BEGIN.format(region=region)}\nstale figure 9.87×\n{render.END.format(region=region)}\n"
     rendered = render.render_doc(text, {region: render.render_services_speed}, render.loader(tmp_path))
-    assert "old" not in rendered
+    assert "stale figure" not in rendered
     assert "run `python -m bench sim`" in rendered
+
+
+@pytest.mark.parametrize("path", RESULTS, ids=[p.stem for p in RESULTS])
+def test_a_source_line_names_no_commit_and_no_date(path: Path) -> None:
+    """A table's source line gives the file, command, machine and pacing, and leaves the commit and date in the file."""
+    data = load(path.stem, path.parent) | {"_name": path.stem}
+    line = render.source(data)
+    assert f"`bench/results/{path.stem}.json`" in line and f"`{data['command']}`" in line
+    assert data["machine"]["cpu_model"] in line and data["machine"]["python"] in line
+    assert data["commit"]["sha"][:7] not in line
+    assert data["date_utc"][:10] not in line and data["date_utc"][11:16] not in line
+    assert ("machine busy" in line) is render.busy(data)
+
+
+def test_a_busy_machine_is_one_loaded_past_its_cores() -> None:
+    """Busy means a 1-minute load average above the core count at the run's start or at its end."""
+    machine = {"cpu_count": 2, "load_avg_1m": 1.0, "load_avg_1m_end": 2.0}
+    assert not render.busy({"machine": machine})
+    assert render.busy({"machine": machine | {"load_avg_1m_end": 2.5}})
+    assert render.busy({"machine": machine | {"load_avg_1m": 9.7}})
+
+
+def test_a_missing_realtime_file_says_which_command_makes_it(tmp_path: Path) -> None:
+    """Without bench/results/realtime.json the real-time region names its bench instead of showing a number."""
+    assert render.render_services_realtime(render.loader(tmp_path)) == [
+        "_not measured: run `python -m bench realtime`_"
+    ]
 
 
 def test_the_results_files_exist() -> None:
