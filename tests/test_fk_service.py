@@ -12,13 +12,13 @@ import pytest
 import zenoh
 
 from mulebot.bus import ServiceContext, query_json, started_service
+from mulebot.bus.rate import StampRate
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.robot.kinematics import frames_in_base
 from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, LEG_JOINTS
 from mulebot.schemas.kinematics import FkReply
 from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS, key_for
 from mulebot.schemas.state import FrameStates, JointState
-from mulebot.services.fk.frames import FrameRate
 from mulebot.services.fk.node import build_setup, configure
 from tests.zenoh_fixtures import TokenWatch, poll_until
 
@@ -115,17 +115,17 @@ def test_frame_rate_takes_the_first_joint_state_of_each_slot() -> None:
     """At 50 Hz, 250 Hz stamps give one frame state in five, on the 20 ms grid, wherever the stream starts."""
     stamps = [i * TICK_NS for i in range(250)]
     grid = [t for t in stamps if t % 20_000_000 == 0]
-    rate = FrameRate(50.0)
+    rate = StampRate(50.0)
     assert [t for t in stamps if rate.due(t)] == grid
-    late = FrameRate(50.0)
+    late = StampRate(50.0)
     replayed = [t for t in stamps[7:] if late.due(t)]  # the same stream again, from its 8th state
     assert replayed == [stamps[7], *(t for t in grid if t > stamps[7])]
     assert rate.would(grid[-1] + 20_000_000) and rate.would(grid[-1] + 20_000_000)  # would() remembers nothing
     assert not rate.would(grid[-1] + TICK_NS)
-    every = FrameRate(0.0)
+    every = StampRate(0.0)
     assert all(every.due(t) for t in (5, 5, 5))  # 0: every joint state, repeats included
     with pytest.raises(ConfigError):
-        FrameRate(-1.0)
+        StampRate(-1.0)
 
 
 def test_joint_states_stream_into_frame_states_at_the_rate_grid(

@@ -1,11 +1,14 @@
 """The mission service on a real stack (router, sim, ik, gait, arms, mission as processes), in real time: typed
-refusals, busy, cancel, and a killed arms service. Driven by replies, liveliness and the stage stream."""
+refusals, busy, cancel (in place and mid-walk), and a killed arms service. Driven by replies, liveliness and the
+stage stream."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 from collections.abc import Iterator
 from contextlib import ExitStack
+from dataclasses import dataclass
 from typing import Any
 
 import pytest
@@ -23,15 +26,23 @@ from mulebot.schemas.registry import (
     MISSION_STAGE,
     MISSION_STATUS,
     STATE_BASE,
+    STATE_OBJECTS,
     key_for,
 )
-from mulebot.schemas.state import BaseState
+from mulebot.schemas.state import BaseState, ObjectStates
 from tests.zenoh_fixtures import Inbox, TokenWatch, service_process
 
 pytestmark = [pytest.mark.integration, pytest.mark.sim]
 ROBOT = "missiontest"
 QUERY_S = 30.0
 STACK = ("sim", "ik", "gait", "arms", "mission")
+WALKING_M_S = 0.05
+CANCEL_STOP_S = 0.5
+"""The issue's bound: after a cancel the robot is in a safe stance within this much sim time."""
+STILL_WINDOW_S = 0.5
+STILL_M_S = 0.03
+"""At rest: the base's horizontal speed stays below this (a stand sways a few mm/s while its feet settle)."""
+ON_PLATFORM_M = 0.02
 
 
 @pytest.fixture(scope="module")
@@ -146,3 +157,65 @@ def test_a_killed_mission_service_leaves_the_robot_standing_and_a_new_one_takes_
     assert min(b.position_m[2] for b in after) > 0.12, "the robot went down without its mission service"
     with service_process("mission", router, tokens, robot=ROBOT):
         assert _accepted(zenoh_client, gait=None, seed=4)
+
+
+def _speed_m_s(base: BaseState) -> float:
+    vx, vy, _ = base.linear_velocity_m_s
+    return math.hypot(vx, vy)
+
+
+@dataclass(frozen=True)
+class _Cancelled:
+    """What a cancel mid-walk left: the result, the base states after the cancel, the sim time the base must be
+    at rest from (ns), and the objects before and after."""
+
+    result: MissionResult
+    bases: list[BaseState]
+    rest_ns: int
+    carried: ObjectStates
+    left: ObjectStates
+
+
+def _cancel_once_walking(client: zenoh.Session, mission_id: str, results: Inbox[MissionResult]) -> _Cancelled:
+    """Cancel ``mission_id`` as soon as the base moves faster than WALKING_M_S; wait for its result and for
+    STILL_WINDOW_S of sim time past the stop bound."""
+    bases = Inbox(client, key_for(STATE_BASE, robot=ROBOT), BaseState, wait_s=240.0)
+    objects = Inbox(client, key_for(STATE_OBJECTS, robot=ROBOT), ObjectStates, wait_s=240.0)
+    try:
+        bases.wait(lambda items: bool(items) and _speed_m_s(items[-1]) > WALKING_M_S)
+        carried = objects.wait(lambda items: bool(items))[-1]
+        request = {"mission_id": mission_id}
+        query_json(client, key_for(MISSION_CANCEL, robot=ROBOT), request, QUERY_S, reply_model=MissionStatus)
+        rest_ns = bases.items[-1].stamp_ns + round(CANCEL_STOP_S * 1e9)
+        (result,) = [r for r in results.wait(lambda items: any(r.mission_id == mission_id for r in items))]
+        after = bases.wait(lambda items: items[-1].stamp_ns > rest_ns + round(STILL_WINDOW_S * 1e9))
+        return _Cancelled(result, after, rest_ns, carried, objects.items[-1])
+    finally:
+        bases.close()
+        objects.close()
+
+
+def test_a_cancel_mid_walk_stops_the_walk(
+    stack: dict[str, subprocess.Popen[bytes]], zenoh_client: zenoh.Session
+) -> None:
+    """A trotting delivery cancelled once the robot walks: the walk ends cancelled, the safe stance brings the base
+    to rest within CANCEL_STOP_S of sim time, and the parcel rides on the platform, not dropped."""
+    stages = Inbox(zenoh_client, key_for(MISSION_STAGE, robot=ROBOT), MissionStage, wait_s=240.0)
+    results = Inbox(zenoh_client, key_for(MISSION_RESULT, robot=ROBOT), MissionResult, wait_s=240.0)
+    try:
+        mission_id = _accepted(zenoh_client, gait="trot", seed=3)
+        stages.wait(lambda items: any(s.stage == "walk" and s.event == "start" for s in items))
+        cancelled = _cancel_once_walking(zenoh_client, mission_id, results)
+    finally:
+        stages.close()
+        results.close()
+    summary = cancelled.result.summary
+    assert cancelled.result.state == "cancelled" and not cancelled.result.success
+    walk = next(s for s in summary["stages"] if s["stage"] == "walk")
+    assert walk["outcome"] == "failed" and walk["error"] == "cancelled", summary
+    assert summary["stages"][-1]["stage"] == "safe_stance" and summary["stages"][-1]["outcome"] == "ok"
+    window_ns = cancelled.rest_ns + round(STILL_WINDOW_S * 1e9)
+    at_rest = [_speed_m_s(b) for b in cancelled.bases if cancelled.rest_ns <= b.stamp_ns <= window_ns]
+    assert at_rest and max(at_rest) < STILL_M_S, f"{max(at_rest, default=0.0):.3f} m/s after the stop bound"
+    ((name, before),) = cancelled.carried.objects.items()
+    assert abs(cancelled.left.objects[name].position_m[2] - before.position_m[2]) < ON_PLATFORM_M

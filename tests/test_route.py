@@ -16,8 +16,10 @@ from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.services.arms.clearance import Box, measured_scene
 from mulebot.services.arms.errors import GraspError
 from mulebot.services.arms.transfer import plan_transfer
+from mulebot.services.gait.gaits import gait_named
 from mulebot.services.mission.route import (
     SQUARE_ATTEMPTS,
+    SQUARE_CYCLES,
     SQUARE_TOLERANCE_M,
     Route,
     Steer,
@@ -46,14 +48,15 @@ def test_the_spread_is_how_far_the_feet_are_out_of_line() -> None:
     assert stance_spread_m(_legs({"left_front": 0.04, "right_rear": -0.01})) == pytest.approx(0.05, abs=1e-9)
 
 
-def test_stepping_in_place_is_zero_speed_for_two_cycles_of_the_gait() -> None:
+def test_stepping_in_place_is_a_trot_at_zero_speed_for_its_cycles() -> None:
     now = [10.0]
-    steer = step_in_place("walk", lambda: now[0])
+    steer = step_in_place(lambda: now[0])
     command = steer((0.0, 0.0, 0.0), 0.0)
-    assert command is not None and (command.gait, command.vx_m_s, command.yaw_rate_rad_s) == ("walk", 0.0, 0.0)
-    now[0] = 10.0 + 2 * 2.6 - 1e-6  # the walk's cycle is 2.6 s
+    assert command is not None and (command.gait, command.vx_m_s, command.yaw_rate_rad_s) == ("trot", 0.0, 0.0)
+    end_s = 10.0 + SQUARE_CYCLES * gait_named("trot").period_s
+    now[0] = end_s - 1e-6
     assert steer((0.0, 0.0, 0.0), 0.0) is not None
-    now[0] = 10.0 + 2 * 2.6
+    now[0] = end_s
     assert steer((0.0, 0.0, 0.0), 0.0) is None
 
 
@@ -102,5 +105,5 @@ def _walk(spreads: list[float]) -> list[str]:
 
 def test_the_walk_squares_the_stance_only_when_a_foot_is_out_of_line() -> None:
     assert _walk([0.0]) == ["none"]  # at the stop already, heading right, feet in line: one phase
-    assert _walk([0.04, 0.0]) == ["none", "walk:0.0"]
-    assert _walk([0.04] * 5) == ["none"] + ["walk:0.0"] * SQUARE_ATTEMPTS  # bounded
+    assert _walk([0.04, 0.0]) == ["none", "trot:0.0"]
+    assert _walk([0.04] * 5) == ["none"] + ["trot:0.0"] * SQUARE_ATTEMPTS  # bounded

@@ -2,7 +2,7 @@
 
 Frame states are derived data (the joint states they come from are on the bus and in every recording, and the
 query gives the frames of any joint state), so the node makes them only while some subscriber matches
-``state/frames``, and at ``--frames-rate-hz`` of message time (:class:`.frames.FrameRate`); a joint state
+``state/frames``, and at ``--frames-rate-hz`` of message time (:class:`mulebot.bus.rate.StampRate`); a joint state
 that is not due is dropped on its stamp, before it is decoded.
 """
 
@@ -13,12 +13,13 @@ from typing import Final
 
 from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
+from mulebot.bus.rate import StampRate
 from mulebot.bus.service import Setup
 from mulebot.errors import MulebotError
 from mulebot.schemas.kinematics import FkRequest
 from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
 from mulebot.schemas.state import JointState
-from mulebot.services.fk.frames import FrameRate, frame_states, solve_fk
+from mulebot.services.fk.frames import frame_states, solve_fk
 
 NAME: Final = "fk"
 DEFAULT_FRAMES_RATE_HZ = 50.0
@@ -28,7 +29,7 @@ every joint state asks for them (``--frames-rate-hz 0``, or the ``mulebot/fk`` q
 
 def build_setup(args: argparse.Namespace) -> Setup:
     """The node's setup for ``args``: the FK queryable, the joint-state stream and the frame states it feeds."""
-    rate = FrameRate(args.frames_rate_hz)
+    rate = StampRate(args.frames_rate_hz)
 
     def setup(ctx: ServiceContext) -> None:
         declare_json_queryable(ctx, FK, FkRequest, solve_fk)
@@ -64,7 +65,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def _rate_hz(text: str) -> float:
     try:
         hz = float(text)
-        FrameRate(hz)
+        StampRate(hz)
     except (ValueError, MulebotError) as exc:
         raise argparse.ArgumentTypeError(f"must be 0 or a positive rate in Hz, got {text!r}") from exc
     return hz

@@ -46,9 +46,11 @@ SQUARE_TOLERANCE_M = 0.02
 """A stop leaves each foot where its last step landed; the arms' paths to a doorstep pass close to the front
 legs, so the walk ends with every foot's offset from its hip (base x) within this of the others'."""
 SQUARE_ATTEMPTS = 2
-SQUARE_CYCLES = 2.0
-"""Stepping in place lasts this many gait cycles: a crawl's sway fades in over most of one, then each foot
-steps once and lands under its hip (the touchdown rule at zero speed)."""
+SQUARE_GAIT: GaitName = "trot"
+SQUARE_CYCLES = 3.0
+"""The stance is squared by trotting in place this many cycles, whatever gait walked: every foot steps and
+lands under its hip (the touchdown rule at zero speed), in a fraction of a second and with little sway; a crawl
+in place must sway the body over each support triangle first, and rocks a loaded robot."""
 SPEEDS_M_S: dict[GaitName, float] = {"trot": 0.12, "walk": 0.04}
 """The forward speed of each gait a delivery may walk with."""
 
@@ -154,13 +156,13 @@ def stance_spread_m(joint_positions_rad: Mapping[str, float]) -> float:
     return max(offsets) - min(offsets)
 
 
-def step_in_place(gait: GaitName, now_s: Callable[[], float]) -> Steer:
-    """Steer ``gait`` at zero speed for :data:`SQUARE_CYCLES` of its cycles from now (sim time, ``now_s()``)."""
-    end_s = now_s() + SQUARE_CYCLES * gait_named(gait).period_s
+def step_in_place(now_s: Callable[[], float]) -> Steer:
+    """Steer :data:`SQUARE_GAIT` at zero speed for :data:`SQUARE_CYCLES` of its cycles from now (sim time)."""
+    end_s = now_s() + SQUARE_CYCLES * gait_named(SQUARE_GAIT).period_s
 
     def steer(position_m: Vec3, yaw_rad: float) -> Command | None:
         del position_m, yaw_rad
-        return Command(gait, 0.0, 0.0) if now_s() < end_s else None
+        return Command(SQUARE_GAIT, 0.0, 0.0) if now_s() < end_s else None
 
     return steer
 
@@ -187,5 +189,5 @@ def walk_route(route: Route, walking: Walking) -> bool:
     for _ in range(SQUARE_ATTEMPTS):
         if not arrived or stance_spread_m(walking.joint_positions_rad()) <= SQUARE_TOLERANCE_M:
             break
-        arrived = walking.drive(step_in_place(route.plan.gait, walking.now_s))
+        arrived = walking.drive(step_in_place(walking.now_s))
     return arrived
