@@ -18,6 +18,7 @@ import numpy as np
 from mulebot.errors import MulebotError
 from mulebot.robot.kinematics import BranchChoice, arm_ik
 from mulebot.robot.names import ARMS, GRIPPER_JOINTS, arm_joints, gripper_joint
+from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.schemas.arms import ArmGoal, ArmStatus
 from mulebot.services.arms.errors import GraspSlipError, TrajectoryError
 from mulebot.services.arms.grasp import CONTACT_TOLERANCE_M, Parcel, contact_opening_m
@@ -177,7 +178,11 @@ class _GripperRamp:
             missing = [n for n in goal_m if n not in start_rad]
             if missing:
                 raise TrajectoryError(f"no measured opening yet for {missing}", missing=missing)
-        return _GripperRamp({n: start_rad.get(n, 0.0) for n in goal_m}, goal_m, goal.gripper_ramp_s)
+        limit = DEFAULT_SPEC.arm.gripper_limit
+        # a measured opening can sit a hair outside the range (a pad pressed into a parcel); the sim refuses a
+        # target there, so the ramp starts from the nearest opening inside it
+        start_m = {n: min(limit.upper, max(limit.lower, start_rad.get(n, 0.0))) for n in goal_m}
+        return _GripperRamp(start_m, goal_m, goal.gripper_ramp_s)
 
     def at(self, elapsed_s: float) -> dict[str, float]:
         """The gripper targets ``elapsed_s`` into the goal, m."""
