@@ -46,11 +46,13 @@ SQUARE_TOLERANCE_M = 0.02
 """A stop leaves each foot where its last step landed; the arms' paths to a doorstep pass close to the front
 legs, so the walk ends with every foot's offset from its hip (base x) within this of the others'."""
 SQUARE_ATTEMPTS = 2
-SQUARE_GAIT: GaitName = "trot"
+IN_PLACE_GAIT: GaitName = "trot"
+"""The robot turns and steps in place with this gait, whatever gait walked: a trot's diagonal pairs turn it and
+land every foot under its hip (the touchdown rule at zero speed) in a fraction of a second with little sway; a
+crawl in place must sway the body over each support triangle first, and that rocked a loaded robot back 10 cm
+and over, with the stack's commands a tick late."""
 SQUARE_CYCLES = 3.0
-"""The stance is squared by trotting in place this many cycles, whatever gait walked: every foot steps and
-lands under its hip (the touchdown rule at zero speed), in a fraction of a second and with little sway; a crawl
-in place must sway the body over each support triangle first, and rocks a loaded robot."""
+"""Stepping in place to square the stance lasts this many trot cycles."""
 SPEEDS_M_S: dict[GaitName, float] = {"trot": 0.12, "walk": 0.04}
 """The forward speed of each gait a delivery may walk with."""
 
@@ -114,7 +116,7 @@ class Route:
         del position_m
         if abs(self.heading_error_rad(yaw_rad)) <= 0.5 * HEADING_TOLERANCE_RAD:
             return None
-        return Command(self.plan.gait, 0.0, _yaw_rate(self.final_heading_rad, yaw_rad))
+        return Command(IN_PLACE_GAIT, 0.0, _yaw_rate(self.final_heading_rad, yaw_rad))
 
 
 def _length(leg: Leg) -> float:
@@ -157,12 +159,12 @@ def stance_spread_m(joint_positions_rad: Mapping[str, float]) -> float:
 
 
 def step_in_place(now_s: Callable[[], float]) -> Steer:
-    """Steer :data:`SQUARE_GAIT` at zero speed for :data:`SQUARE_CYCLES` of its cycles from now (sim time)."""
-    end_s = now_s() + SQUARE_CYCLES * gait_named(SQUARE_GAIT).period_s
+    """Steer :data:`IN_PLACE_GAIT` at zero speed for :data:`SQUARE_CYCLES` of its cycles from now (sim time)."""
+    end_s = now_s() + SQUARE_CYCLES * gait_named(IN_PLACE_GAIT).period_s
 
     def steer(position_m: Vec3, yaw_rad: float) -> Command | None:
         del position_m, yaw_rad
-        return Command(SQUARE_GAIT, 0.0, 0.0) if now_s() < end_s else None
+        return Command(IN_PLACE_GAIT, 0.0, 0.0) if now_s() < end_s else None
 
     return steer
 
