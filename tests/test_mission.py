@@ -57,4 +57,9 @@ def test_scenario_is_a_function_of_the_seed() -> None:
     assert fixed.step_height_m == 0.05 and fixed.waypoints_m[-1] == pytest.approx((0.7 - STAND_OFF_M, 0.0))
     assert fixed.step_edge_x_m == pytest.approx(0.7 + STEP_EDGE_AHEAD_M)
     assert fixed.doorstep_goal_m[2] == pytest.approx(0.05 + 0.5 * DEFAULT_PARCEL.height_m)
-    assert make_scenario(3, door_distance_m=0.0).waypoints_m == ()
+    in_place = make_scenario(3, door_distance_m=0.0)
+    assert in_place.waypoints_m == ()
+    # the doorstep lies as far ahead of the unmoved robot as it does of a walked one at its last waypoint
+    walked_goal_ahead_m = fixed.doorstep_goal_m[0] - fixed.waypoints_m[-1][0]
+    assert in_place.doorstep_goal_m[0] == pytest.approx(walked_goal_ahead_m)
+    assert in_place.step_edge_x_m == pytest.approx(fixed.step_edge_x_m - fixed.waypoints_m[-1][0])

@@ -14,7 +14,7 @@ from mulebot.errors import ServiceError
 from mulebot.services.supervisor.catalog import ServiceEntry
 from mulebot.services.supervisor.children import Child
 from mulebot.services.supervisor.policy import ChildState
-from mulebot.services.supervisor.up import Supervisor
+from mulebot.services.supervisor.up import Supervisor, child_flags
 
 POLL_S = 0.05
 
@@ -31,7 +31,7 @@ class LocalStack:
         log: ServiceLogger,
     ) -> None:
         connect = listen.replace("0.0.0.0", "127.0.0.1")
-        flags = ["--connect", connect, "--robot", robot, "--log-level", "warning"]
+        flags = child_flags(connect, robot, "warning")
         self.supervisor = Supervisor(session, [Child(entry, flags) for entry in entries], robot, log)
 
     def start(self, ready_timeout_s: float) -> None:

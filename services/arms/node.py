@@ -1,7 +1,6 @@
 """The arm-control node: ``cmd/arms/goal`` in; ``cmd/joints/{arms,grippers}`` and ``state/arms/status`` out.
 
-It keeps the latest ``state/joints`` (decoded only when read: at a goal's start, and each tick while a clamp
-watches the grip), plans each goal with :class:`.controller.ArmController`
+It keeps the latest ``state/joints``, plans each goal with :class:`.controller.ArmController`
 from the targets it last sent (the measured joints for the others; local closed-form IK,
 ``mulebot.robot.kinematics``), and streams the trajectory's targets at ``--control-hz`` of sim time: it
 ticks on the sim's clock samples (each 4 ms tick of the sim carries one), so a target is computed for the sim
@@ -38,6 +37,7 @@ def setup_with(control_hz: float, hold_every: int) -> Setup:
         node = _ArmsNode(ctx, control_hz, hold_every)
         for key in (STATE_ARM_STATUS, CMD_JOINTS["arms"], CMD_JOINTS["grippers"]):
             ctx.publisher(key)
+        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints)
         ctx.subscribe(CMD_ARM_GOAL, ArmGoal, node.on_goal)
         ctx.subscribe(CLOCK, SimClock, node.on_clock)
         thread = threading.Thread(target=node.loop, name="arms-control", daemon=True)
@@ -59,22 +59,22 @@ class _ArmsNode:
         self.hold_every = hold_every
         self.controller = ArmController()
         self.lock = threading.Lock()
-        self.joints = ctx.latest(STATE_JOINTS, JointState)
+        self.measured: dict[str, float] = {}
         self.last: dict[str, float] = {}
         """The arm targets last sent, re-sent every ``hold_every`` ticks while the arms hold still."""
         self.last_grippers: dict[str, float] = {}
         self.ticks = 0
         self.status_key = ctx.key(STATE_ARM_STATUS)
 
-    def measured(self) -> dict[str, float]:
-        """The latest measured joint positions (none before the first joint state)."""
-        state = self.joints.get()
-        return {} if state is None else state.position_rad
+    def on_joints(self, state: JointState) -> None:
+        """Keep the measured joint positions."""
+        with self.lock:
+            self.measured.update(state.position_rad)
 
     def on_goal(self, goal: ArmGoal) -> None:
         """Plan ``goal`` from the measured joints and publish the status: accepted, or failed with the error."""
         with self.lock:
-            start = {**self.measured(), **self.last, **self.last_grippers}
+            start = {**self.measured, **self.last, **self.last_grippers}
             status = self.controller.accept(goal, start, self.now_ns())
             self.ctx.publish(self.status_key, status)  # under the lock: no tick's status of this goal comes first
         if status.state == "failed":
@@ -104,7 +104,7 @@ class _ArmsNode:
     def tick(self, now_ns: int) -> None:
         """Publish the trajectory's targets at ``now_ns`` (or the held ones when due) and any status change."""
         with self.lock:
-            tick = self.controller.tick(now_ns, self.measured() if self.controller.watching_grip else {})
+            tick = self.controller.tick(now_ns, self.measured)
             if tick.status is not None and tick.status.state != "moving":
                 self.ctx.publish(self.status_key, tick.status)
         if tick.grippers_m:

@@ -4,9 +4,9 @@ Queryables: ``mission/deliver`` (a :class:`DeliverRequest`; the reply accepts it
 it: ``busy`` while a mission runs, ``invalid_request``, ``unreachable`` with the door's distance and how far it
 is beyond the reach), ``mission/cancel`` and ``mission/status``. Publishes each stage transition on
 ``mission/stage`` and the end on ``mission/result`` (the same summary ``mulebot deliver --json`` prints), and
-the commands and arm goals the stages send. Subscribes ``state/base``, ``state/joints``, ``state/objects`` (at
-:data:`SENSE_HZ` of their stamps) and ``state/arms/status``. One mission at a time runs on its own thread; the
-stages are :mod:`.run`'s, the same code the in-process delivery runs.
+the commands and arm goals the stages send. Subscribes ``state/base``, ``state/joints``, ``state/objects`` and
+``state/arms/status``. One mission at a time runs on its own thread; the stages are :mod:`.run`'s, the same
+code the in-process delivery runs.
 """
 
 from __future__ import annotations
@@ -15,15 +15,13 @@ import argparse
 import itertools
 import threading
 import uuid
-from collections.abc import Callable
-from typing import Any, Final, TypeVar
+from typing import Any, Final
 
 import zenoh
 from pydantic import BaseModel
 
 from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.query import query_json
-from mulebot.bus.rate import StampRate
 from mulebot.errors import MissionCancelledError, MulebotError
 from mulebot.robot.pose import stowed_arm_targets
 from mulebot.schemas.arms import ArmStatus
@@ -66,10 +64,6 @@ from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
 
 NAME: Final = "mission"
 SIM_CONTROL_TIMEOUT_S = 10.0
-SENSE_HZ = 50.0
-"""The mission takes the state streams at this rate of sim time: its steering runs at 20 Hz, its waits need no
-finer clock, and its plans read the latest sample."""
-M = TypeVar("M", BaseState, JointState, ObjectStates)
 
 
 class _Port:
@@ -232,25 +226,14 @@ def _refusal(request: DeliverRequest) -> DeliverReply | None:
     return None
 
 
-def _sense(ctx: ServiceContext, key: str, model: type[M], keep: Callable[[M], None]) -> None:
-    """Subscribe a state stream at :data:`SENSE_HZ` of its stamps: the rest are dropped before they are decoded."""
-    rate = StampRate(SENSE_HZ)
-
-    def on_sample(message: M) -> None:
-        if rate.due(message.stamp_ns):
-            keep(message)
-
-    ctx.subscribe(key, model, on_sample, wants=rate.would)
-
-
 def setup(ctx: ServiceContext) -> None:
     """Declare the mission's publishers, its senses and its three queryables."""
     node = MissionNode(ctx)
     for key in (CMD_ARM_GOAL, CMD_GAIT, CMD_VELOCITY, CMD_BODY, MISSION_STAGE, MISSION_RESULT):
         ctx.publisher(key)
-    _sense(ctx, STATE_BASE, BaseState, node.senses.on_base)
-    _sense(ctx, STATE_JOINTS, JointState, node.senses.on_joints)
-    _sense(ctx, STATE_OBJECTS, ObjectStates, node.senses.on_objects)
+    ctx.subscribe(STATE_BASE, BaseState, node.senses.on_base)
+    ctx.subscribe(STATE_JOINTS, JointState, node.senses.on_joints)
+    ctx.subscribe(STATE_OBJECTS, ObjectStates, node.senses.on_objects)
     ctx.subscribe(STATE_ARM_STATUS, ArmStatus, node.senses.on_arm_status)
     tokens = ctx.key(ALIVE, service=NAME).rsplit("/", 1)[0] + "/*"
     ctx.keep(ctx.session.liveliness().declare_subscriber(tokens, node.port.on_token, history=True))

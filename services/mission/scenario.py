@@ -72,8 +72,10 @@ def make_scenario(
 ) -> Scenario:
     """The scenario of ``seed``; ``step_height_m`` and ``door_distance_m`` override the seeded values.
 
-    A door distance of 0 is the in-place variant: the doorstep is right in front of the spawn point (where the
-    parcel starts, so the runner adds it once the parcel is on the platform) and the route is empty.
+    A door distance of 0 is the in-place variant: the route is empty and the doorstep is laid out from a stop
+    point :data:`STAND_OFF_M` ahead of the spawn point, where a walk would have stopped short of it, so the
+    parcel goes down as far ahead of the base as after a walk (the doorstep covers where the parcel starts, so
+    the runner adds it once the parcel is on the platform).
     """
     rng = random.Random(seed)
     dx = rng.uniform(-PICK_JITTER_X_M, PICK_JITTER_X_M)
@@ -81,7 +83,8 @@ def make_scenario(
     yaw = rng.uniform(-PICK_JITTER_YAW_RAD, PICK_JITTER_YAW_RAD)
     distance = rng.uniform(*DOOR_DISTANCE_M) if door_distance_m is None else door_distance_m
     height = rng.uniform(*STEP_HEIGHT_M) if step_height_m is None else step_height_m
-    edge = distance + STEP_EDGE_AHEAD_M
+    stop = distance if distance > 0.0 else STAND_OFF_M
+    edge = stop + STEP_EDGE_AHEAD_M
     return Scenario(
         seed=seed,
         parcel=parcel,
@@ -91,5 +94,5 @@ def make_scenario(
         waypoints_m=((0.5 * distance, 0.0), (distance - STAND_OFF_M, 0.0)) if distance > 0.0 else (),
         step_height_m=height,
         step_edge_x_m=edge,
-        doorstep_goal_m=(distance + PLACE_AHEAD_M, 0.0, height + 0.5 * parcel.height_m),
+        doorstep_goal_m=(stop + PLACE_AHEAD_M, 0.0, height + 0.5 * parcel.height_m),
     )

@@ -8,6 +8,7 @@ changes. SIGINT or SIGTERM stops the children (SIGTERM, SIGKILL after a grace pe
 from __future__ import annotations
 
 import argparse
+import os
 import queue
 import signal
 import threading
@@ -18,7 +19,7 @@ from types import FrameType
 import zenoh
 
 from mulebot.bus import DEFAULT_ROUTER, ServiceLogger, router_config
-from mulebot.bus.config import LOG_LEVELS
+from mulebot.bus.config import CONFIG_ENV, LOG_LEVELS
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.schemas.registry import liveliness_selector
@@ -55,6 +56,23 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help=f"seconds to wait for every liveliness token (default: {READY_TIMEOUT_S:g})",
     )
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="log level of every service")
+
+
+PEER_LISTEN = "tcp/127.0.0.1:0"
+
+
+def child_flags(connect: str, robot: str, log_level: str) -> list[str]:
+    """The flags every child gets: the router to connect to, the robot and the log level; and, unless the
+    environment names a Zenoh config file (``ZENOH_CONFIG``: then the file decides), peer mode on a loopback port.
+
+    As peers the children learn of each other through the router's gossip and exchange samples over direct
+    links: a sample crosses one hop instead of two, and the router forwards none of the stack's own traffic
+    (about a fifth of a core at 250 Hz). Outside clients still connect to the router, which forwards for them.
+    """
+    flags = ["--connect", connect, "--robot", robot, "--log-level", log_level]
+    if not os.environ.get(CONFIG_ENV):
+        flags += ["--mode", "peer", "--listen", PEER_LISTEN]
+    return flags
 
 
 def connect_endpoint(listen: str) -> str:
@@ -143,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
     connect = connect_endpoint(listen[0])
     entries = select(args.services if args.services is not None else default_services())
     log = ServiceLogger("supervisor", args.robot, args.log_level)
-    flags = ["--connect", connect, "--robot", args.robot, "--log-level", args.log_level]
+    flags = child_flags(connect, args.robot, args.log_level)
     try:
         session = zenoh.open(router_config(listen, args.config))
     except Exception as exc:  # zenoh raises a bare ZError, e.g. when the port is taken
