@@ -23,8 +23,9 @@ Flags (:func:`add_service_flags`): ``--connect ENDPOINT`` and ``--listen ENDPOIN
 {client,peer,router}``, ``--config FILE`` (Zenoh JSON5; else ``$ZENOH_CONFIG``), ``--robot ID`` (default
 ``mule1``; ``add_service_flags(parser, robot_default=None)`` makes it an optional filter), ``--log-level``.
 The file is read first and flags override it. Without a file: client mode,
-``tcp/127.0.0.1:7447``, multicast scouting off (services reach each other through a router; peers with
-gossip off cannot find each other through one).
+``tcp/127.0.0.1:7447``, multicast scouting off (services reach each other through a router). ``mulebot up``
+and the commands' own stacks start theirs with ``--mode peer --listen tcp/127.0.0.1:0``: the router's gossip
+tells each peer of the others, and they link directly.
 
 :func:`run_service` ``(name, args, setup, *, follow_clock=True) -> int`` (what :meth:`Service.run` calls): opens
 the session (``with``), builds the :class:`ServiceContext`, subscribes the sim clock (unless

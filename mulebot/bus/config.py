@@ -3,8 +3,9 @@
 Precedence: a Zenoh JSON5 config file (``--config FILE``, else the ``ZENOH_CONFIG`` environment
 variable) is read first; the flags given on the command line override it. Without a file, a service is a
 **client** that connects to ``tcp/127.0.0.1:7447`` with multicast scouting **off**: services reach each
-other through a router (``mulebot up`` starts one), and peers with gossip off cannot find each other
-through a router, so scouting would only add start-up traffic and surprise links on shared networks.
+other through a router (``mulebot up`` starts one), and multicast would only add start-up traffic and
+surprise links on shared networks. Peers (``--mode peer``, as ``mulebot up`` starts its children) learn of
+each other from the router's gossip, which stays on, and link directly.
 """
 
 from __future__ import annotations
