@@ -1,25 +1,45 @@
-"""The gait chain in one process, without Zenoh: planner → IK stream → :class:`mulebot.sim.world.SimWorld` → step.
+"""The gait chain in one process: the sim world stepped lock-step with the gait and IK nodes on an in-memory bus.
 
-For tuning gait parameters quickly and for the acceptance bench. It runs exactly the cores the services
-run (the planner, ``mulebot.services.ik.stream.FootStream``, the sim world) at the same control rate, and yields
-the same messages the bus would carry, as ``(key, model, stamp_ns)``, for :mod:`mulebot.services.analysis`.
+For tuning gait parameters quickly, for the benches and for the in-process delivery's walk. The gait and IK
+services' own setup code (:func:`mulebot.services.gait.node.build_setup`, :func:`mulebot.services.ik.node.setup`)
+runs on a :class:`mulebot.bus.local.LocalBus`: each tick publishes the sim's base state and contacts, the gait
+node's callbacks tick the planner and publish ``cmd/feet``, the IK node's turn them into ``cmd/joints/legs``,
+and those targets are set before the world steps; a put returns once that chain has run, so no tick waits
+and the run repeats exactly. What crosses the bus is the services' JSON, decoded and validated as in a service.
+The messages are yielded as ``(key, model, stamp_ns)``, as the bus carried them, for
+:mod:`mulebot.services.analysis`.
 """
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import cast
 
+import zenoh
 from pydantic import BaseModel
 
+from mulebot.bus.context import ServiceContext
+from mulebot.bus.local import LocalBus
+from mulebot.bus.log import ServiceLogger
 from mulebot.errors import ConfigError
 from mulebot.schemas.base import DEFAULT_ROBOT
-from mulebot.schemas.commands import GaitCommand, VelocityCommand
-from mulebot.schemas.registry import CMD_FEET, CMD_GAIT, CMD_VELOCITY, STATE_BASE, STATE_CONTACTS, STATE_JOINTS, key_for
+from mulebot.schemas.commands import FootTargets, GaitCommand, JointCommand, VelocityCommand
+from mulebot.schemas.registry import (
+    CMD_FEET,
+    CMD_GAIT,
+    CMD_JOINTS,
+    CMD_VELOCITY,
+    STATE_BASE,
+    STATE_CONTACTS,
+    STATE_JOINTS,
+    key_for,
+)
 from mulebot.schemas.state import BaseState, FootContacts, JointState
-from mulebot.services.gait.adapters import base_estimate, contact_flags, foot_targets
-from mulebot.services.gait.planner import Command, PlannerConfig, Sensing, initial_state, step
-from mulebot.services.ik.stream import FootStream
+from mulebot.services.gait.node import build_setup as gait_setup
+from mulebot.services.gait.planner import Command, PlannerConfig
+from mulebot.services.ik.node import setup as ik_setup
 from mulebot.sim.messages import base_state_message, contacts_message, joint_state_message
 from mulebot.sim.world import SimWorld
 
@@ -47,6 +67,39 @@ class ChainOptions:
     robot: str = DEFAULT_ROBOT
 
 
+class _Nodes:
+    """The gait and IK nodes on one in-memory bus, and the sim's side of it: what it publishes, what comes back."""
+
+    def __init__(self, options: ChainOptions, config: PlannerConfig, command_timeout_s: float) -> None:
+        session = cast(zenoh.Session, LocalBus())  # the part of a session a context uses, in memory
+        log = ServiceLogger("chain", options.robot, "warning")
+        gait_args = argparse.Namespace(control_hz=options.control_hz, command_timeout=command_timeout_s)
+        _node, setup_gait = gait_setup(gait_args, config)
+        self.contexts = [ServiceContext(session, name, options.robot, log) for name in ("gait", "ik", "sim")]
+        gait, ik, self.sim = self.contexts
+        setup_gait(gait)
+        ik_setup(ik)
+        self.feet: list[FootTargets] = []
+        self.legs: list[JointCommand] = []
+        self.sim.subscribe(CMD_FEET, FootTargets, self.feet.append)
+        self.sim.subscribe(CMD_JOINTS["legs"], JointCommand, self.legs.append)
+
+    def publish(self, key: str, message: BaseModel) -> None:
+        """Put ``message`` on the bus; the nodes' callbacks have run when this returns."""
+        self.sim.publish(key, message)
+
+    def answers(self) -> tuple[list[FootTargets], list[JointCommand]]:
+        """The foot targets and leg commands published since the last call."""
+        feet, legs = list(self.feet), list(self.legs)
+        self.feet.clear()
+        self.legs.clear()
+        return feet, legs
+
+    def close(self) -> None:
+        for ctx in reversed(self.contexts):
+            ctx.close()
+
+
 def run_chain(
     world: SimWorld,
     command_at: CommandAt,
@@ -56,33 +109,37 @@ def run_chain(
 ) -> Iterator[Message]:
     """Walk ``world`` for ``duration_s`` of sim time; yield base, contacts and foot targets every control tick.
 
-    Gait and velocity commands go out when they change, joint states every ``options.joints_every``-th tick.
+    Gait and velocity commands go out when they change (the gait node's dead man's timeout outlasts the run: the
+    in-process client is never late), joint states every ``options.joints_every``-th tick.
     """
     steps_per_tick = _steps_per_tick(world, options.control_hz)
-    dt_s = steps_per_tick / world.physics_hz
     names = (STATE_BASE, STATE_CONTACTS, STATE_JOINTS, CMD_FEET, CMD_GAIT, CMD_VELOCITY)
     keys = {name: key_for(name, robot=options.robot) for name in names}
-    planner = config or PlannerConfig()
-    state = initial_state(command_at(0.0))
-    ik = FootStream()
-    last: Command | None = None
-    for tick in range(round(duration_s * options.control_hz)):
-        base, contacts, joints = _messages(world)
-        stamp = world.time_ns
-        command = command_at(stamp / NS_PER_S)
-        yield from _command_messages(keys, last, command, stamp)
-        last = command
-        yield keys[STATE_BASE], base, stamp
-        yield keys[STATE_CONTACTS], contacts, stamp
-        if tick % options.joints_every == 0:
-            yield keys[STATE_JOINTS], joints, stamp
-        state, plan = step(state, command, Sensing(base_estimate(base), contact_flags(contacts)), dt_s, planner)
-        targets = foot_targets(plan, stamp)
-        yield keys[CMD_FEET], targets, stamp
-        joint_command, _failures = ik.step(targets)
-        if joint_command is not None:
-            world.set_joint_targets(joint_command.position_rad)
-        world.step(steps_per_tick)
+    nodes = _Nodes(options, config or PlannerConfig(), duration_s + 1.0)
+    try:
+        last: Command | None = None
+        for tick in range(round(duration_s * options.control_hz)):
+            base, contacts, joints = _messages(world)
+            stamp = world.time_ns
+            command = command_at(stamp / NS_PER_S)
+            for key, message, at_ns in _command_messages(keys, last, command, stamp):
+                nodes.publish(key, message)
+                yield key, message, at_ns
+            last = command
+            nodes.publish(keys[STATE_BASE], base)
+            yield keys[STATE_BASE], base, stamp
+            nodes.publish(keys[STATE_CONTACTS], contacts)
+            yield keys[STATE_CONTACTS], contacts, stamp
+            if tick % options.joints_every == 0:
+                yield keys[STATE_JOINTS], joints, stamp
+            feet, legs = nodes.answers()
+            for targets in feet:
+                yield keys[CMD_FEET], targets, stamp
+            for leg_command in legs:
+                world.set_joint_targets(leg_command.position_rad)
+            world.step(steps_per_tick)
+    finally:
+        nodes.close()
 
 
 def _steps_per_tick(world: SimWorld, control_hz: int) -> int:

@@ -126,9 +126,10 @@ class GaitNode:
         return foot_targets(plan, stamp)
 
 
-def build_setup(args: argparse.Namespace) -> tuple[GaitNode, Setup]:
-    """The node and its ``setup(ctx)``, from the parsed flags."""
-    node = GaitNode(args.control_hz, args.command_timeout, PlannerConfig(com_x_m=stand_com_x_m()))
+def build_setup(args: argparse.Namespace, config: PlannerConfig | None = None) -> tuple[GaitNode, Setup]:
+    """The node and its ``setup(ctx)``, from the parsed flags; ``config`` replaces the planner's defaults (the
+    in-process chain passes a tuned or payload-shifted one)."""
+    node = GaitNode(args.control_hz, args.command_timeout, config or PlannerConfig(com_x_m=stand_com_x_m()))
 
     def setup(ctx: ServiceContext) -> None:
         def on_velocity(msg: VelocityCommand) -> None:
