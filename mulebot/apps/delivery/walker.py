@@ -1,5 +1,5 @@
 """The walk stage in process: the route's steering (:class:`mulebot.services.mission.route.Route`) through the
-gait's own chain (planner → IK stream → sim world, :func:`mulebot.apps.simloop.run_chain`), lock-step.
+gait's own chain (the gait and IK nodes on the in-memory bus, :func:`mulebot.apps.simloop.run_chain`), lock-step.
 
 The planner is told where the CoM is (``PlannerConfig.com_x_m``): the robot's own stand CoM plus the parcel's
 shift (:func:`mulebot.services.mission.route.walking_com_x_m`), as the mission service tells the gait service.
