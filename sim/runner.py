@@ -175,6 +175,18 @@ class SimRunner:
                     raise ServiceError("the sim is stopping") from None
         raise ServiceError(f"the sim loop did not answer {request.op!r} within {timeout_s} s")
 
+    # --- driven from one thread instead of run() (the in-process lock-step chain) ----------------------
+
+    def execute(self, request: SimControlRequest) -> SimControlReply:
+        """Carry out ``request`` now, on the calling thread, which must be the only one driving this runner."""
+        self._apply_targets()
+        return self._execute(request)
+
+    def tick(self) -> None:
+        """Apply the commands received, then step to the next publication and publish, on the calling thread."""
+        self._apply_targets()
+        self._advance(self.publish_every - self.world.step_count % self.publish_every)
+
     # --- the loop's thread -----------------------------------------------------------------------------
 
     def run(self, stop: threading.Event) -> None:

@@ -34,6 +34,7 @@ from tests.zenoh_fixtures import Inbox, TokenWatch, service_process
 
 pytestmark = [pytest.mark.integration, pytest.mark.sim]
 ROBOT = "missiontest"
+WALK_ROBOT = "missionwalk"
 QUERY_S = 30.0
 STACK = ("sim", "ik", "gait", "arms", "mission")
 WALKING_M_S = 0.05
@@ -52,20 +53,20 @@ def stack(router: str, tokens: TokenWatch) -> Iterator[dict[str, subprocess.Pope
         yield {name: processes.enter_context(service_process(name, router, tokens, robot=ROBOT)) for name in STACK}
 
 
-def _deliver(client: zenoh.Session, **request: Any) -> DeliverReply:
-    reply = query_json(client, key_for(MISSION_DELIVER, robot=ROBOT), request, QUERY_S, reply_model=DeliverReply)
+def _deliver(client: zenoh.Session, robot: str = ROBOT, **request: Any) -> DeliverReply:
+    reply = query_json(client, key_for(MISSION_DELIVER, robot=robot), request, QUERY_S, reply_model=DeliverReply)
     assert isinstance(reply, DeliverReply)
     return reply
 
 
-def _accepted(client: zenoh.Session, **request: Any) -> str:
+def _accepted(client: zenoh.Session, robot: str = ROBOT, **request: Any) -> str:
     """The id of the accepted delivery, asked once the sim publishes its state (the mission needs a state/base)."""
-    bases = Inbox(client, key_for(STATE_BASE, robot=ROBOT), BaseState)
+    bases = Inbox(client, key_for(STATE_BASE, robot=robot), BaseState)
     try:
         bases.wait(lambda items: len(items) > 1)
     finally:
         bases.close()
-    reply = _deliver(client, **request)
+    reply = _deliver(client, robot, **request)
     assert reply.accepted and reply.mission_id, reply
     return reply.mission_id
 
@@ -179,13 +180,13 @@ class _Cancelled:
 def _cancel_once_walking(client: zenoh.Session, mission_id: str, results: Inbox[MissionResult]) -> _Cancelled:
     """Cancel ``mission_id`` as soon as the base moves faster than WALKING_M_S; wait for its result and for
     STILL_WINDOW_S of sim time past the stop bound."""
-    bases = Inbox(client, key_for(STATE_BASE, robot=ROBOT), BaseState, wait_s=240.0)
-    objects = Inbox(client, key_for(STATE_OBJECTS, robot=ROBOT), ObjectStates, wait_s=240.0)
+    bases = Inbox(client, key_for(STATE_BASE, robot=WALK_ROBOT), BaseState, wait_s=240.0)
+    objects = Inbox(client, key_for(STATE_OBJECTS, robot=WALK_ROBOT), ObjectStates, wait_s=240.0)
     try:
         bases.wait(lambda items: bool(items) and _speed_m_s(items[-1]) > WALKING_M_S)
         carried = objects.wait(lambda items: bool(items))[-1]
         request = {"mission_id": mission_id}
-        query_json(client, key_for(MISSION_CANCEL, robot=ROBOT), request, QUERY_S, reply_model=MissionStatus)
+        query_json(client, key_for(MISSION_CANCEL, robot=WALK_ROBOT), request, QUERY_S, reply_model=MissionStatus)
         rest_ns = bases.items[-1].stamp_ns + round(CANCEL_STOP_S * 1e9)
         (result,) = [r for r in results.wait(lambda items: any(r.mission_id == mission_id for r in items))]
         after = bases.wait(lambda items: items[-1].stamp_ns > rest_ns + round(STILL_WINDOW_S * 1e9))
@@ -195,17 +196,19 @@ def _cancel_once_walking(client: zenoh.Session, mission_id: str, results: Inbox[
         objects.close()
 
 
-def test_a_cancel_mid_walk_stops_the_walk(
-    stack: dict[str, subprocess.Popen[bytes]], zenoh_client: zenoh.Session
-) -> None:
+def test_a_cancel_mid_walk_stops_the_walk(router: str, tokens: TokenWatch, zenoh_client: zenoh.Session) -> None:
     """A trotting delivery cancelled once the robot walks: the walk ends cancelled, the safe stance brings the base
-    to rest within CANCEL_STOP_S of sim time, and the parcel rides on the platform, not dropped."""
-    stages = Inbox(zenoh_client, key_for(MISSION_STAGE, robot=ROBOT), MissionStage, wait_s=240.0)
-    results = Inbox(zenoh_client, key_for(MISSION_RESULT, robot=ROBOT), MissionResult, wait_s=240.0)
+    to rest within CANCEL_STOP_S of sim time, and the parcel rides on the platform, not dropped. On a stack of
+    its own (the module's stack loses its arms and mission services to the kill tests)."""
+    stages = Inbox(zenoh_client, key_for(MISSION_STAGE, robot=WALK_ROBOT), MissionStage, wait_s=240.0)
+    results = Inbox(zenoh_client, key_for(MISSION_RESULT, robot=WALK_ROBOT), MissionResult, wait_s=240.0)
     try:
-        mission_id = _accepted(zenoh_client, gait="trot", seed=3)
-        stages.wait(lambda items: any(s.stage == "walk" and s.event == "start" for s in items))
-        cancelled = _cancel_once_walking(zenoh_client, mission_id, results)
+        with ExitStack() as processes:
+            for name in STACK:
+                processes.enter_context(service_process(name, router, tokens, robot=WALK_ROBOT))
+            mission_id = _accepted(zenoh_client, gait="trot", seed=3, robot=WALK_ROBOT)
+            stages.wait(lambda items: any(s.stage == "walk" and s.event == "start" for s in items))
+            cancelled = _cancel_once_walking(zenoh_client, mission_id, results)
     finally:
         stages.close()
         results.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from typing import Any
 
 import pytest
 
@@ -27,3 +28,25 @@ def test_in_place_delivery_command_reports_every_stage() -> None:
     final = summary["parcel_final"]
     assert final["error_m"] <= 0.03 and final["tilt_rad"] <= 0.09
     assert b"pick_up: ok" in done.stderr
+
+
+def _without_wall_time(summary: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in summary.items() if k not in ("wall_s", "real_time_factor")}
+
+
+def test_the_in_process_delivery_is_the_nodes_on_the_in_memory_bus_and_repeats_exactly() -> None:
+    """In process, the mission's bus world drives the sim, gait, IK and arms nodes' own code on the in-memory
+    bus, lock-step: the same seed twice gives the same summary, to the last digit."""
+    from mulebot.apps.delivery.lockstep import lockstep_world
+    from mulebot.services.mission.run import DeliveryRun, MissionOptions
+    from mulebot.services.mission.scenario import make_scenario
+
+    summaries = []
+    for _ in range(2):
+        with lockstep_world("repeat", "repeat") as world:
+            assert type(world.arms).__name__ == "BusArms"  # the arms service's goals, not a player of its own
+            run = DeliveryRun(world, make_scenario(0, door_distance_m=0.0), MissionOptions(gait=None), lambda _: None)
+            summaries.append(run.run())
+    first, second = (_without_wall_time(s) for s in summaries)
+    assert first == second
+    assert all(s["success"] for s in first["stages"] if s["stage"] != "walk"), first

@@ -57,7 +57,7 @@ from mulebot.schemas.state import BaseState, JointState, ObjectStates
 from mulebot.services.arms.grasp import Parcel
 from mulebot.services.gait.gaits import canonical_gait_name
 from mulebot.services.mission.machine import Stage
-from mulebot.services.mission.remote import BusWorld, Senses
+from mulebot.services.mission.remote import POLL_S, BusWorld, Senses
 from mulebot.services.mission.route import SPEEDS_M_S
 from mulebot.services.mission.run import DeliveryRun, MissionOptions, stage_message
 from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
@@ -93,6 +93,9 @@ class _Port:
     def alive(self, service: str) -> bool:
         with self.lock:
             return service in self.tokens
+
+    def idle(self, changed: threading.Condition) -> None:
+        changed.wait(POLL_S)
 
 
 class MissionNode:
@@ -226,15 +229,20 @@ def _refusal(request: DeliverRequest) -> DeliverReply | None:
     return None
 
 
+def subscribe_senses(ctx: ServiceContext, senses: Senses) -> None:
+    """Feed ``senses`` from the state streams the mission follows."""
+    ctx.subscribe(STATE_BASE, BaseState, senses.on_base)
+    ctx.subscribe(STATE_JOINTS, JointState, senses.on_joints)
+    ctx.subscribe(STATE_OBJECTS, ObjectStates, senses.on_objects)
+    ctx.subscribe(STATE_ARM_STATUS, ArmStatus, senses.on_arm_status)
+
+
 def setup(ctx: ServiceContext) -> None:
     """Declare the mission's publishers, its senses and its three queryables."""
     node = MissionNode(ctx)
     for key in (CMD_ARM_GOAL, CMD_GAIT, CMD_VELOCITY, CMD_BODY, MISSION_STAGE, MISSION_RESULT):
         ctx.publisher(key)
-    ctx.subscribe(STATE_BASE, BaseState, node.senses.on_base)
-    ctx.subscribe(STATE_JOINTS, JointState, node.senses.on_joints)
-    ctx.subscribe(STATE_OBJECTS, ObjectStates, node.senses.on_objects)
-    ctx.subscribe(STATE_ARM_STATUS, ArmStatus, node.senses.on_arm_status)
+    subscribe_senses(ctx, node.senses)
     tokens = ctx.key(ALIVE, service=NAME).rsplit("/", 1)[0] + "/*"
     ctx.keep(ctx.session.liveliness().declare_subscriber(tokens, node.port.on_token, history=True))
     declare_json_queryable(ctx, MISSION_DELIVER, DeliverRequest, node.on_deliver)

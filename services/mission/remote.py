@@ -83,6 +83,10 @@ class Port(Protocol):
         """Whether ``service``'s liveliness token is up."""
         ...
 
+    def idle(self, changed: threading.Condition) -> None:
+        """Let the world move on while a wait holds ``changed`` (which the senses notify): over Zenoh, wait
+        :data:`POLL_S` for a notification; in lock-step, step the sim one tick."""
+
 
 class Senses:
     """The latest state samples, shared between the node's subscriber threads and the mission thread."""
@@ -156,7 +160,7 @@ class _Context:
                         self.senses.changed.acquire()
                     if not alive:
                         raise ServiceLostError(f"the arms service went away while {what}", service="arms")
-                self.senses.changed.wait(POLL_S)
+                self.port.idle(self.senses.changed)
 
     def wait_sim(self, duration_s: float, what: str) -> None:
         """Let ``duration_s`` of sim time pass."""

@@ -105,9 +105,9 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
     def setup(ctx: ServiceContext) -> None:
         world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=_watchdog_log(ctx))
         clock = SystemClock()
-        inbox = _CommandInbox(ctx, clock.monotonic_ns)
+        inbox = CommandInbox(ctx, clock.monotonic_ns)
         config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
-        runner = SimRunner(world, SimIO(_Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
+        runner = SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
         declare_json_queryable(ctx, SIM_CONTROL, SimControlRequest, runner.control)
         loop = _Loop(ctx, runner)
         ctx.keep(loop)
@@ -119,7 +119,7 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
     return setup
 
 
-class _Outputs:
+class Outputs:
     """The state keys and the clock, their publishers declared at setup; called with each state to publish."""
 
     def __init__(self, ctx: ServiceContext) -> None:
@@ -151,7 +151,7 @@ def _watchdog_log(ctx: ServiceContext) -> Callable[[bool, int], None]:
     return on_watchdog
 
 
-class _CommandInbox:
+class CommandInbox:
     """The three ``cmd/joints/<group>`` subscribers, drained by the physics thread; the leg stream is its
     :class:`~mulebot.sim.runner.LegFeed`.
 

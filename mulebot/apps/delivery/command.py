@@ -104,6 +104,11 @@ def _deliver_in_process(args: argparse.Namespace, say: Any) -> dict[str, Any]:
     distance = 0.0 if gait is None else args.door_distance
     scenario = make_scenario(args.seed, parcel, args.step_height, distance)
     options = MissionOptions(gait=gait)
+    if args.record is None and args.grip == "friction":
+        from mulebot.apps.delivery.lockstep import lockstep_world
+
+        with lockstep_world("in-process", args.robot, seed=args.seed, gui=args.gui) as bus_world:
+            return DeliveryRun(bus_world, scenario, options, say).run()
     if args.record is None:
         with SimWorld(seed=args.seed, gui=args.gui) as world:
             return DeliveryRun(SimMissionWorld(world, args.grip), scenario, options, say).run()
