@@ -4,8 +4,9 @@ Stages (see :mod:`mulebot.services.mission.machine`): spawn → pick up the parc
 platform → walk the waypoints to the door → take it off → set it down on the doorstep; a safe stance on any
 failure. By default it runs through the stack: the mission service drives the arms and gait services over
 Zenoh in real time (:mod:`.client`; ``--connect`` uses a running stack, else it starts one). ``--in-process``
-runs the same stages in this process on the sim core, lock-step (:mod:`.sim_backend`): repeatable, faster than
-real time, what the delivery bench and tests tune against.
+runs the same mission, sim, gait, IK and arms node code in this process on an in-memory bus, lock-step
+(:mod:`.lockstep`): repeatable, what the delivery bench and tests tune against. With ``--record`` or ``--grip
+constraint`` it runs on the direct world instead (:mod:`.sim_backend`), which records itself and can weld.
 
 ``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against its goal,
 top-level ``success``, ``transport``) on stdout. Exit code 0 on success, 1 on a failed mission. ``--record

@@ -1,5 +1,7 @@
-"""The in-process :class:`~mulebot.services.mission.ports.MissionWorld`: the delivery's stages on a
-:class:`~mulebot.sim.world.SimWorld`, lock-step (each call steps the physics until its move is over).
+"""The direct in-process :class:`~mulebot.services.mission.ports.MissionWorld`: the delivery's stages on a
+:class:`~mulebot.sim.world.SimWorld`, lock-step (each call steps the physics until its move is over). Only
+``mulebot deliver --in-process --record`` and ``--grip constraint`` use it (it records itself, and welds); the
+plain in-process delivery is the nodes on the in-memory bus (:mod:`.lockstep`).
 
 The arms are :class:`.sim_arms.SimArms`; the walk is :func:`.walker.walk_waypoints`, the gait's chain in this
 process. The same stages run in the mission service against the running stack.
