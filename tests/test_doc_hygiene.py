@@ -184,23 +184,24 @@ def test_the_run_log_rule_fails_on_a_dated_run() -> None:
 
 
 def test_the_measurement_rule_fails_on_a_typed_figure() -> None:
-    """Typed measurements are found in prose and under a Measured lead, but not in a rendered region or output."""
+    """Typed measurements are found in prose and under a Measured lead, but not in a rendered region or output.
+    The figures are invented for the test (no run gave them): only their form matters."""
     doc = (
-        "The stack ran at real-time factor 0.73, 3.71× the bare physics, 59 k msg/s; 8/10 missions passed, 4 of 11\n"
-        "failed, 98 % of ticks late, p99 125 ms at load 21; the run took 1 min 35 s.\n"
+        "The stack ran at real-time factor 0.12, 1.23× the bare physics, 12 k msg/s; 1/10 missions passed, 2 of 3\n"
+        "failed, 12 % of ticks late, p99 12 ms at load 12; the run took 1 min 2 s.\n"
         "\n"
         "Measured on this machine:\n"
         "\n"
         "| case | CPU |\n"
         "|---|---|\n"
-        "| idle | 8.2 % |\n"
+        "| idle | 1.2 % |\n"
     )
     found = {f.text for f in measured_figures(doc)}
-    expected = {"real-time factor 0.73", "3.71×", "59 k msg/s", "8/10", "4 of 11", "98 % of", "p99 125", "load 21"}
-    assert expected | {"8.2"} <= found
+    expected = {"real-time factor 0.12", "1.23×", "12 k msg/s", "1/10", "2 of 3", "12 % of", "p99 12", "load 12"}
+    assert expected | {"1.2"} <= found
     assert any(text.startswith("took") for text in found)
-    rendered = f"{BEGIN}x (python -m bench.render; do not edit) -->\nreal-time factor 0.73, 3.71×\n{END}x -->\n"
-    output = "```text\nreal-time factor 0.969; 1/4 kinematics\n```\n"
+    rendered = f"{BEGIN}x (python -m bench.render; do not edit) -->\nreal-time factor 0.12, 1.23×\n{END}x -->\n"
+    output = "```text\nreal-time factor 0.12; 1/4 kinematics\n```\n"
     assert measured_figures(rendered + output) == []
 
 
