@@ -1,18 +1,19 @@
 """Delivery trials: ``mulebot deliver`` over many seeds; grasp success, placement errors, stage times.
 
-Each seed runs the whole mission in this process on a fresh sim world (the same code path as the command).
+Each seed runs the whole mission as ``mulebot deliver`` does (the same code path as the command).
 Reported per seed: every stage's outcome, the platform and doorstep placement errors (m) and tilts, sim and
 wall time; then the totals: grasp success (both pick-ups lifted the parcel clear), placements within 3 cm
 and upright, whole missions.
 
-By default each mission runs in process, lock-step (the sim steps once the controller has answered).
+By default each mission runs in process, lock-step: the mission, sim, gait, IK and arms nodes on an in-memory
+bus, a fresh stack per seed (the sim steps once the nodes have answered).
 ``--stack`` runs each through the stack instead: ``mulebot deliver`` starts the router and the services as
 separate processes, and the mission service drives the arms and gait services over Zenoh in true real time
 (each summary carries its real-time factor). Results: ``bench/results/deliver.json`` and
-``deliver_stack.json`` (:mod:`bench.results`); a variant (``--gait trot``, ``--grip constraint``, ...) belongs
+``deliver_stack.json`` (:mod:`bench.results`); a variant (``--gait trot``, ``--parcel-mass 1``, ...) belongs
 in a file of its own (``--results bench/results/deliver_trot.json``).
 
-``python -m bench deliver [--stack] [--seeds 10] [--first 0] [--gait walk|trot|none] [--grip friction|constraint]
+``python -m bench deliver [--stack] [--seeds 10] [--first 0] [--gait walk|trot|none]
 [--results FILE] [--record FILE]`` (``--record``: one MCAP per seed, ``<stem>-seed<N>.mcap``)
 """
 
@@ -71,7 +72,6 @@ def totals(args: argparse.Namespace, rows: list[dict[str, Any]]) -> dict[str, An
     return {
         "seeds": list(range(args.first, args.first + n)),
         "gait": args.gait,
-        "grip": args.grip,
         "grasps_lifted": sum(_stage(r, "pick_up")["success"] + _stage(r, "take_off")["success"] for r in rows),
         "grasps_attempted": 2 * n,
         "platform_within_3cm_upright": len(plat_errors),
@@ -100,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     run = Run("deliver", argv, args)
     f = totals(args, trials(args))
     n = len(f["seeds"])
-    print(f"grip: {f['grip']}; gait: {f['gait']}; seeds {args.first}..{args.first + n - 1}")
+    print(f"gait: {f['gait']}; seeds {args.first}..{args.first + n - 1}")
     print(
         f"grasps that lifted the parcel clear: {f['grasps_lifted']}/{2 * n} (attempted: pick-up and take-off per seed)"
     )

@@ -498,7 +498,7 @@ def render_arms_deliver(results: Loader) -> list[str]:
         how = "in process, lock-step" if r["pacing"]["lockstep"] else _through_stack(f)
         rows.append(
             [
-                f"`{r['command']}` ({how}; {f['gait']}, {f['grip']} grip, {seeds})",
+                f"`{r['command']}` ({how}; {f['gait']}, {seeds})",
                 f"{f['grasps_lifted']}/{f['grasps_attempted']}",
                 f"{f['platform_within_3cm_upright']}/{n} (median {_mm(f['platform_error_median_m'])}, "
                 f"max {_mm(f['platform_error_max_m'])})",

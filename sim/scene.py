@@ -1,4 +1,4 @@
-"""Props added to a running :class:`.world.SimWorld`: parcels, a doorstep, waypoint markers, and a grip fallback.
+"""Props added to a running :class:`.world.SimWorld`: parcels, a doorstep and waypoint markers.
 
 These functions add bodies to the world's pybullet client; :meth:`SimWorld.reset` removes them all (it
 rebuilds the simulation), so add them again after a reset.
@@ -10,30 +10,23 @@ a spinning (torsional) friction of :data:`PARCEL_SPINNING_FRICTION_M`, standing 
 contact patch resists (Bullet's contact points resist little): without it a clamped parcel turns about the pad
 axis during a carry (docs/decisions/parcel-spinning-friction.md).
 
-Grip modes. ``"friction"`` (the default) holds a parcel only by the pads' squeeze and friction, as the real
-robot would. ``"constraint"`` is a fallback for experiments that must not depend on contact physics: it welds
-the parcel to the left pad with a fixed constraint while the grippers are closed. Every measurement states
-which mode it used.
+A parcel is held only by the pads' squeeze and friction, as the real robot would hold it: nothing welds it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Final, Literal
+from typing import Final
 
 from mulebot.robot.names import ArmName, gripper_joint
 from mulebot.sim.readouts import Quat, Vec3
 from mulebot.sim.world import SimWorld
 
-GripMode = Literal["friction", "constraint"]
-GRIP_MODES: Final[tuple[GripMode, ...]] = ("friction", "constraint")
 PARCEL_LATERAL_FRICTION: Final = 0.8
 PARCEL_SPINNING_FRICTION_M: Final = 0.012
 DOORSTEP_LATERAL_FRICTION: Final = 1.0
 PARCEL_RGBA: Final = (0.75, 0.6, 0.4, 1.0)
 DOORSTEP_RGBA: Final = (0.5, 0.45, 0.4, 1.0)
-WELD_MAX_FORCE_N: Final = 1000.0
-WELD_ERP: Final = 0.8
 _NORMAL_FORCE: Final = 9
 _LINK_A: Final = 3
 
@@ -111,35 +104,3 @@ def pad_forces_n(world: SimWorld, parcel: ParcelBody) -> dict[ArmName, float]:
         if arm is not None:
             forces[arm] += point[_NORMAL_FORCE]
     return forces
-
-
-def weld_to_pad(world: SimWorld, parcel: ParcelBody, arm: ArmName = "left") -> int:
-    """The constraint fallback: fix the parcel to ``arm``'s pad where it is now; returns the constraint id."""
-    p, client = world.pybullet, world.client
-    link = world.robot.joint_index[gripper_joint(arm)]
-    state = p.getLinkState(world.robot.body_id, link, computeForwardKinematics=True, physicsClientId=client)
-    pad_position, pad_orientation = state[0], state[1]  # a constraint's parent frame is the link's inertial frame
-    parcel_position, parcel_orientation = p.getBasePositionAndOrientation(parcel.body_id, physicsClientId=client)
-    inverse_position, inverse_orientation = p.invertTransform(pad_position, pad_orientation)
-    local_position, local_orientation = p.multiplyTransforms(
-        inverse_position, inverse_orientation, parcel_position, parcel_orientation
-    )
-    constraint = p.createConstraint(
-        world.robot.body_id,
-        link,
-        parcel.body_id,
-        -1,
-        p.JOINT_FIXED,
-        (0.0, 0.0, 0.0),
-        local_position,
-        (0.0, 0.0, 0.0),
-        parentFrameOrientation=local_orientation,
-        physicsClientId=client,
-    )
-    p.changeConstraint(constraint, maxForce=WELD_MAX_FORCE_N, erp=WELD_ERP, physicsClientId=client)
-    return int(constraint)
-
-
-def release_weld(world: SimWorld, constraint_id: int) -> None:
-    """Remove a constraint made by :func:`weld_to_pad`."""
-    world.pybullet.removeConstraint(constraint_id, physicsClientId=world.client)

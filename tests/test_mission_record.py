@@ -1,4 +1,5 @@
-"""``mulebot deliver --record FILE``: the whole mission in an MCAP file, read back with mcap's own reader."""
+"""``mulebot deliver --in-process --record FILE``: the recorder node on the in-memory bus writes the whole mission,
+stamped in sim time; read back with mcap's own reader."""
 
 from __future__ import annotations
 
@@ -12,10 +13,7 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from mulebot.apps.delivery.walker import walk_waypoints
 from mulebot.schemas.registry import model_for_key
-from mulebot.services.mission.route import WalkPlan
-from mulebot.sim.world import SimWorld
 from tests.zenoh_fixtures import IN_PLACE_DELIVERY, REPO, python_env
 
 pytestmark = pytest.mark.sim
@@ -65,8 +63,11 @@ def test_recording_holds_state_commands_and_stages(recording: tuple[Path, dict[s
     events = [(m["stage"], m["event"]) for _, m in messages[ROBOT + "mission/stage"]]
     expected = [(s["stage"], e) for s in summary["stages"] for e in ("start", s["outcome"])]
     assert events == expected and ("walk", "skipped") in events
-    end_ns = messages[ROBOT + "mission/stage"][-1][0]
-    assert abs(end_ns - sum(s["duration_s"] for s in summary["stages"]) * 1e9) < 1e6  # sim time, to 1 ms
+    stage_stamps = [t for t, _ in messages[ROBOT + "mission/stage"]]
+    elapsed_s = (stage_stamps[-1] - stage_stamps[0]) / 1e9
+    assert elapsed_s == pytest.approx(sum(s["duration_s"] for s in summary["stages"]), abs=0.01)  # sim time
+    for suffix in ("cmd/arms/goal", "state/arms/status", "mission/result"):
+        assert messages[ROBOT + suffix], suffix  # the mission node's goals, the arms node's answers, the end
 
 
 def test_parcel_rises_in_state_objects_during_the_pick_up(recording: tuple[Path, dict[str, Any]]) -> None:
@@ -100,16 +101,3 @@ def test_mulebot_info_reads_the_recording(recording: tuple[Path, dict[str, Any]]
     assert keys[ROBOT + "viz/tf"]["schema_name"] == "foxglove.FrameTransforms"
     assert keys[ROBOT + "viz/scene"]["schema_name"] == "foxglove.SceneUpdate"
     assert keys[ROBOT + "mission/stage"]["messages"] == 2 * 6
-
-
-def test_the_walk_hands_the_gait_commands_to_the_sink() -> None:
-    """A 5 cm crawl: foot targets, gait and velocity commands reach the sink in sim-time order; no state messages."""
-    seen: list[tuple[str, int]] = []
-    with SimWorld() as world:
-        world.step(300)
-        result = walk_waypoints(world, WalkPlan(((0.05, 0.0),), "walk", 20.0), lambda k, _m, t: seen.append((k, t)))
-    assert result.arrived
-    keys = {k for k, _ in seen}
-    assert keys == {ROBOT + "cmd/feet", ROBOT + "cmd/gait", ROBOT + "cmd/velocity"}
-    stamps = [t for _, t in seen]
-    assert stamps == sorted(stamps) and stamps[-1] >= 1_500_000_000  # the walk ends with a 1.5 s stand

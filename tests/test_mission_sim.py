@@ -23,7 +23,7 @@ def test_in_place_delivery_command_reports_every_stage() -> None:
     for name in ("spawn", "pick_up", "place_on_platform", "take_off", "set_down"):
         assert stages[name]["success"], stages[name]
     assert stages["walk"]["outcome"] == "skipped"
-    assert summary["grip"] == "friction" and stages["pick_up"]["rise_m"] >= 0.04
+    assert summary["transport"] == "in_process" and stages["pick_up"]["rise_m"] >= 0.04
     assert stages["place_on_platform"]["error_m"] <= 0.03
     final = summary["parcel_final"]
     assert final["error_m"] <= 0.03 and final["tilt_rad"] <= 0.09
@@ -31,22 +31,24 @@ def test_in_place_delivery_command_reports_every_stage() -> None:
 
 
 def _without_wall_time(summary: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in summary.items() if k not in ("wall_s", "real_time_factor")}
+    return {k: v for k, v in summary.items() if k not in ("wall_s", "real_time_factor", "mission_id")}
 
 
 def test_the_in_process_delivery_is_the_nodes_on_the_in_memory_bus_and_repeats_exactly() -> None:
-    """In process, the mission's bus world drives the sim, gait, IK and arms nodes' own code on the in-memory
-    bus, lock-step: the same seed twice gives the same summary, to the last digit."""
-    from mulebot.apps.delivery.lockstep import lockstep_world
-    from mulebot.services.mission.run import DeliveryRun, MissionOptions
-    from mulebot.services.mission.scenario import make_scenario
+    """In process, the mission node itself (its request handling, stages and result message) drives the sim,
+    gait, IK and arms nodes' own code on the in-memory bus, lock-step: the same seed twice gives the same
+    summary, to the last digit."""
+    from mulebot.apps.delivery.lockstep import LockstepStack
+    from mulebot.schemas.mission import DeliverRequest
+    from mulebot.services.mission.node import MissionNode
 
     summaries = []
+    stages: list[str] = []
     for _ in range(2):
-        with lockstep_world("repeat", "repeat") as world:
-            assert type(world.arms).__name__ == "BusArms"  # the arms service's goals, not a player of its own
-            run = DeliveryRun(world, make_scenario(0, door_distance_m=0.0), MissionOptions(gait=None), lambda _: None)
-            summaries.append(run.run())
+        with LockstepStack("repeat") as stack:
+            assert type(stack.mission) is MissionNode  # the service's node, not a runner of its own
+            summaries.append(stack.deliver(DeliverRequest(seed=0, gait=None), stages.append))
     first, second = (_without_wall_time(s) for s in summaries)
     assert first == second
     assert all(s["success"] for s in first["stages"] if s["stage"] != "walk"), first
+    assert any(line.endswith("pick_up: ok") for line in stages)  # the stage stream, as a client sees it

@@ -31,11 +31,13 @@ class _Payload:
 
 @dataclass(frozen=True)
 class LocalSample:
-    """What a subscriber's callback gets: the key it was put on and the payload (``payload.to_bytes()``)."""
+    """What a subscriber's callback gets: the key it was put on and the payload (``payload.to_bytes()``); no
+    source info, as a Zenoh sample from a publisher that sends none."""
 
     key_expr: str
     payload: _Payload
     kind: zenoh.SampleKind = field(default_factory=lambda: zenoh.SampleKind.PUT)
+    source_info: None = None
 
 
 @dataclass

@@ -57,7 +57,7 @@ from mulebot.schemas.state import BaseState, JointState, ObjectStates
 from mulebot.services.arms.grasp import Parcel
 from mulebot.services.gait.gaits import canonical_gait_name
 from mulebot.services.mission.machine import Stage
-from mulebot.services.mission.remote import POLL_S, BusWorld, Senses
+from mulebot.services.mission.remote import POLL_S, BusWorld, Port, Senses
 from mulebot.services.mission.route import SPEEDS_M_S
 from mulebot.services.mission.run import DeliveryRun, MissionOptions, stage_message
 from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
@@ -99,11 +99,12 @@ class _Port:
 
 
 class MissionNode:
-    """One mission at a time: the request check, the mission thread, status and cancel."""
+    """One mission at a time: the request check, the mission thread, status and cancel; ``port`` is the bus as
+    the mission's world uses it (over Zenoh, :class:`_Port`)."""
 
-    def __init__(self, ctx: ServiceContext) -> None:
+    def __init__(self, ctx: ServiceContext, port: Port) -> None:
         self.ctx = ctx
-        self.port = _Port(ctx)
+        self.port = port
         self.senses = Senses()
         self.lock = threading.Lock()
         self.state: str = "idle"
@@ -238,13 +239,18 @@ def subscribe_senses(ctx: ServiceContext, senses: Senses) -> None:
 
 
 def setup(ctx: ServiceContext) -> None:
-    """Declare the mission's publishers, its senses and its three queryables."""
-    node = MissionNode(ctx)
+    """The service's node on Zenoh: its port follows the services' liveliness tokens."""
+    port = _Port(ctx)
+    tokens = ctx.key(ALIVE, service=NAME).rsplit("/", 1)[0] + "/*"
+    ctx.keep(ctx.session.liveliness().declare_subscriber(tokens, port.on_token, history=True))
+    declare(ctx, MissionNode(ctx, port))
+
+
+def declare(ctx: ServiceContext, node: MissionNode) -> None:
+    """Declare ``node``'s publishers, its senses and its three queryables."""
     for key in (CMD_ARM_GOAL, CMD_GAIT, CMD_VELOCITY, CMD_BODY, MISSION_STAGE, MISSION_RESULT):
         ctx.publisher(key)
     subscribe_senses(ctx, node.senses)
-    tokens = ctx.key(ALIVE, service=NAME).rsplit("/", 1)[0] + "/*"
-    ctx.keep(ctx.session.liveliness().declare_subscriber(tokens, node.port.on_token, history=True))
     declare_json_queryable(ctx, MISSION_DELIVER, DeliverRequest, node.on_deliver)
     declare_json_queryable(ctx, MISSION_CANCEL, MissionCancel, node.on_cancel)
     declare_json_queryable(ctx, MISSION_STATUS, MissionStatusRequest, node.on_status)

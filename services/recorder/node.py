@@ -58,9 +58,14 @@ def split_policy(args: argparse.Namespace) -> SplitPolicy:
 
 
 class RecorderNode:
-    """Adapts a :class:`RecorderSession` to Zenoh: subscribers, the control queryable, the ticker thread."""
+    """Adapts a :class:`RecorderSession` to Zenoh: subscribers, the control queryable, the ticker thread.
 
-    def __init__(self, args: argparse.Namespace) -> None:
+    ``now_ns`` stamps the log times: the wall clock (UTC ns) for the service; a lock-step run in one process
+    passes the sim clock, so its file is stamped in sim time as its messages are.
+    """
+
+    def __init__(self, args: argparse.Namespace, now_ns: Callable[[], int] = time.time_ns) -> None:
+        self.now_ns = now_ns
         self.include = tuple(check_keyexpr(e) for e in (args.include or [DEFAULT_INCLUDE]))
         self.exclude = KeyFilter.of((), args.exclude)
         self.first_path: Path | None = args.out
@@ -79,7 +84,7 @@ class RecorderNode:
         """Start recording, then declare the subscribers and the control queryable."""
         self._ctx = ctx
         ctx.keep(self)  # undeclared last: after the subscribers are gone, finish the file
-        path = self.session.start(time.time_ns(), self.first_path)
+        path = self.session.start(self.now_ns(), self.first_path)
         ctx.log.info("recording", path=str(path), include=list(self.include), exclude=list(self.exclude.exclude))
         for index, expr in enumerate(self.include):
             ctx.declare_subscriber(expr, self._on_sample_for(ctx, self.include[:index]))
@@ -98,7 +103,7 @@ class RecorderNode:
             info = sample.source_info
             source = None if info is None else (str(info.source_id), int(info.source_sn))
             try:
-                self.session.receive(key, sample.payload.to_bytes(), time.time_ns(), source)
+                self.session.receive(key, sample.payload.to_bytes(), self.now_ns(), source)
             except Exception:
                 if should_log(ctx.count("write_error")):
                     ctx.log.exception("cannot write a sample; stopping", key=key)
@@ -112,7 +117,7 @@ class RecorderNode:
 
     def control(self, request: RecorderControlRequest) -> RecorderStatus:
         """The control queryable's handler."""
-        status = self.session.control(request, time.time_ns())
+        status = self.session.control(request, self.now_ns())
         if self._ctx is not None and request.op != "status":
             self._ctx.log.info("control", op=request.op, path=status.path, recording=status.recording)
         return status
@@ -120,13 +125,13 @@ class RecorderNode:
     def _tick_loop(self, ctx: ServiceContext) -> None:
         next_status = time.monotonic() + STATUS_EVERY_S
         while not ctx.stop.wait(TICK_S):
-            self.session.tick(time.time_ns())
+            self.session.tick(self.now_ns())
             if time.monotonic() >= next_status:
                 next_status += STATUS_EVERY_S
                 self._log_status(ctx)
 
     def _log_status(self, ctx: ServiceContext) -> None:
-        s = self.session.status(time.time_ns())
+        s = self.session.status(self.now_ns())
         if s.recording:
             line = f"{s.messages} msgs {s.bytes / 1e6:.2f} MB {s.rate_hz:.0f} Hz dropped {s.dropped} gaps {s.gaps}"
             ctx.log.info(line, **s.model_dump())

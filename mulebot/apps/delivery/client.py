@@ -94,9 +94,7 @@ def _deliver(
         reply = query_json(
             session, key_for(MISSION_DELIVER, robot=args.robot), request, QUERY_TIMEOUT_S, reply_model=DeliverReply
         )
-        if not reply.accepted:
-            raise ServiceError(f"the mission service refused: [{reply.error}] {reply.message}", **reply.model_dump())
-        say(f"mission {reply.mission_id} accepted")
+        say(f"mission {accepted(reply).mission_id} accepted")
         result = _follow(events, reply.mission_id or "", say, stack)
         wall_s = time.monotonic() - wall
     finally:
@@ -132,9 +130,21 @@ def _follow(
             if event.mission_id == mission_id:
                 return event
             continue
-        detail = f" [{event.error}] {event.message}" if event.error else ""
-        say(f"[{event.stamp_ns / 1e9:7.2f} s] {event.stage}: {event.event}{detail}")
+        say(stage_line(event))
     raise ServiceError(f"no mission/result for {mission_id} within {MISSION_TIMEOUT_S:g} s", mission_id=mission_id)
+
+
+def accepted(reply: DeliverReply) -> DeliverReply:
+    """``reply`` if the mission service accepted the delivery; else a ServiceError with its refusal."""
+    if not reply.accepted:
+        raise ServiceError(f"the mission service refused: [{reply.error}] {reply.message}", **reply.model_dump())
+    return reply
+
+
+def stage_line(event: MissionStage) -> str:
+    """The status line of one stage transition: its sim time, the stage, the event and any error."""
+    detail = f" [{event.error}] {event.message}" if event.error else ""
+    return f"[{event.stamp_ns / 1e9:7.2f} s] {event.stage}: {event.event}{detail}"
 
 
 def stderr_say(seed: int) -> Say:

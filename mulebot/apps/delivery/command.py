@@ -5,14 +5,13 @@ platform → walk the waypoints to the door → take it off → set it down on t
 failure. By default it runs through the stack: the mission service drives the arms and gait services over
 Zenoh in real time (:mod:`.client`; ``--connect`` uses a running stack, else it starts one). ``--in-process``
 runs the same mission, sim, gait, IK and arms node code in this process on an in-memory bus, lock-step
-(:mod:`.lockstep`): repeatable, what the delivery bench and tests tune against. With ``--record`` or ``--grip
-constraint`` it runs on the direct world instead (:mod:`.sim_backend`), which records itself and can weld.
+(:mod:`.lockstep`): repeatable, what the delivery bench and tests tune against.
 
 ``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against its goal,
-top-level ``success``, ``transport``) on stdout. Exit code 0 on success, 1 on a failed mission. ``--record
-FILE`` records the whole mission into an MCAP file that ``mulebot info``, ``replay`` and ``plot`` read (through
-the stack the recorder service writes it; in process the mission writes what the bus would carry, see
-:mod:`.recording`); an existing file is never overwritten.
+top-level ``success``, ``transport``, ``pacing``) on stdout. Exit code 0 on success, 1 on a failed mission.
+``--record FILE`` records ``mulebot/**`` into an MCAP file that ``mulebot info``, ``replay`` and ``plot`` read:
+through the stack the recorder service writes it, in process the recorder node on the in-memory bus, stamped
+in sim time; an existing file is never overwritten.
 
 ``--gait none`` runs the manipulation in place (the doorstep appears in front of the robot once the parcel is
 on the platform); the walk stage then counts as skipped and ``success`` is false.
@@ -22,16 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
+from mulebot.apps.delivery.client import Say, stderr_say
 from mulebot.errors import ConfigError
 from mulebot.schemas.base import DEFAULT_ROBOT
-from mulebot.services.arms.grasp import Parcel
-from mulebot.services.mission.run import MissionOptions
-from mulebot.services.mission.scenario import DEFAULT_PARCEL, make_scenario
-from mulebot.sim.scene import GRIP_MODES
+from mulebot.services.mission.scenario import DEFAULT_PARCEL
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -69,61 +65,34 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     local = parser.add_argument_group("in process")
     local.add_argument(
-        "--in-process", action="store_true", help="run the stages in this process on the sim core, lock-step"
-    )
-    local.add_argument(
-        "--grip", choices=GRIP_MODES, default="friction", help="friction grip, or the weld fallback (in process)"
+        "--in-process", action="store_true", help="run the nodes in this process on an in-memory bus, lock-step"
     )
     local.add_argument("--gui", action="store_true", help="show the pybullet GUI (in process)")
 
 
-def deliver(args: argparse.Namespace, status: Any = None) -> dict[str, Any]:
+def deliver(args: argparse.Namespace, status: Say | None = None) -> dict[str, Any]:
     """Run one delivery from parsed flags; return the summary."""
-    say = status or (lambda line: print(f"deliver seed {args.seed}: {line}", file=sys.stderr, flush=True))
+    say = status or stderr_say(args.seed)
     if not args.in_process:
-        if args.grip != "friction" or args.gui:
-            raise ConfigError("--grip constraint and --gui work only with --in-process")
+        if args.gui:
+            raise ConfigError("--gui works only with --in-process")
         from mulebot.apps.delivery.client import deliver_through_stack
 
         return deliver_through_stack(args, say)
     if args.connect:
         raise ConfigError("--connect and --in-process exclude each other")
-    summary = _deliver_in_process(args, say)
+    from mulebot.apps.delivery.client import request_of
+    from mulebot.apps.delivery.lockstep import LockstepStack  # pybullet only when a delivery runs
+
+    with LockstepStack(args.robot, args.seed, args.gui, args.record) as stack:
+        summary = stack.deliver(request_of(args), say)
     summary["transport"] = "in_process"
-    summary["pacing"] = {"lockstep": True, "note": "in process: sim time, each step after its command; no wall clock"}
-    summary["grip"] = args.grip
-    return summary
-
-
-def _deliver_in_process(args: argparse.Namespace, say: Any) -> dict[str, Any]:
-    from mulebot.apps.delivery.sim_backend import SimMissionWorld
-    from mulebot.services.mission.run import DeliveryRun
-    from mulebot.sim.world import SimWorld  # pybullet only when a delivery runs
-
-    gait = None if args.gait == "none" else args.gait
-    parcel = Parcel(DEFAULT_PARCEL.length_m, DEFAULT_PARCEL.width_m, DEFAULT_PARCEL.height_m, args.parcel_mass)
-    distance = 0.0 if gait is None else args.door_distance
-    scenario = make_scenario(args.seed, parcel, args.step_height, distance)
-    options = MissionOptions(gait=gait)
-    if args.record is None and args.grip == "friction":
-        from mulebot.apps.delivery.lockstep import lockstep_world
-
-        with lockstep_world("in-process", args.robot, seed=args.seed, gui=args.gui) as bus_world:
-            return DeliveryRun(bus_world, scenario, options, say).run()
-    if args.record is None:
-        with SimWorld(seed=args.seed, gui=args.gui) as world:
-            return DeliveryRun(SimMissionWorld(world, args.grip), scenario, options, say).run()
-    from mulebot.apps.delivery.recorded_world import RecordedWorld
-    from mulebot.apps.delivery.recording import MissionRecorder
-
-    recorder = MissionRecorder(args.record, sys.argv)
-    try:
-        with RecordedWorld(recorder, seed=args.seed, gui=args.gui) as world:
-            mission_world = SimMissionWorld(world, args.grip, recorder.write, recorder.robot)
-            summary = DeliveryRun(mission_world, scenario, options, say, recorder.stage_at(world)).run()
-    finally:
-        recorder.close()
-    summary["recording"] = str(recorder.path)
+    summary["pacing"] = {
+        "lockstep": True,
+        "note": "in process: the nodes on an in-memory bus, each sim tick after their answers; no wall clock",
+    }
+    if args.record is not None:
+        summary["recording"] = str(args.record)
     return summary
 
 
