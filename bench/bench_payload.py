@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from bench.results import LOCKSTEP_IN_PROCESS, Run, add_results_flags
-from mulebot.apps.simloop import run_chain
+from mulebot.apps.simloop import chain_stack, run_chain
 from mulebot.robot.pose import safe_stand_targets
 from mulebot.robot.rotations import quat_conjugate, rotate
 from mulebot.robot.spec import DEFAULT_SPEC
@@ -33,7 +33,6 @@ from mulebot.services.gait.com import com_in_base_m, stand_com_x_m
 from mulebot.services.gait.planner import Command, PlannerConfig
 from mulebot.services.mission.scenario import DEFAULT_PARCEL
 from mulebot.sim.scene import add_parcel, parcel_pose
-from mulebot.sim.world import SimWorld
 
 STAND_S = 1.0
 SAFETY_S = 40.0
@@ -64,14 +63,15 @@ def ride(args: argparse.Namespace) -> dict[str, Any]:
     shift = payload_com_shift(robot_com, DEFAULT_SPEC.total_mass_kg, args.mass, (0.0, 0.0, on_tray_z_m))
     config = PlannerConfig(com_x_m=stand_com_x_m() + shift[0])
     trot = Command(gait="trot", vx_m_s=args.speed)
-    with SimWorld("flat", seed=args.seed) as world:
+    with chain_stack(seed=args.seed, config=config) as stack:
+        world = stack.world
         start = world.base_state().position_m
         parcel = add_parcel(world, parcel_size, args.mass, (start[0], start[1], start[2] + on_tray_z_m + 0.002))
         analyzer = WalkAnalyzer(start_s=STAND_S)
         max_slide_m, min_z_m = 0.0, math.inf
         rest: tuple[float, float] | None = None
         covered = 0.0
-        for key, message, stamp in run_chain(world, lambda t: trot if t >= STAND_S else Command(), SAFETY_S, config):
+        for key, message, stamp in run_chain(stack, lambda t: trot if t >= STAND_S else Command(), SAFETY_S):
             analyzer.feed(key, message, stamp)
             if not isinstance(message, BaseState):
                 continue

@@ -44,13 +44,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from bench.results import LOCKSTEP_IN_PROCESS, REALTIME, REALTIME_COMMAND_SYNC, Pacing, Run, add_results_flags
-from mulebot.apps.simloop import run_chain
+from mulebot.apps.simloop import chain_stack, run_chain
 from mulebot.schemas.commands import GaitName
 from mulebot.services.analysis.summary import WalkAnalyzer
 from mulebot.services.gait.com import stand_com_x_m
 from mulebot.services.gait.gaits import GAITS
 from mulebot.services.gait.planner import Command, PlannerConfig
-from mulebot.sim.world import SimWorld
 
 Check = Callable[[dict[str, Any]], list[str]]
 TEN_DEG = math.radians(10.0)
@@ -159,11 +158,10 @@ SCENARIOS = (
 
 def run_in_process(sc: Scenario, seed: int, start_s: float = 0.0) -> dict[str, Any]:
     """The scenario on the chain in this process, its gait commanded after ``start_s`` of standing."""
-    with SimWorld(sc.terrain, seed=seed) as world:
-        command = Command(gait=sc.gait, vx_m_s=sc.speed_m_s, yaw_rate_rad_s=sc.yaw_rate_rad_s)
-        stand = Command()
-        config = PlannerConfig(com_x_m=stand_com_x_m())
-        chain = run_chain(world, lambda t: command if t >= start_s else stand, start_s + sc.duration_s + 1.0, config)
+    command = Command(gait=sc.gait, vx_m_s=sc.speed_m_s, yaw_rate_rad_s=sc.yaw_rate_rad_s)
+    stand = Command()
+    with chain_stack(sc.terrain, seed, PlannerConfig(com_x_m=stand_com_x_m())) as stack:
+        chain = run_chain(stack, lambda t: command if t >= start_s else stand, start_s + sc.duration_s + 1.0)
         return WalkAnalyzer(start_s=start_s + 1.0).feed_all(chain).summary().to_dict()
 
 

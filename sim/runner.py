@@ -15,7 +15,9 @@ the previous tick has arrived by then, :mod:`.timing`) counts as a deadline miss
 the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS` old); the watchdog still
 guards longer gaps. Each leg command's arrival is matched to its state's publication for the sense → act
 latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop then also waits, blocked on the
-leg feed, for the command that answers the state it last published. The wait is bounded in total: spent
+leg feed, for the command that answers the state it last published; in lock-step, each ``step`` request
+first waits so for the answer to the state the last one published, so a client that steps the sim over the
+bus gets the same run as the nodes in one process. The wait is bounded in total: spent
 over consecutive ticks and refilled when a new leg command arrives, so a stalled service only slows the
 sim's clock for that moment, and a controller that is gone costs that much wall time once. A wait that
 runs out counts as a deadline miss; a stop ends a wait at once (at shutdown the services often exit
@@ -153,10 +155,13 @@ class SimRunner:
         self.deadlines = DeadlineLog()
         self._wait_left_s = config.sync_wait_s
         self._leg_seen_ns: int | None = None
+        self._published_ns: int | None = None
         self.rate = RateLimiter(self.publish_every * world.dt_ns, self.clock.monotonic_ns, self.clock.sleep)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
         self._closed = threading.Event()
+        self._stop = threading.Event()
+        """The loop's stop event, which ends any wait at once."""
 
     # --- any thread ------------------------------------------------------------------------------------
 
@@ -191,6 +196,7 @@ class SimRunner:
 
     def run(self, stop: threading.Event) -> None:
         """Loop until ``stop`` is set; then hold the safe stand. Pending requests are failed on the way out."""
+        self._stop = stop
         try:
             while not stop.is_set():
                 if not self._running():
@@ -278,6 +284,19 @@ class SimRunner:
             self._wait_left_s = max(0.0, self._wait_left_s - (self.clock.monotonic_ns() - started_ns) * 1e-9)
         return arrived
 
+    def _await_answer(self) -> None:
+        """Lock-step with a sync wait: wait for the leg command that answers the last published state, then
+        apply the commands; a deadline miss if it does not come within what is left of the wait."""
+        legs = self.io.legs
+        published_ns = self._published_ns
+        if legs is None or self.sync_wait_s <= 0.0 or published_ns is None:
+            return
+        newest = legs.newest_stamp_ns()
+        on_time = (newest is not None and newest >= published_ns) or self._wait(legs, published_ns, self._stop)
+        self._log_arrivals(legs)
+        self.deadlines.tick(on_time)
+        self._apply_targets()
+
     def _log_arrivals(self, legs: LegFeed) -> None:
         for stamp_ns, wall_ns in legs.arrivals():
             self.deadlines.arrived(stamp_ns, wall_ns)
@@ -295,6 +314,7 @@ class SimRunner:
             self._publish()
 
     def _publish(self) -> None:
+        self._published_ns = self.world.time_ns
         now_ns = self.clock.monotonic_ns()
         factor = self.rtf.update(now_ns, self.world.time_ns)
         self.io.publish(self.world.state(), factor)
@@ -346,6 +366,8 @@ class SimRunner:
             return False, f"step runs only while paused or in lockstep mode (mode is {self.mode})"
         if steps > MAX_STEPS_PER_REQUEST:
             return False, f"at most {MAX_STEPS_PER_REQUEST} steps per request, asked {steps}"
+        if self.mode == "lockstep":
+            self._await_answer()
         self._advance(steps)
         return True, f"stepped {steps}"
 

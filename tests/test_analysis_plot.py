@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from mulebot.apps.simloop import run_chain
+from mulebot.apps.simloop import chain_stack, run_chain
 from mulebot.services.analysis.plot import configure, headline, planned_stances, run
 from mulebot.services.analysis.summary import WalkAnalyzer
 from mulebot.services.gait.com import stand_com_x_m
@@ -16,7 +16,6 @@ from mulebot.services.gait.planner import Command, PlannerConfig
 from mulebot.services.recorder.provenance import provenance
 from mulebot.services.recorder.reader import iter_messages
 from mulebot.services.recorder.writer import RecordingWriter
-from mulebot.sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
 
@@ -27,9 +26,8 @@ def test_recorded_walk_reads_back_to_the_live_summary_and_plots(tmp_path: Path) 
     live = WalkAnalyzer(start_s=0.5)
     writer = RecordingWriter(path, provenance(["test"], "mule1"), 0)
     try:
-        with SimWorld("flat") as world:
-            config = PlannerConfig(com_x_m=stand_com_x_m())
-            for key, message, stamp in run_chain(world, lambda _t: Command(gait="trot", vx_m_s=0.2), 2.0, config):
+        with chain_stack(config=PlannerConfig(com_x_m=stand_com_x_m())) as stack:
+            for key, message, stamp in run_chain(stack, lambda _t: Command(gait="trot", vx_m_s=0.2), 2.0):
                 live.feed(key, message, stamp)
                 writer.write(key, message.model_dump_json().encode(), stamp, stamp)
     finally:
@@ -62,9 +60,8 @@ def test_planned_stances_follow_the_gait_pattern() -> None:
 def test_titles_name_the_gait_and_the_commanded_and_measured_speed() -> None:
     """Every plot's headline names the gait, the commanded speed and the measured one."""
     analyzer = WalkAnalyzer(start_s=0.5)
-    with SimWorld("flat") as world:
-        config = PlannerConfig(com_x_m=stand_com_x_m())
-        analyzer.feed_all(run_chain(world, lambda _t: Command(gait="trot", vx_m_s=0.2), 1.5, config))
+    with chain_stack(config=PlannerConfig(com_x_m=stand_com_x_m())) as stack:
+        analyzer.feed_all(run_chain(stack, lambda _t: Command(gait="trot", vx_m_s=0.2), 1.5))
     text = headline(analyzer)
     assert text.startswith("trot: commanded 0.20 m/s, measured ")
     assert f"{analyzer.summary().mean_speed_m_s:.3f} m/s" in text

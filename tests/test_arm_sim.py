@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from mulebot.apps.delivery.lockstep import LockstepStack
+from mulebot.apps.lockstep import LockstepStack
 from mulebot.robot.names import ARM_JOINTS
 from mulebot.services.arms.clearance import standing_scene
 from mulebot.services.arms.errors import GraspError

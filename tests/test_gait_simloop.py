@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mulebot.apps.simloop import run_chain
+from mulebot.apps.simloop import chain_stack, run_chain
 from mulebot.schemas.commands import FootTargets
 from mulebot.schemas.state import FootContacts
 from mulebot.services.analysis.plot import write_plots
@@ -14,7 +14,6 @@ from mulebot.services.analysis.summary import WalkAnalyzer
 from mulebot.services.gait.com import stand_com_x_m
 from mulebot.services.gait.gaits import gait_named
 from mulebot.services.gait.planner import Command, PlannerConfig
-from mulebot.sim.world import SimWorld
 
 pytestmark = pytest.mark.sim
 CONFIG = PlannerConfig(com_x_m=stand_com_x_m())
@@ -22,8 +21,8 @@ CONFIG = PlannerConfig(com_x_m=stand_com_x_m())
 
 def test_trot_moves_forward_and_the_analysis_sees_its_footfalls(tmp_path: Path) -> None:
     """Three sim seconds of trot go forward without a fall; the contacts give diagonal pairs; four PNGs are drawn."""
-    with SimWorld("flat") as world:
-        chain = run_chain(world, lambda _t: Command(gait="trot", vx_m_s=0.25), 3.0, CONFIG)
+    with chain_stack(config=CONFIG) as stack:
+        chain = run_chain(stack, lambda _t: Command(gait="trot", vx_m_s=0.25), 3.0)
         analyzer = WalkAnalyzer(start_s=1.0).feed_all(chain)
     summary = analyzer.summary()
     assert summary.distance_m > 0.1
@@ -37,8 +36,8 @@ def test_trot_moves_forward_and_the_analysis_sees_its_footfalls(tmp_path: Path) 
 
 def test_crawl_plan_never_lifts_two_feet() -> None:
     """In the crawl on the real world, every foot-target message has at most one swinging leg."""
-    with SimWorld("flat") as world:
-        chain = run_chain(world, lambda _t: Command(gait="walk", vx_m_s=0.06), 4.0, CONFIG)
+    with chain_stack(config=CONFIG) as stack:
+        chain = run_chain(stack, lambda _t: Command(gait="walk", vx_m_s=0.06), 4.0)
         targets = [m for _k, m, _t in chain if isinstance(m, FootTargets)]
     assert targets
     assert all(sum((t.swing or {}).values()) <= 1 for t in targets)
@@ -49,10 +48,11 @@ def test_a_foot_sunk_into_the_ground_reads_in_contact_through_a_crawl() -> None:
     """Every 250 Hz sample of a crawl's first steps: a foot 0.1 mm or more into the ground reads in contact."""
     crawl, stand = Command(gait="walk", vx_m_s=0.06), Command(gait="stand")
     sunk = missed = 0
-    with SimWorld("flat") as world:
+    with chain_stack(config=CONFIG) as stack:
+        world = stack.world
         p, client, body, ground = world.pybullet, world.client, world.robot.body_id, min(world.terrain_bodies)
         # a 60 ms late start, as through the stack: at Bullet's default breaking threshold 9 samples here missed
-        chain = run_chain(world, lambda t: crawl if t >= 0.06 else stand, 8.0, CONFIG)
+        chain = run_chain(stack, lambda t: crawl if t >= 0.06 else stand, 8.0)
         for _key, message, stamp_ns in chain:
             if not isinstance(message, FootContacts) or stamp_ns < 2_000_000_000:
                 continue
@@ -70,8 +70,8 @@ def test_the_crawls_first_cycle_keeps_three_feet_and_the_margin(start_s: float) 
     """The first cycle after a stand (where the margin used to fall, depending on when the command came):
     three feet in contact at every sample and a static margin of at least 10 mm, from the contacts and FK."""
     crawl, stand = Command(gait="walk", vx_m_s=0.06), Command(gait="stand")
-    with SimWorld("flat") as world:
-        chain = run_chain(world, lambda t: crawl if t >= start_s else stand, start_s + 7.0, CONFIG)
+    with chain_stack(config=CONFIG) as stack:
+        chain = run_chain(stack, lambda t: crawl if t >= start_s else stand, start_s + 7.0)
         summary = WalkAnalyzer(start_s=start_s + 1.0).feed_all(chain).summary()
     assert not summary.fell and summary.min_feet_down == 3
     assert summary.min_stability_margin_m is not None and summary.min_stability_margin_m >= 0.010
@@ -82,8 +82,8 @@ def test_the_crawls_first_cycle_keeps_three_feet_and_the_margin(start_s: float) 
 def test_the_dynamic_gaits_step_their_planned_cycle(gait: str) -> None:
     """Bound and gallop: 8 sim seconds at 0.3 m/s give one footfall a foot per planned cycle, offsets within 0.1."""
     planned = gait_named(gait)
-    with SimWorld("flat") as world:
-        chain = run_chain(world, lambda _t: Command(gait=gait, vx_m_s=0.3), 9.0, CONFIG)  # type: ignore[arg-type]
+    with chain_stack(config=CONFIG) as stack:
+        chain = run_chain(stack, lambda _t: Command(gait=gait, vx_m_s=0.3), 9.0)  # type: ignore[arg-type]
         summary = WalkAnalyzer(start_s=1.0).feed_all(chain).summary()
     assert not summary.fell
     assert summary.distance_m > 0.3

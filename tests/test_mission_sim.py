@@ -38,7 +38,7 @@ def test_the_in_process_delivery_is_the_nodes_on_the_in_memory_bus_and_repeats_e
     """In process, the mission node itself (its request handling, stages and result message) drives the sim,
     gait, IK and arms nodes' own code on the in-memory bus, lock-step: the same seed twice gives the same
     summary, to the last digit."""
-    from mulebot.apps.delivery.lockstep import LockstepStack
+    from mulebot.apps.lockstep import LockstepStack
     from mulebot.schemas.mission import DeliverRequest
     from mulebot.services.mission.node import MissionNode
 

@@ -11,12 +11,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mulebot.apps.simloop import run_chain
+from mulebot.apps.simloop import chain_stack, run_chain
 from mulebot.services.analysis.plot import write_plots
 from mulebot.services.analysis.summary import WalkAnalyzer
 from mulebot.services.gait.com import stand_com_x_m
 from mulebot.services.gait.planner import Command, PlannerConfig
-from mulebot.sim.world import SimWorld
 
 WALKS = (("trot", "trot", 0.3, 8.0), ("crawl", "walk", 0.06, 14.0))
 """(file prefix, gait, speed m/s, sim seconds) of each walk."""
@@ -27,9 +26,9 @@ def draw(out: Path, everything: bool = False) -> list[Path]:
     files written."""
     written = []
     for prefix, gait, speed_m_s, duration_s in WALKS:
-        with SimWorld("flat") as world:
+        with chain_stack(config=PlannerConfig(com_x_m=stand_com_x_m())) as stack:
             command = Command(gait=gait, vx_m_s=speed_m_s)
-            chain = run_chain(world, lambda _t, c=command: c, duration_s, PlannerConfig(com_x_m=stand_com_x_m()))
+            chain = run_chain(stack, lambda _t, c=command: c, duration_s)
             analyzer = WalkAnalyzer(start_s=1.0).feed_all(chain)
         for path in write_plots(analyzer, out / f".{prefix}"):
             if everything or path.name == "gait.png":

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import zenoh
 
@@ -19,20 +20,25 @@ from mulebot.services.supervisor.up import Supervisor, child_flags
 POLL_S = 0.05
 
 
-class LocalStack:
-    """The services of ``entries`` on the router at ``listen`` (the command's session), as robot ``robot``."""
+@dataclass(frozen=True)
+class Site:
+    """Where a stack runs: the router's endpoint (the command's session listens there) and the robot id; its
+    services as peers (direct links between them), or with ``peers=False`` as clients of the router, which then
+    carries every sample, so each node takes its samples in the order they were caused (a lock-step walk needs
+    that)."""
 
-    def __init__(
-        self,
-        session: zenoh.Session,
-        entries: Sequence[ServiceEntry],
-        listen: str,
-        robot: str,
-        log: ServiceLogger,
-    ) -> None:
-        connect = listen.replace("0.0.0.0", "127.0.0.1")
-        flags = child_flags(connect, robot, "warning")
-        self.supervisor = Supervisor(session, [Child(entry, flags) for entry in entries], robot, log)
+    listen: str
+    robot: str
+    peers: bool = True
+
+
+class LocalStack:
+    """The services of ``entries`` at ``site``, on the command's session, which is the router."""
+
+    def __init__(self, session: zenoh.Session, entries: Sequence[ServiceEntry], site: Site, log: ServiceLogger) -> None:
+        connect = site.listen.replace("0.0.0.0", "127.0.0.1")
+        flags = child_flags(connect, site.robot, "warning", site.peers)
+        self.supervisor = Supervisor(session, [Child(entry, flags) for entry in entries], site.robot, log)
 
     def start(self, ready_timeout_s: float) -> None:
         """Start the children and wait for all their liveliness tokens (ServiceError after the timeout)."""

@@ -1,162 +1,101 @@
-"""The gait chain in one process: the sim world stepped lock-step with the gait and IK nodes on an in-memory bus.
+"""The gait chain in one process, for tuning gaits quickly, for the benches and the plots: the in-process stack
+(:class:`mulebot.apps.lockstep.LockstepStack`, the sim, gait and IK nodes on an in-memory bus) stepped one state
+at a time, with a client's commands.
 
-For tuning gait parameters quickly, for the benches and for the in-process delivery's walk. The gait and IK
-services' own setup code (:func:`mulebot.services.gait.node.build_setup`, :func:`mulebot.services.ik.node.setup`)
-runs on a :class:`mulebot.bus.local.LocalBus`: each tick publishes the sim's base state and contacts, the gait
-node's callbacks tick the planner and publish ``cmd/feet``, the IK node's turn them into ``cmd/joints/legs``,
-and those targets are set before the world steps; a put returns once that chain has run, so no tick waits
-and the run repeats exactly. What crosses the bus is the services' JSON, decoded and validated as in a service.
-The messages are yielded as ``(key, model, stamp_ns)``, as the bus carried them, for
-:mod:`mulebot.services.analysis`.
+:class:`CommandSchedule` is the client's side, the same for every lock-step walk (this chain and ``mulebot walk
+--in-process`` or ``--sim-mode lockstep``): the gait when it changes, the velocity when it changes and every
+:data:`VELOCITY_EVERY_S` of sim time (the gait's dead man's switch), each stamped with the state it follows.
+:func:`run_chain` yields every message the bus carried, tick by tick, as ``(key, model, stamp_ns)`` in stamp
+order, for :mod:`mulebot.services.analysis`: while a tick's messages are yielded the world holds that tick's
+state (``stack.world``), so a caller may read more of it.
 """
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
-from typing import cast
 
-import zenoh
 from pydantic import BaseModel
 
-from mulebot.bus.context import ServiceContext
-from mulebot.bus.local import LocalBus
-from mulebot.bus.log import ServiceLogger
-from mulebot.errors import ConfigError
+from mulebot.apps.lockstep import WALK, LockstepStack, StackOptions
 from mulebot.schemas.base import DEFAULT_ROBOT
-from mulebot.schemas.commands import FootTargets, GaitCommand, JointCommand, VelocityCommand
-from mulebot.schemas.registry import (
-    CMD_FEET,
-    CMD_GAIT,
-    CMD_JOINTS,
-    CMD_VELOCITY,
-    STATE_BASE,
-    STATE_CONTACTS,
-    STATE_JOINTS,
-    key_for,
-)
-from mulebot.schemas.state import BaseState, FootContacts, JointState
-from mulebot.services.gait.node import build_setup as gait_setup
+from mulebot.schemas.commands import GaitCommand, VelocityCommand
+from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY
+from mulebot.services.analysis.summary import USED_SUFFIXES, decode
 from mulebot.services.gait.planner import Command, PlannerConfig
-from mulebot.services.ik.node import setup as ik_setup
-from mulebot.sim.messages import base_state_message, contacts_message, joint_state_message
-from mulebot.sim.world import SimWorld
 
 NS_PER_S = 1_000_000_000
+VELOCITY_EVERY_S = 0.2
+"""How often a client repeats the velocity command, s of sim time: well inside the gait's dead man's timeout."""
+STAMP_ORDER = ("/state/joints", "/state/base", "/state/contacts", "/cmd/feet", "/cmd/gait", "/cmd/velocity")
+"""A lock-step stream within one stamp: the sim's publication order, the chain's answer, the client's commands."""
 Message = tuple[str, BaseModel, int]
 CommandAt = Callable[[float], Command]
 """The command at a sim time (s)."""
 
 
-def _messages(world: SimWorld) -> tuple[BaseState, FootContacts, JointState]:
-    return (
-        base_state_message(world.base_state()),
-        contacts_message(world.foot_contacts()),
-        joint_state_message(world.joint_state()),
+class CommandSchedule:
+    """A lock-step client's commands by sim time (see the module's docstring)."""
+
+    def __init__(self) -> None:
+        self.last: Command | None = None
+        self.velocity_due_ns: int | None = None
+
+    def due(self, command: Command, now_ns: int) -> list[tuple[str, BaseModel]]:
+        """The (key pattern, message) pairs to send at sim time ``now_ns`` for ``command``."""
+        out: list[tuple[str, BaseModel]] = []
+        last = self.last
+        if last is None or command.gait != last.gait:
+            out.append((CMD_GAIT, GaitCommand(stamp_ns=now_ns, gait=command.gait)))
+        changed = last is None or (command.vx_m_s, command.yaw_rate_rad_s) != (last.vx_m_s, last.yaw_rate_rad_s)
+        if changed or self.velocity_due_ns is None or now_ns >= self.velocity_due_ns:
+            velocity = VelocityCommand(stamp_ns=now_ns, vx_m_s=command.vx_m_s, yaw_rate_rad_s=command.yaw_rate_rad_s)
+            out.append((CMD_VELOCITY, velocity))
+            self.velocity_due_ns = now_ns + round(VELOCITY_EVERY_S * NS_PER_S)
+        self.last = command
+        return out
+
+
+def in_stamp_order(stream: list[tuple[str, BaseModel]]) -> list[Message]:
+    """A lock-step stream as the analysis core takes it: by stamp, then in :data:`STAMP_ORDER` (stable); messages
+    without a stamp are left out."""
+
+    def rank(key: str) -> int:
+        return next((i for i, suffix in enumerate(STAMP_ORDER) if key.endswith(suffix)), len(STAMP_ORDER))
+
+    stamped = [(key, message, getattr(message, "stamp_ns", None)) for key, message in stream]
+    kept = [(key, message, stamp) for key, message, stamp in stamped if isinstance(stamp, int)]
+    return sorted(kept, key=lambda item: (item[2], rank(item[0])))
+
+
+def chain_stack(terrain: str = "flat", seed: int = 0, config: PlannerConfig | None = None) -> LockstepStack:
+    """The in-process stack of a walk: the sim (``terrain``, ``seed``), gait (planner ``config``) and IK nodes."""
+    return LockstepStack(DEFAULT_ROBOT, StackOptions(seed=seed, terrain=terrain, services=WALK, gait_config=config))
+
+
+def run_chain(stack: LockstepStack, command_at: CommandAt, duration_s: float) -> Iterator[Message]:
+    """Walk ``stack`` for ``duration_s`` of sim time after its first state, commanded by ``command_at``; yield
+    the state, foot targets and commands of every tick, in stamp order."""
+    heard: list[tuple[str, BaseModel]] = []
+    client = stack.context("chain-client")
+    listener = stack.session.declare_subscriber(
+        f"mulebot/{stack.robot}/**", lambda sample: _keep(heard, str(sample.key_expr), sample.payload.to_bytes())
     )
-
-
-@dataclass(frozen=True)
-class ChainOptions:
-    """How the chain runs: the control rate (Hz; it must divide the world's physics rate), every how many ticks a
-    joint state goes out (joint states are the bulk of the data), and the robot whose keys the messages carry."""
-
-    control_hz: int = 250
-    joints_every: int = 4
-    robot: str = DEFAULT_ROBOT
-
-
-class _Nodes:
-    """The gait and IK nodes on one in-memory bus, and the sim's side of it: what it publishes, what comes back."""
-
-    def __init__(self, options: ChainOptions, config: PlannerConfig, command_timeout_s: float) -> None:
-        session = cast(zenoh.Session, LocalBus())  # the part of a session a context uses, in memory
-        log = ServiceLogger("chain", options.robot, "warning")
-        gait_args = argparse.Namespace(control_hz=options.control_hz, command_timeout=command_timeout_s)
-        _node, setup_gait = gait_setup(gait_args, config)
-        self.contexts = [ServiceContext(session, name, options.robot, log) for name in ("gait", "ik", "sim")]
-        gait, ik, self.sim = self.contexts
-        setup_gait(gait)
-        ik_setup(ik)
-        self.feet: list[FootTargets] = []
-        self.legs: list[JointCommand] = []
-        self.sim.subscribe(CMD_FEET, FootTargets, self.feet.append)
-        self.sim.subscribe(CMD_JOINTS["legs"], JointCommand, self.legs.append)
-
-    def publish(self, key: str, message: BaseModel) -> None:
-        """Put ``message`` on the bus; the nodes' callbacks have run when this returns."""
-        self.sim.publish(key, message)
-
-    def answers(self) -> tuple[list[FootTargets], list[JointCommand]]:
-        """The foot targets and leg commands published since the last call."""
-        feet, legs = list(self.feet), list(self.legs)
-        self.feet.clear()
-        self.legs.clear()
-        return feet, legs
-
-    def close(self) -> None:
-        for ctx in reversed(self.contexts):
-            ctx.close()
-
-
-def run_chain(
-    world: SimWorld,
-    command_at: CommandAt,
-    duration_s: float,
-    config: PlannerConfig | None = None,
-    options: ChainOptions = ChainOptions(),
-) -> Iterator[Message]:
-    """Walk ``world`` for ``duration_s`` of sim time; yield base, contacts and foot targets every control tick.
-
-    Gait and velocity commands go out when they change (the gait node's dead man's timeout outlasts the run: the
-    in-process client is never late), joint states every ``options.joints_every``-th tick.
-    """
-    steps_per_tick = _steps_per_tick(world, options.control_hz)
-    names = (STATE_BASE, STATE_CONTACTS, STATE_JOINTS, CMD_FEET, CMD_GAIT, CMD_VELOCITY)
-    keys = {name: key_for(name, robot=options.robot) for name in names}
-    nodes = _Nodes(options, config or PlannerConfig(), duration_s + 1.0)
     try:
-        last: Command | None = None
-        for tick in range(round(duration_s * options.control_hz)):
-            base, contacts, joints = _messages(world)
-            stamp = world.time_ns
-            command = command_at(stamp / NS_PER_S)
-            for key, message, at_ns in _command_messages(keys, last, command, stamp):
-                nodes.publish(key, message)
-                yield key, message, at_ns
-            last = command
-            nodes.publish(keys[STATE_BASE], base)
-            yield keys[STATE_BASE], base, stamp
-            nodes.publish(keys[STATE_CONTACTS], contacts)
-            yield keys[STATE_CONTACTS], contacts, stamp
-            if tick % options.joints_every == 0:
-                yield keys[STATE_JOINTS], joints, stamp
-            feet, legs = nodes.answers()
-            for targets in feet:
-                yield keys[CMD_FEET], targets, stamp
-            for leg_command in legs:
-                world.set_joint_targets(leg_command.position_rad)
-            world.step(steps_per_tick)
+        schedule = CommandSchedule()
+        now = stack.tick()
+        end_ns = now + round(duration_s * NS_PER_S)
+        while True:
+            yield from in_stamp_order(heard)
+            heard.clear()
+            if now >= end_ns:
+                return
+            for pattern, message in schedule.due(command_at(now / NS_PER_S), now):
+                client.publish(pattern, message)
+            now = stack.tick()
     finally:
-        nodes.close()
+        listener.undeclare()  # type: ignore[no-untyped-call]
 
 
-def _steps_per_tick(world: SimWorld, control_hz: int) -> int:
-    """Physics steps per control tick; the control rate must divide the physics rate."""
-    if world.physics_hz % control_hz:
-        raise ConfigError(
-            f"control rate {control_hz} Hz must divide the physics rate {world.physics_hz} Hz",
-            control_hz=control_hz,
-            physics_hz=world.physics_hz,
-        )
-    return world.physics_hz // control_hz
-
-
-def _command_messages(keys: dict[str, str], last: Command | None, command: Command, stamp_ns: int) -> Iterator[Message]:
-    """The gait and velocity commands a client would send for ``command``: each only when it differs from ``last``."""
-    if last is None or command.gait != last.gait:
-        yield keys[CMD_GAIT], GaitCommand(stamp_ns=stamp_ns, gait=command.gait), stamp_ns
-    if last is None or (command.vx_m_s, command.yaw_rate_rad_s) != (last.vx_m_s, last.yaw_rate_rad_s):
-        velocity = VelocityCommand(stamp_ns=stamp_ns, vx_m_s=command.vx_m_s, yaw_rate_rad_s=command.yaw_rate_rad_s)
-        yield keys[CMD_VELOCITY], velocity, stamp_ns
+def _keep(heard: list[tuple[str, BaseModel]], key: str, payload: bytes) -> None:
+    if key.endswith(USED_SUFFIXES):
+        heard.append((key, decode(key, payload)))

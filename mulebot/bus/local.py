@@ -137,9 +137,12 @@ class LocalBus:
         """True while some subscriber's key expression intersects ``key``."""
         return bool(self._subscribers(key))
 
-    def put(self, key: str, payload: bytes) -> None:
-        """Deliver ``payload`` on ``key`` to every matching subscriber, now, on this thread."""
-        sample = LocalSample(key, _Payload(bytes(payload)))
+    def put(self, key: str, payload: bytes | str, encoding: Any = None) -> None:
+        """Deliver ``payload`` on ``key`` to every matching subscriber, now, on this thread (``encoding``: as
+        ``zenoh.Session.put``'s; every payload here is JSON)."""
+        del encoding
+        data = payload.encode("utf-8") if isinstance(payload, str) else bytes(payload)
+        sample = LocalSample(key, _Payload(data))
         for subscriber in self._subscribers(key):
             subscriber.deliver(sample)
 

@@ -74,14 +74,18 @@ class WalkCommandRecord(ReportModel):
     duration_s: float = Field(description="Sim time walked, s (the summary leaves out the first second).")
     terrain: str = Field(description="The --terrain string.")
     seed: int = Field(description="The world seed.")
-    sim_mode: Literal["realtime", "free"] = Field(description="The sim's pace.")
+    sim_mode: Literal["realtime", "free", "lockstep"] = Field(
+        description="The sim's pace (lockstep: the command steps it, each step after the chain's answer)."
+    )
     sync_wait_ms: float = Field(description="How long the sim may wait for a late leg command in all, ms.")
+    in_process: bool = Field(description="The nodes in this process on an in-memory bus, lock-step.")
 
 
 class Pacing(ReportModel):
     """How the sim kept time during the walk (from its ``sim/control`` status)."""
 
     real_time: bool = Field(description="True real time: sim_mode realtime and no sync wait.")
+    lockstep: bool = Field(description="Each sim step after the chain's answer (lockstep or in process).")
     real_time_factor: float = Field(description="Sim seconds per wall second over the walk (no unit).")
     deadline_misses: int = Field(description="Sim ticks whose leg command had not arrived in time.")
     ticks: int = Field(description="Real-time ticks (4 ms of sim time each) counted with a controller in the loop.")

@@ -100,23 +100,30 @@ def build_setup(args: argparse.Namespace) -> Callable[[ServiceContext], None]:
     """The service's setup for ``args``: the world, the runner, the publishers, subscribers and queryable, the
     thread."""
     terrain = args.terrain if isinstance(args.terrain, Terrain) else parse_terrain(args.terrain)
-    every = publish_every(args.publish_hz)
 
     def setup(ctx: ServiceContext) -> None:
-        world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=_watchdog_log(ctx))
-        clock = SystemClock()
-        inbox = CommandInbox(ctx, clock.monotonic_ns)
-        config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
-        runner = SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
+        runner = build_runner(ctx, args, terrain)
         declare_json_queryable(ctx, SIM_CONTROL, SimControlRequest, runner.control)
         loop = _Loop(ctx, runner)
         ctx.keep(loop)
         loop.thread.start()
-        ctx.log.info("sim world ready", terrain=str(terrain), seed=args.seed, mode=args.sim_mode, publish_every=every)
-        if config.sync_wait_s > 0.0 and config.mode == "realtime":
+        ctx.log.info("sim world ready", terrain=str(terrain), seed=args.seed, mode=args.sim_mode,
+                     publish_every=runner.publish_every)  # fmt: skip
+        if runner.sync_wait_s > 0.0 and runner.mode == "realtime":
             ctx.log.warning("not real time: the loop waits for late leg commands", sync_wait_ms=args.sync_wait_ms)
 
     return setup
+
+
+def build_runner(ctx: ServiceContext, args: argparse.Namespace, terrain: Terrain) -> SimRunner:
+    """The world and its runner for ``args``, with the node's outputs and command inbox on ``ctx``: the service's,
+    and the in-process stack's (which drives it from one thread instead of the loop)."""
+    world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=_watchdog_log(ctx))
+    clock = SystemClock()
+    inbox = CommandInbox(ctx, clock.monotonic_ns)
+    every = publish_every(args.publish_hz)
+    config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
+    return SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
 
 
 class Outputs:
@@ -257,8 +264,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     group.add_argument(
         "--sync-wait-ms", type=float, default=DEFAULT_SYNC_WAIT_MS,
-        help="realtime: after each tick, wait for the leg command answering the last state, at most this long in "
-        f"all while no new leg command comes; not real time then (default: {DEFAULT_SYNC_WAIT_MS:g}, never wait)",
+        help="realtime and free: after each tick (lockstep: before each step request), wait for the leg command "
+        "answering the last state, at most this long in all while no new leg command comes; not real time then "
+        f"(default: {DEFAULT_SYNC_WAIT_MS:g}, never wait)",
     )  # fmt: skip
     group.add_argument(
         "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,

@@ -61,16 +61,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
 PEER_LISTEN = "tcp/127.0.0.1:0"
 
 
-def child_flags(connect: str, robot: str, log_level: str) -> list[str]:
+def child_flags(connect: str, robot: str, log_level: str, peers: bool = True) -> list[str]:
     """The flags every child gets: the router to connect to, the robot and the log level; and, unless the
-    environment names a Zenoh config file (``ZENOH_CONFIG``: then the file decides), peer mode on a loopback port.
+    environment names a Zenoh config file (``ZENOH_CONFIG``: then the file decides) or ``peers`` is false,
+    peer mode on a loopback port.
 
     As peers the children learn of each other through the router's gossip and exchange samples over direct
     links: a sample crosses one hop instead of two, and the router forwards none of the stack's own traffic
     (about a fifth of a core at 250 Hz). Outside clients still connect to the router, which forwards for them.
     """
     flags = ["--connect", connect, "--robot", robot, "--log-level", log_level]
-    if not os.environ.get(CONFIG_ENV):
+    if peers and not os.environ.get(CONFIG_ENV):
         flags += ["--mode", "peer", "--listen", PEER_LISTEN]
     return flags
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import zenoh
 
-from mulebot.apps.local_stack import LocalStack
+from mulebot.apps.local_stack import LocalStack, Site
 from mulebot.bus import ServiceLogger, free_loopback_endpoint, query_json, router_config
 from mulebot.bus.config import open_session
 from mulebot.errors import ServiceError
@@ -61,7 +61,7 @@ def deliver_through_stack(args: argparse.Namespace, say: Say) -> dict[str, Any]:
     log = ServiceLogger("deliver", args.robot, "warning")
     try:
         with zenoh.open(router_config([listen])) as session:
-            stack = LocalStack(session, _entries(args), listen, args.robot, log)
+            stack = LocalStack(session, _entries(args), Site(listen, args.robot), log)
             try:
                 say(f"starting {', '.join(stack.supervisor.children)} on {listen}")
                 stack.start(args.ready_timeout)

@@ -1,26 +1,27 @@
-"""The delivery in one process, lock-step: the services' own node code on an in-memory bus.
+"""The stack in one process, lock-step: the services' own node code on an in-memory bus.
 
-The sim node's outputs and command inbox around :class:`mulebot.sim.runner.SimRunner`, the gait, IK and arms
-nodes' setups, and the mission node itself (:class:`mulebot.services.mission.node.MissionNode`, the service's
-request handling, stages, stage and result messages) all run on one :class:`mulebot.bus.local.LocalBus`, each
-with the flags' defaults of its service: only the transport differs from a delivery through the stack. With a
-recording, the FK and viz nodes and the recorder node join them, the recorder stamping in sim time.
+The sim node's world, runner, outputs and command inbox (:func:`mulebot.services.sim.node.build_runner`), the
+gait and IK nodes' setups, for a delivery the arms node's and the mission node itself
+(:class:`mulebot.services.mission.node.MissionNode`: its request handling, stages, stage and result
+messages), and with a recording the FK, viz and recorder nodes, all run on one
+:class:`mulebot.bus.local.LocalBus`, each with its service's flag defaults: only the transport differs from
+a run through the stack. The recorder stamps in sim time.
 
-Nothing runs on its own clock: each time the mission waits, its port steps the sim one tick
-(:meth:`LockstepPort.idle`), the state goes out, and every node's callbacks have answered before the next
-tick, so the run is lock-step and repeatable. ``sim/control`` requests are carried out by the runner on the
-mission's thread, the only one that drives it.
+Nothing runs on its own clock: :meth:`LockstepStack.tick` steps the sim to its next state, the state goes
+out, and every node's callbacks have answered before it returns, so a run is lock-step and repeatable. A
+delivery's mission ticks the sim each time it waits (:meth:`LockstepPort.idle`); ``sim/control`` requests
+are carried out by the runner on the thread that drives it.
 """
 
 from __future__ import annotations
 
 import argparse
 import threading
-import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, cast
+from typing import Any, Final, cast
 
 import zenoh
 from pydantic import BaseModel
@@ -37,18 +38,22 @@ from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.services.arms import node as arms_node
 from mulebot.services.fk import node as fk_node
 from mulebot.services.gait import node as gait_node
+from mulebot.services.gait.planner import PlannerConfig
 from mulebot.services.ik.node import setup as ik_setup
 from mulebot.services.mission.node import MissionNode, declare, subscribe_senses
 from mulebot.services.mission.remote import BusWorld, Senses
 from mulebot.services.recorder.node import RecorderNode
 from mulebot.services.recorder.node import configure as recorder_configure
-from mulebot.services.sim.node import DEFAULT_PUBLISH_HZ, CommandInbox, Outputs, publish_every
+from mulebot.services.sim import node as sim_node
 from mulebot.services.viz import node as viz_node
-from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner, SystemClock
-from mulebot.sim.world import SimWorld
+from mulebot.sim.runner import SimRunner
+from mulebot.terrain import parse_terrain
 
 NEVER_STALE_NS = 2**62
 """In lock-step the wall time between two sim clock samples says nothing about the sim: it never goes stale."""
+DELIVERY: Final = ("gait", "ik", "arms", "mission")
+WALK: Final = ("gait", "ik")
+"""The nodes beside the sim for a delivery and for a walk."""
 
 
 class LockstepPort:
@@ -83,43 +88,81 @@ def service_args(configure: Callable[[argparse.ArgumentParser], None], robot: st
     return parser.parse_args([*argv, "--robot", robot])
 
 
+@dataclass(frozen=True)
+class StackOptions:
+    """What an in-process stack runs: the world's seed, terrain and GUI; ``services``, the nodes beside the sim
+    (:data:`DELIVERY`, :data:`WALK`); ``record``, also the FK, viz and recorder nodes, recording ``mulebot/**``
+    into that file (never over one); ``gait_config``, the gait planner's config in place of its defaults (a
+    bench's tuned or payload-shifted one)."""
+
+    seed: int = 0
+    terrain: str = "flat"
+    gui: bool = False
+    services: tuple[str, ...] = DELIVERY
+    record: Path | None = None
+    gait_config: PlannerConfig | None = None
+
+
 class LockstepStack:
-    """The nodes on one in-memory bus, each on a context of its own, and the sim runner they answer.
+    """The nodes on one in-memory bus, each on a context of its own, and the sim runner they answer. Use as a
+    context manager; :meth:`close` finishes the recording."""
 
-    ``record``: also the FK, viz and recorder nodes, recording ``mulebot/**`` into that file (never over one).
-    Use as a context manager; :meth:`close` finishes the recording.
-    """
-
-    def __init__(self, robot: str, seed: int = 0, gui: bool = False, record: Path | None = None) -> None:
+    def __init__(self, robot: str, options: StackOptions = StackOptions()) -> None:
         self.session = cast(zenoh.Session, LocalBus())  # the part of a session a context uses, in memory
         self.robot = robot
         self.log = ServiceLogger("in-process", robot, "warning")
         self.contexts: list[ServiceContext] = []
-        self.world = SimWorld(seed=seed, gui=gui)
+        self.runner = self._sim(options)
+        self.world = self.runner.world
+        self.mission: MissionNode | None = None
         try:
-            sim = self.context("sim")
-            inbox = CommandInbox(sim, time.monotonic_ns)
-            config = RunnerConfig(mode="lockstep", publish_every=publish_every(DEFAULT_PUBLISH_HZ))
-            io = SimIO(Outputs(sim), inbox.pending, inbox)
-            self.runner = SimRunner(self.world, io, sim.log, config, SystemClock())
-            if record is not None:
-                recorder = RecorderNode(
-                    service_args(recorder_configure, robot, "--out", str(record)), lambda: self.world.time_ns
-                )
-                recorder.setup(self.context("recorder"))
-                fk_node.build_setup(service_args(fk_node.configure, robot))(self.context("fk"))
-                viz_node.build_setup(service_args(viz_node.configure, robot))(self.context("viz", True))
-            gait_node.build_setup(service_args(gait_node.configure, robot))[1](self.context("gait"))
-            ik_setup(self.context("ik"))
-            arms = service_args(arms_node.configure, robot)
-            arms_node.setup_with(arms.control_hz, arms.hold_every)(self.context("arms", True))
-            mission = self.context("mission")
-            self.mission = MissionNode(mission, LockstepPort(mission, self.runner))
-            declare(mission, self.mission)
-            self.runner.tick()  # the first state, so the mission has a clock and a base
+            if options.record is not None:
+                self._recording(options.record, options.terrain)
+            self._nodes(options)
         except BaseException:
             self.close()
             raise
+
+    def _sim(self, options: StackOptions) -> SimRunner:
+        """The sim node's world and runner, lock-step, on a context of its own."""
+        flags = ["--sim-mode", "lockstep", "--seed", str(options.seed), "--terrain", options.terrain]
+        sim = self.context("sim")
+        try:
+            args = service_args(sim_node.configure, self.robot, *flags, *(["--gui"] if options.gui else []))
+            return sim_node.build_runner(sim, args, parse_terrain(options.terrain))
+        except BaseException:
+            sim.close()
+            raise
+
+    def _recording(self, path: Path, terrain: str) -> None:
+        """The recorder node, stamping in sim time, and the FK and viz nodes whose output it records."""
+        robot = self.robot
+        recorder = RecorderNode(service_args(recorder_configure, robot, "--out", str(path)), lambda: self.world.time_ns)
+        recorder.setup(self.context("recorder"))
+        fk_node.build_setup(service_args(fk_node.configure, robot))(self.context("fk"))
+        viz_node.build_setup(service_args(viz_node.configure, robot, "--terrain", terrain))(self.context("viz", True))
+
+    def _nodes(self, options: StackOptions) -> None:
+        """The nodes of ``options.services``, each with its service's defaults."""
+        robot, services = self.robot, options.services
+        if "gait" in services:
+            _node, gait_setup = gait_node.build_setup(service_args(gait_node.configure, robot), options.gait_config)
+            gait_setup(self.context("gait"))
+        if "ik" in services:
+            ik_setup(self.context("ik"))
+        if "arms" in services:
+            arms = service_args(arms_node.configure, robot)
+            arms_node.setup_with(arms.control_hz, arms.hold_every)(self.context("arms", True))
+        if "mission" in services:
+            mission = self.context("mission")
+            self.mission = MissionNode(mission, LockstepPort(mission, self.runner))
+            declare(mission, self.mission)
+
+    def tick(self) -> int:
+        """Step the sim to its next state and publish it; every node has answered when this returns. The state's
+        stamp, ns of sim time."""
+        self.runner.tick()
+        return self.world.time_ns
 
     def context(self, name: str, follow_clock: bool = False) -> ServiceContext:
         """A new node's context on the bus; ``follow_clock``: its clock follows the sim's ``clock``."""
@@ -132,6 +175,9 @@ class LockstepStack:
 
     def deliver(self, request: DeliverRequest, say: Say) -> dict[str, Any]:
         """Run one delivery through the mission node, its stages told to ``say``; the mission's summary."""
+        if self.mission is None:
+            raise ServiceError("this stack runs no mission node", services=[c.service for c in self.contexts])
+        self.tick()  # the first state, so the mission has a clock and a base
         results: list[MissionResult] = []
         client = self.context("deliver")
         client.subscribe(MISSION_STAGE, MissionStage, lambda stage: say(stage_line(stage)))
@@ -154,9 +200,10 @@ class LockstepStack:
     def bus_world(self, mission_id: str) -> BusWorld:
         """A mission's world on this stack, for driving the nodes stage by stage (its senses of its own)."""
         senses = Senses()
-        subscribe_senses(self.context(f"world-{mission_id}"), senses)
-        self.runner.tick()
-        return BusWorld(LockstepPort(self.mission.ctx, self.runner), senses, mission_id)
+        ctx = self.context(f"world-{mission_id}")
+        subscribe_senses(ctx, senses)
+        self.tick()
+        return BusWorld(LockstepPort(ctx, self.runner), senses, mission_id)
 
     def close(self) -> None:
         """Close every node's context (the recorder finishes its file), then the world."""
