@@ -1,8 +1,8 @@
 """Payload ride: a parcel on the platform through 5 m of trot, measured in the sim.
 
 The parcel (default: the mission's 0.10 x 0.20 x 0.12 m, 0.5 kg box) is placed on the platform tray of the
-standing robot; after 1 s of stand the robot trots at ``--speed`` on the in-process chain (planner → IK
-stream → :class:`mulebot.sim.world.SimWorld`, as ``python -m bench walk``) with the gait's CoM set for the
+standing robot; after 1 s of stand the robot trots at ``--speed`` on the in-process chain (the sim, gait
+and IK nodes on the in-memory bus, as ``python -m bench walk``) with the gait's CoM set for the
 payload (:func:`mulebot.services.arms.payload.payload_com_shift`), until its base has covered ``--distance``
 along x. Printed: the distance, the parcel's largest slide on the tray (in the base frame), whether it
 stayed on the tray, and whether the robot fell.

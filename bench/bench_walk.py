@@ -1,8 +1,8 @@
 """Walk acceptance: every gait target of the brief, measured in the sim, as a table and a results file.
 
-Each scenario runs the planner → IK stream → :class:`mulebot.sim.world.SimWorld` chain in this process (the same
-cores the services run, at the same 250 Hz control rate, lock-step: the sim steps once the controller has
-answered), feeds the messages into :mod:`mulebot.services.analysis.summary`, and checks the targets:
+Each scenario runs the in-process chain (:func:`mulebot.apps.simloop.run_chain`: the sim, gait and IK nodes'
+own code on an in-memory bus, at the services' 250 Hz control rate, lock-step: the sim steps once the
+controller has answered), feeds the messages into :mod:`mulebot.services.analysis.summary`, and checks the targets:
 
 * trot, flat: ≥ 0.254 m/s for 60 s, no fall, lateral drift < 5 % of the distance, roll and pitch < 10°;
   the same at the aim of 1.5 body lengths per second (≥ 0.381 m/s, commanded 0.45 m/s);

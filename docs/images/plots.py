@@ -1,8 +1,8 @@
 """The README's walk plots: ``python docs/images/plots.py [--out docs/images]``.
 
 A trot at 0.3 m/s and the crawl at 0.06 m/s, each on flat ground, on the gait chain in one process
-(:func:`mulebot.apps.simloop.run_chain`: planner → IK → sim core, lock-step, so the picture is the same on any
-machine), analysed by the walk-analysis core and drawn by ``mulebot plot``'s code. Each gait's gait diagram goes
+(:func:`mulebot.apps.simloop.run_chain`: the sim, gait and IK nodes on the in-memory bus, lock-step, so the
+picture is the same on any machine), analysed by the walk-analysis core and drawn by ``mulebot plot``'s code. Each gait's gait diagram goes
 to ``OUT/<gait>-gait.png`` (the README shows them); ``--all`` also writes its other three plots.
 """
 
