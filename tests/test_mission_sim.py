@@ -38,6 +38,7 @@ def test_the_in_process_delivery_is_the_nodes_on_the_in_memory_bus_and_repeats_e
     """In process, the mission node itself (its request handling, stages and result message) drives the sim,
     gait, IK and arms nodes' own code on the in-memory bus, lock-step: the same seed twice gives the same
     summary, to the last digit."""
+    from mulebot.apps.delivery.in_process import deliver_in_process
     from mulebot.apps.lockstep import LockstepStack
     from mulebot.schemas.mission import DeliverRequest
     from mulebot.services.mission.node import MissionNode
@@ -47,7 +48,7 @@ def test_the_in_process_delivery_is_the_nodes_on_the_in_memory_bus_and_repeats_e
     for _ in range(2):
         with LockstepStack("repeat") as stack:
             assert type(stack.mission) is MissionNode  # the service's node, not a runner of its own
-            summaries.append(stack.deliver(DeliverRequest(seed=0, gait=None), stages.append))
+            summaries.append(deliver_in_process(stack, DeliverRequest(seed=0, gait=None), stages.append))
     first, second = (_without_wall_time(s) for s in summaries)
     assert first == second
     assert all(s["success"] for s in first["stages"] if s["stage"] != "walk"), first

@@ -2,8 +2,9 @@
 
 A trot at 0.3 m/s and the crawl at 0.06 m/s, each on flat ground, on the gait chain in one process
 (:func:`mulebot.apps.simloop.run_chain`: the sim, gait and IK nodes on the in-memory bus, lock-step, so the
-picture is the same on any machine), analysed by the walk-analysis core and drawn by ``mulebot plot``'s code. Each gait's gait diagram goes
-to ``OUT/<gait>-gait.png`` (the README shows them); ``--all`` also writes its other three plots.
+picture is the same on any machine), analysed by the walk-analysis core and drawn by ``mulebot plot``'s code.
+Each gait's gait diagram goes to ``OUT/<gait>-gait.png`` (the README shows them); ``--all`` also writes its
+other three plots.
 """
 
 from __future__ import annotations

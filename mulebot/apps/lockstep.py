@@ -9,8 +9,9 @@ a run through the stack. The recorder stamps in sim time.
 
 Nothing runs on its own clock: :meth:`LockstepStack.tick` steps the sim to its next state, the state goes
 out, and every node's callbacks have answered before it returns, so a run is lock-step and repeatable. A
-delivery's mission ticks the sim each time it waits (:meth:`LockstepPort.idle`); ``sim/control`` requests
-are carried out by the runner on the thread that drives it.
+delivery's mission (:mod:`mulebot.apps.delivery.in_process`) ticks the sim each time it waits
+(:meth:`LockstepPort.idle`); ``sim/control`` requests are carried out by the runner on the thread that
+drives it.
 """
 
 from __future__ import annotations
@@ -21,19 +22,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Final, cast
+from typing import Final, cast
 
 import zenoh
 from pydantic import BaseModel
 
-from mulebot.apps.delivery.client import Say, accepted, stage_line
 from mulebot.bus.clock import ServiceClock
 from mulebot.bus.context import ServiceContext
 from mulebot.bus.local import LocalBus
 from mulebot.bus.log import ServiceLogger
-from mulebot.errors import ServiceError
-from mulebot.schemas.mission import DeliverRequest, MissionResult, MissionStage
-from mulebot.schemas.registry import MISSION_RESULT, MISSION_STAGE
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.services.arms import node as arms_node
 from mulebot.services.fk import node as fk_node
@@ -172,30 +169,6 @@ class LockstepStack:
             ctx.follow_sim_clock()
         self.contexts.append(ctx)
         return ctx
-
-    def deliver(self, request: DeliverRequest, say: Say) -> dict[str, Any]:
-        """Run one delivery through the mission node, its stages told to ``say``; the mission's summary."""
-        if self.mission is None:
-            raise ServiceError("this stack runs no mission node", services=[c.service for c in self.contexts])
-        self.tick()  # the first state, so the mission has a clock and a base
-        results: list[MissionResult] = []
-        client = self.context("deliver")
-        client.subscribe(MISSION_STAGE, MissionStage, lambda stage: say(stage_line(stage)))
-        client.subscribe(MISSION_RESULT, MissionResult, results.append)
-        reply = accepted(self.mission.on_deliver(request))
-        say(f"mission {reply.mission_id} accepted")
-        thread = self.mission.thread
-        if thread is None:
-            raise ServiceError(f"mission {reply.mission_id} was accepted but did not start")
-        try:
-            thread.join()
-        finally:
-            if thread.is_alive() and self.mission.world is not None:  # interrupted: stop the mission's stages
-                self.mission.world.cancel()
-                thread.join()
-        if not results:
-            raise ServiceError(f"mission {reply.mission_id} ended without a result", mission_id=reply.mission_id)
-        return dict(results[-1].summary)
 
     def bus_world(self, mission_id: str) -> BusWorld:
         """A mission's world on this stack, for driving the nodes stage by stage (its senses of its own)."""

@@ -5,7 +5,7 @@ platform → walk the waypoints to the door → take it off → set it down on t
 failure. By default it runs through the stack: the mission service drives the arms and gait services over
 Zenoh in real time (:mod:`.client`; ``--connect`` uses a running stack, else it starts one). ``--in-process``
 runs the same mission, sim, gait, IK and arms node code in this process on an in-memory bus, lock-step
-(:mod:`mulebot.apps.lockstep`): repeatable, what the delivery bench and tests tune against.
+(:mod:`.in_process`, on :mod:`mulebot.apps.lockstep`): repeatable, what the delivery bench and tests tune against.
 
 ``--json`` prints the summary (each stage's outcome and sim time, the parcel's final pose against its goal,
 top-level ``success``, ``transport``, ``pacing``) on stdout. Exit code 0 on success, 1 on a failed mission.
@@ -82,10 +82,11 @@ def deliver(args: argparse.Namespace, status: Say | None = None) -> dict[str, An
     if args.connect:
         raise ConfigError("--connect and --in-process exclude each other")
     from mulebot.apps.delivery.client import request_of
+    from mulebot.apps.delivery.in_process import deliver_in_process
     from mulebot.apps.lockstep import LockstepStack, StackOptions  # pybullet only when a delivery runs
 
     with LockstepStack(args.robot, StackOptions(seed=args.seed, gui=args.gui, record=args.record)) as stack:
-        summary = stack.deliver(request_of(args), say)
+        summary = deliver_in_process(stack, request_of(args), say)
     summary["transport"] = "in_process"
     summary["pacing"] = {
         "lockstep": True,
