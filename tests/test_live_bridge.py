@@ -123,10 +123,11 @@ class FoxgloveClient:
                 return False, str(message["message"])
         raise AssertionError("no answer to the service call")
 
-    def wait_status(self, fragment: str) -> dict[str, Any]:
-        """The first status message (already seen or next) whose text holds ``fragment``."""
+    def wait_status(self, fragment: str, level: int | None = None) -> dict[str, Any]:
+        """The first status message (already seen or next) whose text holds ``fragment`` (at ``level``: 0 info,
+        1 warning, 2 error)."""
         for _ in range(100_000):
-            found = [s for s in self.statuses if fragment in s["message"]]
+            found = [s for s in self.statuses if fragment in s["message"] and level in (None, s["level"])]
             if found:
                 return found[0]
             self.next()
@@ -253,17 +254,29 @@ def test_the_urdf_and_the_state_channels_carry_their_schemas(live: str) -> None:
                 break
 
 
-def test_bad_input_gets_a_clear_error_and_the_bridge_goes_on(live: str) -> None:
-    """Malformed twists, an unread topic, unknown services and bad arguments are answered, never crash it."""
+def test_malformed_publishes_get_an_error_status_and_the_bridge_goes_on(live: str) -> None:
+    """Malformed twists (not JSON, a string, NaN), an unread topic and an unadvertised channel each get a status
+    that names what was wrong."""
     with foxglove_client(live) as client:
         client.advertise(3, "/cmd_vel")
         client.publish(3, b"{not json")
         assert client.wait_status("not a geometry_msgs/Twist")["level"] == 2  # error
         client.publish(3, b'{"linear": {"x": "fast"}}')
         client.wait_status("linear.x")
+        client.publish(3, b'{"linear": {"x": NaN}}')
+        client.wait_status("finite number")
+        client.publish(77, b'{"linear": {"x": 0.1}}')  # a channel this client never advertised
+        client.wait_status("client topic None is not read", level=2)
         client.advertise(4, "/elsewhere", "std_msgs/String")
-        client.wait_status("'/elsewhere' is not read")
+        client.wait_status("'/elsewhere' is not read", level=1)  # the advertisement: a warning
         client.publish(4, b'{"data": "hi"}')
+        client.wait_status("'/elsewhere' is not read", level=2)  # its message: an error
+
+
+def test_unknown_services_and_bad_arguments_get_a_call_failure_and_good_calls_still_work(live: str) -> None:
+    """An unknown service id, bad arguments to each service and a missing mission service each get a call
+    failure that names what was wrong; good calls after them are answered."""
+    with foxglove_client(live) as client:
         ok, message = client.call(999, b"{}")
         assert not ok and message, message
         ok, message = client.call("gait/set", b'{"gait": "moonwalk"}')
