@@ -14,7 +14,7 @@ import argparse
 import json
 import os
 import socket
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import zenoh
@@ -108,9 +108,20 @@ def router_config(listen: Sequence[str], config_file: Path | None = None) -> zen
     return zenoh_config(args)
 
 
-def open_session(args: argparse.Namespace) -> zenoh.Session:
-    """A Zenoh session configured from the service flags (see :func:`zenoh_config`)."""
+def limit_ingress(conf: zenoh.Config, rates_hz: Mapping[str, float]) -> None:
+    """Have Zenoh drop, as they arrive, the samples of each key beyond its rate (Hz): a sample passes when
+    ``1 / rate`` has gone by since the last one passed. A dropped sample never reaches Python, where a callback
+    per sample is most of a live view's cost. Replaces any ``downsampling`` of a config file."""
+    rules = [{"key_expr": key, "freq": rate_hz} for key, rate_hz in rates_hz.items()]
+    _insert(conf, "downsampling", [{"id": "ingress", "flows": ["ingress"], "messages": ["put"], "rules": rules}])
+
+
+def open_session(args: argparse.Namespace, ingress_rates_hz: Mapping[str, float] | None = None) -> zenoh.Session:
+    """A Zenoh session configured from the service flags (see :func:`zenoh_config`), taking at most
+    ``ingress_rates_hz`` samples a second of each key named there (see :func:`limit_ingress`)."""
     conf = zenoh_config(args)
+    if ingress_rates_hz:
+        limit_ingress(conf, ingress_rates_hz)
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises a bare ZError when no endpoint answers

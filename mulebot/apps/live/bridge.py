@@ -68,7 +68,7 @@ from mulebot.apps.live.bridge_core import (
     spawn_request,
     velocity_from_twist,
 )
-from mulebot.apps.live.gated import Gate, subscribe_gated
+from mulebot.apps.live.gated import ingress_rates, subscribe_gated
 from mulebot.apps.live.teleop import Velocity
 from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
 from mulebot.errors import MulebotError
@@ -171,6 +171,16 @@ class BridgeConfig:
     deadman_s: float = 0.5
     limits: TwistLimits = field(default_factory=TwistLimits)
 
+    def stream_rates_hz(self) -> dict[str, float]:
+        """How many samples a second of each state stream the bridge takes (by arrival; the rest Zenoh drops)."""
+        return {
+            CLOCK: CLOCK_RATE_HZ,
+            STATE_BASE: self.state_rate_hz,
+            STATE_CONTACTS: self.state_rate_hz,
+            STATE_JOINTS: self.tf_rate_hz,
+            STATE_OBJECTS: SCENE_RATE_HZ,
+        }
+
 
 def _wall_time(stamp_ns: int) -> fm.Timestamp:
     return fm.Timestamp(sec=stamp_ns // NS_PER_S, nsec=stamp_ns % NS_PER_S)
@@ -252,15 +262,14 @@ class LiveBridge(ServerListener):
     def declare(self) -> None:
         """Declare the bus publishers and subscriptions."""
         observe = self.ctx.clock.observe
-        self._subscribe(CLOCK, SimClock, lambda c: observe(c.stamp_ns, time.time_ns()), CLOCK_RATE_HZ, ())
+        subscribe_gated(self.ctx, CLOCK, SimClock, lambda c: observe(c.stamp_ns, time.time_ns()))
         self.ctx.publisher(CMD_VELOCITY)
         self.ctx.publisher(CMD_GAIT)
         tf_or_scene = (self.tf, self.scene)
-        state_hz, tf_hz = self.config.state_rate_hz, self.config.tf_rate_hz
-        self._subscribe(STATE_BASE, BaseState, self.on_base, state_hz, (*tf_or_scene, self.base))
-        self._subscribe(STATE_CONTACTS, FootContacts, self.on_contacts, state_hz, (self.scene, self.contacts))
-        self._subscribe(STATE_JOINTS, JointState, self.on_joints, tf_hz, (*tf_or_scene, self.joints))
-        self._subscribe(STATE_OBJECTS, ObjectStates, self.on_objects, SCENE_RATE_HZ, (self.scene,))
+        self._subscribe(STATE_BASE, BaseState, self.on_base, (*tf_or_scene, self.base))
+        self._subscribe(STATE_CONTACTS, FootContacts, self.on_contacts, (self.scene, self.contacts))
+        self._subscribe(STATE_JOINTS, JointState, self.on_joints, (*tf_or_scene, self.joints))
+        self._subscribe(STATE_OBJECTS, ObjectStates, self.on_objects, (self.scene,))
         self.ctx.subscribe(CMD_GAIT, GaitCommand, lambda m: self._log(self.gait, m))
         self.ctx.subscribe(CMD_VELOCITY, VelocityCommand, lambda m: self._log(self.velocity, m))
         self.ctx.subscribe(MISSION_STAGE, MissionStage, lambda m: self._log(self.stage, m))
@@ -271,13 +280,11 @@ class LiveBridge(ServerListener):
         key: str,
         model: type[M],
         callback: Callable[[M], None],
-        rate_hz: float,
         channels: tuple[foxglove.Channel | FrameTransformsChannel, ...],
     ) -> None:
         """A gated subscription (:func:`.gated.subscribe_gated`), wanted while a client subscribes any of
-        ``channels`` (empty: always)."""
-        wanted = (lambda: any(c.has_sinks() for c in channels)) if channels else None
-        subscribe_gated(self.ctx, key, model, callback, Gate(rate_hz, wanted))
+        ``channels``."""
+        subscribe_gated(self.ctx, key, model, callback, lambda: any(c.has_sinks() for c in channels))
 
     def _log(self, channel: foxglove.Channel, message: BaseModel) -> None:
         if channel.has_sinks():
@@ -495,7 +502,7 @@ def run(args: argparse.Namespace) -> int:
         deadman_s=args.deadman_s,
     )
     log = ServiceLogger("live", args.robot, args.log_level)
-    with open_session(args) as session:
+    with open_session(args, ingress_rates(args.robot, config.stream_rates_hz())) as session:
         ctx = ServiceContext(session, "client", args.robot, log)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda _signum, _frame: ctx.shutdown(0))

@@ -22,7 +22,7 @@ import numpy as np
 import viser
 from viser.extras import ViserUrdf
 
-from mulebot.apps.live.gated import Gate, subscribe_gated
+from mulebot.apps.live.gated import ingress_rates, subscribe_gated
 from mulebot.apps.live.teleop import Velocity
 from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
 from mulebot.errors import MulebotError
@@ -53,6 +53,13 @@ from mulebot.terrain import parse_terrain
 DEFAULT_HOST: Final = "127.0.0.1"
 DEFAULT_PORT: Final = 8080
 VIEW_RATE_HZ: Final = 30.0
+STREAM_RATES_HZ: Final = {
+    STATE_BASE: VIEW_RATE_HZ,
+    STATE_JOINTS: VIEW_RATE_HZ,
+    STATE_CONTACTS: 10.0,
+    STATE_OBJECTS: 5.0,
+}
+"""Samples a second the console takes of each state stream, by arrival (the rest Zenoh drops unread)."""
 RESEND_S: Final = 0.2
 CAMERA_OFFSET_M: Final = (-0.8, -1.1, 0.5)
 ROBOT_COLOR: Final = (0.95, 0.45, 0.1)
@@ -245,11 +252,14 @@ class Console:
         """Declare the publishers and the gated subscriptions (nothing parsed while no browser is connected)."""
         for key in (CMD_VELOCITY, CMD_GAIT, CMD_BODY):
             self.ctx.publisher(key)
-        watched = Gate(VIEW_RATE_HZ, lambda: bool(self.server.get_clients()))
+
+        def watched() -> bool:
+            return bool(self.server.get_clients())
+
         subscribe_gated(self.ctx, STATE_BASE, BaseState, self.on_base, watched)
         subscribe_gated(self.ctx, STATE_JOINTS, JointState, self.on_joints, watched)
-        subscribe_gated(self.ctx, STATE_CONTACTS, FootContacts, self.on_contacts, Gate(10.0, watched.wanted))
-        subscribe_gated(self.ctx, STATE_OBJECTS, ObjectStates, self.on_objects, Gate(5.0, watched.wanted))
+        subscribe_gated(self.ctx, STATE_CONTACTS, FootContacts, self.on_contacts, watched)
+        subscribe_gated(self.ctx, STATE_OBJECTS, ObjectStates, self.on_objects, watched)
         self.ctx.subscribe(MISSION_STAGE, MissionStage, self.on_stage)
 
     def on_base(self, base: BaseState) -> None:
@@ -301,7 +311,7 @@ def run(args: argparse.Namespace) -> int:
     """Serve the console until SIGINT/SIGTERM; a zero velocity on the way out if it was driving."""
     terrain = parse_terrain(args.terrain)
     log = ServiceLogger("console", args.robot, args.log_level)
-    with open_session(args) as session:
+    with open_session(args, ingress_rates(args.robot, STREAM_RATES_HZ)) as session:
         ctx = ServiceContext(session, "client", args.robot, log)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda _signum, _frame: ctx.shutdown(0))

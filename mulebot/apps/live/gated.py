@@ -1,15 +1,14 @@
 """A state-stream subscription for live views: at most a given rate by arrival, and nothing parsed while unwatched.
 
-The sim publishes its state at its tick rate, far above what a screen shows; a sample passed over is never
-validated, which is most of what a live view would otherwise spend.
+The sim publishes its state at its tick rate, far above what a screen shows. The rate is kept by Zenoh, in the
+session's ingress downsampling (:func:`mulebot.bus.config.limit_ingress`, set up from :func:`ingress_rates`
+when the session opens): a sample passed over never reaches Python, where a callback per sample was most of a
+live view's cost. A sample let through while nobody watches is dropped unparsed.
 """
 
 from __future__ import annotations
 
-import math
-import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
 from typing import TypeVar
 
 import zenoh
@@ -17,32 +16,32 @@ from pydantic import BaseModel, ValidationError
 
 from mulebot.bus import ServiceContext
 from mulebot.bus.context import should_log
+from mulebot.schemas.registry import key_for
 
 M = TypeVar("M", bound=BaseModel)
 
 
-@dataclass(frozen=True)
-class Gate:
-    """At most ``rate_hz`` samples a second, and none while ``wanted()`` is false (``None``: always wanted)."""
-
-    rate_hz: float
-    wanted: Callable[[], bool] | None = None
+def ingress_rates(robot: str, rates_hz: Mapping[str, float]) -> dict[str, float]:
+    """The rates (Hz) of key patterns (``state/base``, ...) as the concrete keys of ``robot``, for
+    :func:`mulebot.bus.open_session`."""
+    return {key_for(pattern, robot=robot): rate_hz for pattern, rate_hz in rates_hz.items()}
 
 
-def subscribe_gated(ctx: ServiceContext, key: str, model: type[M], callback: Callable[[M], None], gate: Gate) -> None:
-    """Call ``callback`` with the samples of ``key`` that ``gate`` lets through (the first to arrive in each
-    period), validated as ``model``. Invalid samples and callback errors are counted and logged
-    (``invalid:<key>``, ``callback_error:<key>``), never raised into Zenoh."""
+def subscribe_gated(
+    ctx: ServiceContext,
+    key: str,
+    model: type[M],
+    callback: Callable[[M], None],
+    wanted: Callable[[], bool] | None = None,
+) -> None:
+    """Call ``callback`` with the samples of ``key`` that arrive while ``wanted()`` (``None``: always), validated
+    as ``model``. Invalid samples and callback errors are counted and logged (``invalid:<key>``,
+    ``callback_error:<key>``), never raised into Zenoh."""
     concrete = ctx.resolve(key)
-    period_s = 1.0 / gate.rate_hz
-    wanted = gate.wanted
-    last_s = [-math.inf]
 
     def on_sample(sample: zenoh.Sample) -> None:
-        now = time.monotonic()
-        if now - last_s[0] < period_s or (wanted is not None and not wanted()):
+        if wanted is not None and not wanted():
             return
-        last_s[0] = now
         try:
             message = model.model_validate_json(sample.payload.to_bytes())
         except ValidationError:
