@@ -320,6 +320,38 @@ def render_services_realtime(results: Loader) -> list[str]:
     ]
 
 
+# --- live.md: what watching costs -------------------------------------------------------------------------
+
+
+def render_live_cost(results: Loader) -> list[str]:
+    """The cost table of docs/live.md: the walk's CPU with the bridge and the console watched, against the same
+    walk without them, each process's median, and the added fraction against its bar."""
+    r = _get(results, "live")
+    if r is None:
+        return [_missing("python -m bench live")]
+    f = r["figures"]
+    anchor, live = f["median"]["anchor"], f["median"]["live"]
+    rows = [
+        [
+            name,
+            "–" if name not in anchor["cpu_s_per_sim_s"] else f"{anchor['cpu_s_per_sim_s'][name]:.3f}",
+            f"{value:.3f}",
+        ]
+        for name, value in sorted(live["cpu_s_per_sim_s"].items(), key=lambda kv: -kv[1])
+    ]
+    rows.append(["**all**", f"**{anchor['total_cpu_s_per_sim_s']:.3f}**", f"**{live['total_cpu_s_per_sim_s']:.3f}**"])
+    rows.append(["real-time factor", f"{anchor['real_time_factor']:.2f}", f"{live['real_time_factor']:.2f}"])
+    paired = _span([100 * x for x in f["added_fraction_paired"]], ".1f", " %")
+    verdict = [
+        f"Added by the bridge and the console, watched: **{100 * f['added_fraction']:.1f} %** of the walk's CPU "
+        f"(medians of {f['repeats']} windows each; each repeat's pair: {paired}); "
+        f"the two servers' own CPU is {100 * f['servers_over_anchor']:.1f} % of it, the rest is the stack's. "
+        f"Bar: ≤ {100 * f['bar_added_fraction']:.0f} %: {_met(f['met'])}.",
+    ]
+    header = ["process", "the walk alone (CPU s per sim s, median)", "bridge and console watched"]
+    return [*_table(header, rows), "", *verdict, "", *_sources([source(r)])]
+
+
 # --- walking.md: the acceptance scenarios -----------------------------------------------------------------
 
 
@@ -732,6 +764,7 @@ REGIONS: dict[str, dict[str, Renderer]] = {
     "docs/services.md": {"services-speed": render_services_speed, "services-realtime": render_services_realtime},
     "docs/walking.md": {"walking-results": render_walking_results},
     "docs/arms.md": {"arms-deliver": render_arms_deliver, "arms-payload": render_arms_payload},
+    "docs/live.md": {"live-cost": render_live_cost},
     "README.md": {"readme-results": render_readme_results},
 }
 """Each doc (path from the repository root) with its rendered regions."""
