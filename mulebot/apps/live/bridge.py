@@ -69,6 +69,7 @@ from mulebot.apps.live.bridge_core import (
     velocity_from_twist,
 )
 from mulebot.apps.live.gated import ingress_rates, subscribe_gated
+from mulebot.apps.live.json_schema import foxglove_readable
 from mulebot.apps.live.teleop import Velocity
 from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
 from mulebot.errors import MulebotError
@@ -213,8 +214,11 @@ def scene_json(scene: SceneUpdate, stamp_ns: int) -> dict[str, Any]:
 
 
 def _json_channel(topic: str, model: type[StrictModel], context: foxglove.Context) -> foxglove.Channel:
+    """A JSON channel of ``model``'s messages, its schema in the subset Foxglove's and Lichtblick's reader takes
+    (:mod:`.json_schema`: they refuse a channel whose schema has more)."""
     name, text = schema_for(model)
-    schema = foxglove.Schema(name=name, encoding="jsonschema", data=text.encode())
+    readable = json.dumps(foxglove_readable(json.loads(text)))
+    schema = foxglove.Schema(name=name, encoding="jsonschema", data=readable.encode())
     return foxglove.Channel(topic, schema=schema, message_encoding="json", context=context)
 
 
