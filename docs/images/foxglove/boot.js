@@ -19,8 +19,20 @@ class MemoryLayouts {
   async importLayouts() {}
   async migrateUnnamespacedLayouts() {}
 }
+// Studio 1.48 predates two of the layout's 3D settings and reads its own names for them: the URDF from the
+// /robot_description topic is a topic entry (the URDF layer's topic source came later), and the frames' axes
+// are hidden by their size (the one switch for all of them came later).
+function olderNames(layout) {
+  for (const [id, config] of Object.entries(layout.configById)) {
+    if (id.startsWith("3D!")) {
+      config.topics = { ...config.topics, "/robot_description": { visible: true } };
+      config.scene = { ...config.scene, transforms: { ...config.scene?.transforms, axisScale: 0.001, lineWidth: 0.001 } };
+    }
+  }
+  return layout;
+}
 async function boot() {
-  const data = await (await fetch("layout.json")).json();
+  const data = olderNames(await (await fetch("layout.json")).json());
   const layout = { id: "mulebot-live", name: "mulebot live", permission: "CREATOR_WRITE",
     baseline: { data, savedAt: new Date().toISOString() }, working: undefined, syncInfo: undefined };
   localStorage.setItem("studio.profile-data", JSON.stringify({ currentLayoutId: "mulebot-live" }));
