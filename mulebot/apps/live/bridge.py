@@ -229,7 +229,7 @@ class LiveBridge(ServerListener):
         self.ctx = ctx
         self.config = config
         self.fox = foxglove.Context()
-        self.viz = VizCore(tf_rate_hz=UNGATED_HZ, scene_rate_hz=SCENE_RATE_HZ)  # the arrival gate rules /tf
+        self.viz = VizCore(tf_rate_hz=UNGATED_HZ, scene_rate_hz=SCENE_RATE_HZ)  # the ingress rate rules /tf
         self.deadman = TwistDeadMan(config.deadman_s)
         self.lock = threading.Lock()
         self.server: WebSocketServer | None = None
