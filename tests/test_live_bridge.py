@@ -265,8 +265,8 @@ def test_malformed_publishes_get_an_error_status_and_the_bridge_goes_on(live: st
         client.wait_status("linear.x")
         client.publish(3, b'{"linear": {"x": NaN}}')
         client.wait_status("finite number")
-        client.publish(77, b'{"linear": {"x": 0.1}}')  # a channel this client never advertised
-        client.wait_status("client topic None is not read", level=2)
+        client.publish(77, b'{"linear": {"x": 0.1}}')  # a channel this client never advertised: the SDK answers
+        client.wait_status("Unknown channel ID: 77")
         client.advertise(4, "/elsewhere", "std_msgs/String")
         client.wait_status("'/elsewhere' is not read", level=1)  # the advertisement: a warning
         client.publish(4, b'{"data": "hi"}')
