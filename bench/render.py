@@ -345,7 +345,8 @@ def render_live_cost(results: Loader) -> list[str]:
     verdict = [
         f"Added by the bridge and the console, watched: **{100 * f['added_fraction']:.1f} %** of the walk's CPU "
         f"(medians of {f['repeats']} windows each; each repeat's pair: {paired}); "
-        f"the two servers' own CPU is {100 * f['servers_over_anchor']:.1f} % of it, the rest is the stack's. "
+        f"the two servers' own CPU is {100 * f['servers_over_anchor']:.1f} % of it, and the stack's processes "
+        f"{100 * (f['added_fraction'] - f['servers_over_anchor']):+.1f} %. "
         f"Bar: ≤ {100 * f['bar_added_fraction']:.0f} %: {_met(f['met'])}.",
     ]
     header = ["process", "the walk alone (CPU s per sim s, median)", "bridge and console watched"]
