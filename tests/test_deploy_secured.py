@@ -337,16 +337,17 @@ def test_operator_router_carries_operator_commands_only(
 
 
 def test_plain_routers_mesh_across_two_hosts() -> None:
-    """router.json5 and operator-router.json5 open as routers; meshed, a robot-side state publication
-    reaches an operator-side subscriber, both clients using service.json5 as the services do."""
+    """router.json5 and operator-router.json5 open as routers, the operator's connecting to the robot's (as
+    ``mulebot up --connect`` and zenohd's ``--connect`` give it) before that one listens: it retries, they mesh,
+    and a robot-side state publication reaches an operator-side subscriber, both clients using service.json5
+    as the services do."""
     robot_endpoint, operator_endpoint = free_endpoint(), free_endpoint()
-    operator_conf = router_config([operator_endpoint], ZENOH_DIR / "operator-router.json5")
-    operator_conf.insert_json5("connect/endpoints", json.dumps([robot_endpoint]))
+    operator_conf = router_config([operator_endpoint], ZENOH_DIR / "operator-router.json5", connect=[robot_endpoint])
     key = key_for(STATE_JOINTS, robot=ROBOT)
     received = threading.Event()
     with (
-        zenoh.open(router_config([robot_endpoint], ZENOH_DIR / "router.json5")),
         zenoh.open(operator_conf),
+        zenoh.open(router_config([robot_endpoint], ZENOH_DIR / "router.json5")),
         open_session(_args(ZENOH_DIR / "service.json5", [robot_endpoint])) as robot_side,
         open_session(_args(ZENOH_DIR / "service.json5", [operator_endpoint])) as operator_side,
     ):

@@ -67,11 +67,14 @@ def test_bad_config_file_is_a_config_error(tmp_path: Path) -> None:
 
 
 def test_router_config_listens_where_asked() -> None:
-    """router_config gives mode router on the given endpoints with scouting off."""
+    """router_config gives mode router on the given endpoints with scouting off, connecting where asked."""
     conf = router_config(["tcp/127.0.0.1:7999"])
     assert _get(conf, "mode") == "router"
     assert _get(conf, "listen/endpoints") == ["tcp/127.0.0.1:7999"]
+    assert _get(conf, "connect/endpoints") == []
     assert _get(conf, "scouting/multicast/enabled") is False
+    meshed = router_config(["tcp/127.0.0.1:7999"], connect=["tcp/robot.test:7447"])
+    assert _get(meshed, "connect/endpoints") == ["tcp/robot.test:7447"]
 
 
 def test_clock_follows_sim_then_falls_back_to_wall() -> None:

@@ -102,9 +102,10 @@ def zenoh_config(args: argparse.Namespace) -> zenoh.Config:
     return conf
 
 
-def router_config(listen: Sequence[str], config_file: Path | None = None) -> zenoh.Config:
-    """A router's config: ``config_file`` if given, then mode router listening on ``listen``, scouting off."""
-    args = argparse.Namespace(config=config_file, mode="router", connect=[], listen=list(listen))
+def router_config(listen: Sequence[str], config_file: Path | None = None, connect: Sequence[str] = ()) -> zenoh.Config:
+    """A router's config: ``config_file`` if given, then mode router listening on ``listen`` and connecting to
+    the routers ``connect`` (if any: a router retries a connect that fails or drops, forever), scouting off."""
+    args = argparse.Namespace(config=config_file, mode="router", connect=list(connect), listen=list(listen))
     return zenoh_config(args)
 
 

@@ -37,6 +37,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--listen", action="append", default=[], metavar="ENDPOINT", help=f"router endpoint (default: {DEFAULT_ROUTER})"
     )
+    parser.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="another router to mesh with, repeatable (retried forever while it does not answer)",
+    )
     parser.add_argument("--config", type=Path, default=None, metavar="FILE", help="Zenoh JSON5 config of the router")
     parser.add_argument(
         "--robot", default=DEFAULT_ROBOT, help=f"robot id passed to every service (default: {DEFAULT_ROBOT})"
@@ -164,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     log = ServiceLogger("supervisor", args.robot, args.log_level)
     flags = child_flags(connect, args.robot, args.log_level)
     try:
-        session = zenoh.open(router_config(listen, args.config))
+        session = zenoh.open(router_config(listen, args.config, args.connect))
     except Exception as exc:  # zenoh raises a bare ZError, e.g. when the port is taken
         raise ConfigError(f"cannot start the router on {listen}: {exc}", endpoints=listen) from exc
     with session:
@@ -175,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
 
         previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
-            log.info("router up", listen=listen, services=[e.name for e in entries])
+            log.info("router up", listen=listen, connect=args.connect, services=[e.name for e in entries])
             supervisor.run(args.ready_timeout)
             log.info("stopping")
         finally:
