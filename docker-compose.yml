@@ -2,6 +2,7 @@
 #
 #   docker compose up -d                        # router, sim, fk, ik, gait, arms, viz
 #   docker compose --profile record up -d       # ... and the MCAP recorder (volume `recordings`)
+#   docker compose --profile live up -d         # ... and the live tools: Foxglove bridge :8765, console :8080
 #   docker compose --profile replay run --rm replay python -m mulebot.services.replay recordings/<file>.mcap
 #   docker compose -f docker-compose.yml -f deploy/compose.secured.yml up -d   # TLS, passwords, ACL
 #
@@ -115,6 +116,35 @@ services:
       - recordings:/data/recordings
     healthcheck:
       test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "recorder"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  # The live tools (profile live; docs/live.md): the Foxglove bridge and the browser console, clients of the
+  # router like any operator tool. They listen on every address of their container, for the published port;
+  # they declare no liveliness token, so their health check is a request to their own server.
+  live:
+    <<: *mulebot
+    profiles: ["live"]
+    command: ["mulebot", "live", "--robot", "${MULEBOT_ROBOT:-mule1}", "--host", "0.0.0.0", "--port", "8765"]
+    ports:
+      - "${MULEBOT_BIND:-127.0.0.1}:8765:8765/tcp"
+    healthcheck:
+      test: ["CMD", "python", "-m", "mulebot.services.supervisor.probe", "foxglove", "ws://127.0.0.1:8765", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+      interval: 10s
+      timeout: 8s
+      start_period: 30s
+      retries: 3
+
+  console:
+    <<: *mulebot
+    profiles: ["live"]
+    command: ["mulebot", "console", "--robot", "${MULEBOT_ROBOT:-mule1}", "--host", "0.0.0.0", "--port", "8080"]
+    ports:
+      - "${MULEBOT_BIND:-127.0.0.1}:8080:8080/tcp"
+    healthcheck:
+      test: ["CMD", "python", "-m", "mulebot.services.supervisor.probe", "http", "http://127.0.0.1:8080/"]
       interval: 10s
       timeout: 8s
       start_period: 30s

@@ -7,6 +7,8 @@
 # access control); each service logs in as its own user with deploy/secrets/zenoh/<service>.json5. The
 # REST plugin listens on the router container's loopback only, for its health check: HTTP carries no
 # credentials and the plugin's session sits inside the router, so it must not be reachable from outside.
+# The live tools (profile live) log in as the operator user `client`; their own WebSocket and HTTP ports ask
+# for no credentials, so whoever reaches those ports drives the robot as `client` (docs/deploy.md).
 # Paths are relative to the first compose file's directory (the repository root).
 x-secrets: &secrets ./deploy/secrets:/etc/mulebot/secrets:ro
 
@@ -37,6 +39,12 @@ services:
     volumes: [*secrets]
   recorder:
     environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/recorder.json5 }
+    volumes: [*secrets]
+  live:
+    environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/client.json5 }
+    volumes: [*secrets]
+  console:
+    environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/client.json5 }
     volumes: [*secrets]
   replay:
     environment: { ZENOH_CONFIG: /etc/mulebot/secrets/zenoh/replay.json5 }

@@ -33,6 +33,7 @@ from mulebot.schemas.registry import (
     match_key,
 )
 from mulebot.services.recorder.node import DEFAULT_DIR
+from mulebot.services.supervisor import probe
 from mulebot.services.supervisor.catalog import ServiceEntry, runnable
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,6 +52,8 @@ OPERATOR_SITE = {"recorder", "client", "mission", "viewer"}
 CONTROL_QUERIES = {SIM_CONTROL, RECORDER_CONTROL, MISSION_DELIVER, MISSION_CANCEL}
 """Queries that change something: only their registered callers may ask. Every other query is open to all."""
 ROBOT = "mule1"
+LIVE_TOOLS = {"live": "foxglove", "console": "http"}
+"""The live tools in docker-compose.yml and the kind of server their health check probes."""
 
 _VAR = re.compile(r"\$\{(\w+)(?::([-?])([^}]*))?\}")
 
@@ -153,16 +156,29 @@ def test_mulebot_image_is_the_package_version() -> None:
             assert (path.parent / service["build"] / "Dockerfile").resolve() == DOCKERFILE
 
 
+def _parsed_command(name: str, command: list[str]) -> argparse.Namespace:
+    """A service's command parsed by its own configure(): ``python -m <service module>`` (a runnable module with
+    a node), or ``mulebot <command>`` for the live tools (the CLI's command table)."""
+    if command[0] == "mulebot":
+        assert name in LIVE_TOOLS, f"{name}: only the live tools run as mulebot commands"
+        _, subcommand, *args = command
+        module = importlib.import_module(COMMANDS[subcommand][0])
+    else:
+        python, flag, module_name, *args = command
+        assert (python, flag) == ("python", "-m"), name
+        assert runnable(ServiceEntry(name, module_name)), f"{name}: {module_name} has no __main__.py"
+        module = importlib.import_module(f"{module_name}.node")
+    parser = argparse.ArgumentParser(prog=command[0], exit_on_error=False)
+    module.configure(parser)
+    return parser.parse_args(args)
+
+
 @pytest.mark.parametrize("path", [COMPOSE, OPERATOR_COMPOSE], ids=lambda p: p.name)
 def test_commands_are_real_entry_points(path: Path) -> None:
-    """Each command is ``python -m <module>`` of a runnable module whose configure() accepts its flags."""
+    """Each command is ``python -m <module>`` of a runnable module (or, for a live tool, a ``mulebot``
+    command) whose configure() accepts its flags."""
     for name, service in _mulebot_services(_compose(path)).items():
-        python, flag, module, *args = service["command"]
-        assert (python, flag) == ("python", "-m"), name
-        assert runnable(ServiceEntry(name, module)), f"{name}: {module} has no __main__.py"
-        parser = argparse.ArgumentParser(prog=module, exit_on_error=False)
-        importlib.import_module(f"{module}.node").configure(parser)
-        parsed = parser.parse_args(args)
+        parsed = _parsed_command(name, service["command"])
         assert key_for(STATE_JOINTS, robot=parsed.robot), name
 
 
@@ -174,6 +190,8 @@ def test_health_checks_ask_for_their_own_service(path: Path) -> None:
     for name, service in _mulebot_services(compose).items():
         if name == "replay":  # a finite job: it has no health, only an exit code
             assert "healthcheck" not in service and service["restart"] == "no"
+            continue
+        if name in LIVE_TOOLS:  # no liveliness token: test_live_tools_listen_where_published
             continue
         kind, program, command, *args = service["healthcheck"]["test"]
         assert (kind, program, command) == ("CMD", "mulebot", "health")
@@ -197,6 +215,26 @@ def test_router_config_files_exist_and_are_routers(path: Path) -> None:
     assert json.loads(zenoh.Config.from_file(str(config)).get_json("mode")) == "router"
     if path == SECURED_COMPOSE:
         assert command[command.index("--rest-http-port") + 1].startswith("127.0.0.1:"), "REST must stay inside"
+
+
+def test_live_tools_listen_where_published() -> None:
+    """The live tools (profile live) listen on every address of their container, on the port compose publishes
+    on MULEBOT_BIND, and their health check probes that port as their own kind of server, for their robot."""
+    services = _compose(COMPOSE)["services"]
+    probe_parser = probe.parser()
+    for name, kind in LIVE_TOOLS.items():
+        service = services[name]
+        parsed = _parsed_command(name, service["command"])
+        assert parsed.host == "0.0.0.0" and parsed.robot == ROBOT, name
+        assert service["ports"] == [f"127.0.0.1:{parsed.port}:{parsed.port}/tcp"], name
+        assert service["profiles"] == ["live"] and service["restart"] == "unless-stopped", name
+        assert service["depends_on"] == {"router": {"condition": "service_healthy"}}, name
+        test_kind, python, flag, module, *args = service["healthcheck"]["test"]
+        assert (test_kind, python, flag, module) == ("CMD", "python", "-m", probe.__name__), name
+        checked = probe_parser.parse_args(args)
+        scheme = "ws" if kind == "foxglove" else "http"
+        assert checked.kind == kind and checked.url.rstrip("/") == f"{scheme}://127.0.0.1:{parsed.port}", name
+        assert getattr(checked, "robot", ROBOT) == ROBOT, name
 
 
 def test_services_reach_the_router_service() -> None:
@@ -232,7 +270,7 @@ def test_profiles_and_volumes_are_consistent() -> None:
                 source = volume.split(":")[0]
                 assert source.startswith(".") or source in loaded["volumes"], volume
         assert f"recordings:{workdir}/{DEFAULT_DIR}" in loaded["services"]["recorder"]["volumes"]
-    for profile in ("record", "replay"):
+    for profile in ("record", "replay", "live"):
         assert f"--profile {profile}" in DEPLOY_DOC.read_text()
 
 
@@ -274,9 +312,10 @@ def test_secured_override_logs_each_service_in_as_itself() -> None:
     secured = _compose(SECURED_COMPOSE)["services"]
     assert set(secured) == set(base) | {"router"}
     for name in base:
-        assert secured[name]["environment"] == {"ZENOH_CONFIG": f"/etc/mulebot/secrets/zenoh/{name}.json5"}
+        user = "client" if name in LIVE_TOOLS else name  # the live tools are operator tools
+        assert secured[name]["environment"] == {"ZENOH_CONFIG": f"/etc/mulebot/secrets/zenoh/{user}.json5"}
         assert secured[name]["volumes"] == ["./deploy/secrets:/etc/mulebot/secrets:ro"]
-        assert name in _users()
+        assert user in _users()
 
 
 def test_acl_denies_by_default_and_only_allows() -> None:
