@@ -16,12 +16,21 @@
 #                  moves forward (a trot that ends in a fall is tried once more; a second fall fails)
 #   restart        the gait service's process killed (SIGKILL): Docker's restart policy brings it back
 #   trot-resumes   the same trot after the restart moves the robot again
+#   live-healthy   the `live` profile's Foxglove bridge and browser console reach `healthy` (their own probes)
+#   live-ws        a WebSocket handshake with the bridge on the published port 8765, from the host: its
+#                  serverInfo, its channels, and a /base message from the bus
+#   console-http   the console's page on the published port 8080, from the host
 #   stop           `docker compose stop` ends every container by itself: exit 0, never 137
 #   recording      the recorder's MCAP is in the `recordings` volume and `mulebot info` on the host reads it
+#   operator-*     deploy/compose.operator.yml as a second compose project (its router swapped the same way,
+#                  with `--connect` to the robot's router, published on docker0's address): both healthy,
+#                  meshed (`mulebot health` through the operator router lists the robot's services), the
+#                  robot's state/base through it, and its recorder's MCAP holds the robot's keys
 #   secured-*      (COMPOSE_TEST_SECURED=1, the default) docker-compose.yml + deploy/compose.secured.yml:
 #                  every service healthy over TLS, a plain client and a TLS client without a password
 #                  refused, `mulebot health` as viewer, a trot as the operator user client, viewer's
-#                  cmd/joints/legs dropped (and, as the control, the same commands as ik do move the legs)
+#                  cmd/joints/legs dropped (and, as the control, the same commands as ik do move the legs),
+#                  the live tools healthy as the user client and the bridge's /base on the host
 #
 # Every failed check ends the run with `FAILED <check>: <why>` and exit 1; the cleanup (trap) always runs
 # `compose down -v`, stops the dockerd it started and removes the bridge that dockerd made.
@@ -40,6 +49,7 @@ SOCK=$RUNDIR/docker.sock
 PIDFILE=$RUNDIR/dockerd.pid
 WORK=$(mktemp -d /tmp/mulebot-compose-test.XXXXXX)
 OVERRIDE=${COMPOSE_TEST_COMPOSE_OVERRIDE:-deploy/ci/compose.ci.yml}
+OPERATOR_OVERRIDE=deploy/ci/compose.ci.operator.yml
 SECURED=${COMPOSE_TEST_SECURED:-1}
 COMPOSE_GO_VERSION=2.40.3
 ROBOT=mule1
@@ -50,9 +60,7 @@ WHEELHOUSE=deploy/ci/wheelhouse
 export DOCKER_HOST=unix://$SOCK
 export DOCKER_CONFIG=$WORK/docker-config # a private client config: its cli-plugins/docker-compose is the venv's
 export DOCKER_BUILDKIT=0                 # no buildx here: the classic builder (docker.io 20.10's engine)
-export COMPOSE_PARALLEL_LIMIT=1          # the six services share one image: build it once, then from cache
-export COMPOSE_PROJECT_NAME=mulebot
-unset ZENOH_CONFIG
+unset ZENOH_CONFIG COMPOSE_PROJECT_NAME MULEBOT_BIND ROBOT_HOST # the compose files name their projects
 
 START_S=$SECONDS
 PASSED=0
@@ -83,7 +91,7 @@ cleanup() {
     if [[ $DOCKERD_STARTED == 1 ]]; then
         for files in "${PROJECTS[@]}"; do
             # shellcheck disable=SC2086
-            timeout 120 docker compose $files --profile record --profile replay down -v --remove-orphans --timeout 15 \
+            timeout 120 docker compose $files --profile record --profile replay --profile live down -v --remove-orphans --timeout 15 \
                 >"$WORK/down.log" 2>&1 || {
                 say "cleanup: compose down failed:"
                 tail -5 "$WORK/down.log"
@@ -164,9 +172,11 @@ if [[ -f $PIDFILE ]] && kill -0 "$(cat "$PIDFILE")" 2>/dev/null; then
     say "a dockerd of an earlier run is still up (pid $(cat "$PIDFILE")): stopping it first"
     DOCKERD_STARTED=1 stop_dockerd
 fi
-if ss -ltn | grep -qE '127\.0\.0\.1:7447 |0\.0\.0\.0:7447 |\*:7447 |\[::\]:7447 '; then
-    fail setup "port 7447 on this host is taken (a \`mulebot up\` or a test router?): compose publishes the router there"
-fi
+for port in 7447 8765 8080; do
+    if ss -ltn | grep -qE "(127\.0\.0\.1|0\.0\.0\.0|\*|\[::\]):$port "; then
+        fail setup "port $port on this host is taken (a \`mulebot up\`, live or console?): compose publishes it"
+    fi
+done
 ip link show docker0 >/dev/null 2>&1 || BRIDGE_EXISTED=0
 iptables-save 2>/dev/null | grep -v '^#' >"$WORK/iptables.before" || true
 mkdir -p "$RUNDIR" "$STATE/docker"
@@ -220,8 +230,10 @@ say "wheelhouse: $(find "$WHEELHOUSE" -name '*.whl' | wc -l) wheels, $(du -sh "$
 
 COMPOSE_FILES=(-f docker-compose.yml -f "$OVERRIDE")
 PROJECTS+=("${COMPOSE_FILES[*]}")
-say "docker compose build (BASE_IMAGE=$BASE_IMAGE, PIP_NO_INDEX=1: offline)"
-COMPOSE_TIMEOUT=900 compose build --build-arg "BASE_IMAGE=$BASE_IMAGE" --build-arg PIP_NO_INDEX=1 \
+# Every mulebot service is the one image mulebot:0.1.0 built from the same build section: build it through the
+# first one (each service's build would send the 250 MB context again), and `up` finds it built.
+say "docker compose build sim (BASE_IMAGE=$BASE_IMAGE, PIP_NO_INDEX=1: offline): the image of every mulebot service"
+COMPOSE_TIMEOUT=900 compose build --build-arg "BASE_IMAGE=$BASE_IMAGE" --build-arg PIP_NO_INDEX=1 sim \
     >"$WORK/build.log" 2>&1 || fail image "docker compose build failed: $(grep -v '^ *$' "$WORK/build.log" | tail -15)"
 say "image mulebot:0.1.0 built ($(docker image inspect -f '{{.Size}}' mulebot:0.1.0) bytes)"
 "$PY" - <<'EOF' || fail image "the image's Python is not 3.11"
@@ -331,39 +343,103 @@ wait_healthy gait || fail restart "the restarted gait did not reach healthy"
 pass restart "gait killed, restarted by its restart policy (unless-stopped), healthy again"
 trot trot-resumes
 
-# --- 7. stop ---------------------------------------------------------------------------------------------
-mapfile -t ids < <(compose --profile record ps -q)
-say "docker compose --profile record stop (${#ids[@]} containers; grace period 10 s each)"
-stop_started=$SECONDS
-compose --profile record stop >"$WORK/stop.log" 2>&1 || fail stop "docker compose stop failed: $(tail -5 "$WORK/stop.log")"
-stop_s=$((SECONDS - stop_started))
-bad=()
-for id in "${ids[@]}"; do
-    line=$(docker inspect -f '{{.Name}} {{.State.Status}} exit={{.State.ExitCode}}' "$id")
-    say "  ${line#/}"
-    [[ $line == *" exited exit=0" ]] || bad+=("${line#/}")
-done
-((${#bad[@]} == 0)) || fail stop "not every container ended by itself on SIGTERM: ${bad[*]} (137 = killed after the grace period)"
-pass stop "${#ids[@]} containers exited 0 on docker compose stop, in ${stop_s} s"
+# --- 7. the live tools (profile live) --------------------------------------------------------------------
+say "docker compose up -d live console: the Foxglove bridge and the browser console (profile live)"
+compose up -d live console >"$WORK/up-live.log" 2>&1 || fail live-healthy "$(tail -10 "$WORK/up-live.log")"
+wait_healthy live console || fail live-healthy "the live tools did not reach healthy (above)"
+pass live-healthy "live and console healthy through their own probes (a Foxglove handshake, the console's page)"
+live_ws() { # live_ws CHECK ARGS...: the bridge's WebSocket from the host
+    local rc=0 check=$1
+    shift
+    timeout 60 "$PY" deploy/ci/stack_checks.py "$@" --robot "$ROBOT" live ws://127.0.0.1:8765 >"$WORK/$check.txt" 2>&1 || rc=$?
+    sed 's/^/    /' "$WORK/$check.txt"
+    [[ $rc == 0 ]] || fail "$check" "$(grep -E 'FAILED|Error' "$WORK/$check.txt" | tail -1)"
+    pass "$check" "WebSocket handshake with the bridge on the published 8765; $(grep -o '/base from the bridge.*' "$WORK/$check.txt")"
+}
+live_ws live-ws
+timeout 30 "$PY" -m mulebot.services.supervisor.probe http http://127.0.0.1:8080/ >"$WORK/console.txt" 2>&1 ||
+    fail console-http "$(cat "$WORK/console.txt")"
+pass console-http "the console's page answers on the published 8080: $(cat "$WORK/console.txt")"
 
-# --- 8. the recording, from the volume -------------------------------------------------------------------
-volume=$(docker volume ls -q --filter label=com.docker.compose.project=mulebot --filter label=com.docker.compose.volume=recordings)
-[[ -n $volume ]] || fail recording "no compose volume named recordings"
-reader=(docker run --rm --network none -v "$volume:/data/recordings:ro" mulebot:0.1.0)
-listing=$(timeout 60 "${reader[@]}" ls -l /data/recordings)
-say "volume $volume holds:"
-echo "$listing" | sed 's/^/    /'
-file=$(timeout 60 "${reader[@]}" sh -c 'ls -t /data/recordings/*.mcap 2>/dev/null | head -1')
-[[ -n $file ]] || fail recording "no .mcap in the volume $volume"
-timeout 120 "${reader[@]}" cat "$file" >"$WORK/$(basename "$file")" || fail recording "cannot read $file from $volume"
+# --- 8. stop ---------------------------------------------------------------------------------------------
+# stop_all CHECK PROFILE_FLAGS...: `docker compose stop`; every container exits 0 by itself within its grace.
+stop_all() {
+    local check=$1 id line bad=() ids stop_started stop_s
+    shift
+    mapfile -t ids < <(compose "$@" ps -q)
+    say "docker compose $* stop (${#ids[@]} containers; grace period 10 s each)"
+    stop_started=$SECONDS
+    compose "$@" stop >"$WORK/$check.log" 2>&1 || fail "$check" "docker compose stop failed: $(tail -5 "$WORK/$check.log")"
+    stop_s=$((SECONDS - stop_started))
+    for id in "${ids[@]}"; do
+        line=$(docker inspect -f '{{.Name}} {{.State.Status}} exit={{.State.ExitCode}}' "$id")
+        say "  ${line#/}"
+        [[ $line == *" exited exit=0" ]] || bad+=("${line#/}")
+    done
+    ((${#bad[@]} == 0)) || fail "$check" "not every container ended by itself on SIGTERM: ${bad[*]} (137 = killed after the grace period)"
+    pass "$check" "${#ids[@]} containers exited 0 on docker compose stop, in ${stop_s} s"
+}
+stop_all stop --profile record --profile live
+
+# --- 9. the recording, from the volume -------------------------------------------------------------------
+# read_recording CHECK PROJECT EXPECT_ARGS...: the newest MCAP of PROJECT's volume `recordings`, read on the host.
+read_recording() {
+    local check=$1 project=$2 volume listing file rc=0
+    shift 2
+    volume=$(docker volume ls -q --filter "label=com.docker.compose.project=$project" --filter label=com.docker.compose.volume=recordings)
+    [[ -n $volume ]] || fail "$check" "no volume recordings in the compose project $project"
+    local reader=(docker run --rm --network none -v "$volume:/data/recordings:ro" mulebot:0.1.0)
+    listing=$(timeout 60 "${reader[@]}" ls -l /data/recordings)
+    say "volume $volume holds:"
+    echo "$listing" | sed 's/^/    /'
+    file=$(timeout 60 "${reader[@]}" sh -c 'ls -t /data/recordings/*.mcap 2>/dev/null | head -1')
+    [[ -n $file ]] || fail "$check" "no .mcap in the volume $volume"
+    timeout 120 "${reader[@]}" cat "$file" >"$WORK/$check-$(basename "$file")" || fail "$check" "cannot read $file from $volume"
+    timeout 180 "$PY" deploy/ci/stack_checks.py --robot "$ROBOT" recording "$WORK/$check-$(basename "$file")" "$@" \
+        >"$WORK/$check.txt" 2>&1 || rc=$?
+    sed 's/^/    /' "$WORK/$check.txt"
+    [[ $rc == 0 ]] || fail "$check" "$(grep FAILED "$WORK/$check.txt" | tail -1)"
+    pass "$check" "$(grep -o '[0-9]* channels, [0-9]* messages' "$WORK/$check.txt" | head -1) in $(basename "$file") of $volume, read by mulebot info"
+}
+read_recording recording mulebot
+compose --profile record --profile live down -v >"$WORK/down-core.log" 2>&1 || fail down "compose down -v: $(tail -5 "$WORK/down-core.log")"
+
+# --- 10. the operator layout: a second compose project, meshed -------------------------------------------
+# The robot host publishes its router where the operator's router container can reach it: on the address of
+# docker0, the host's side of Docker's default bridge (MULEBOT_BIND, as for a second host, but not on the
+# machine's network). The operator project (deploy/compose.operator.yml, its own network and volume) swaps its
+# router as the robot's is swapped, with ROBOT_HOST that address, and publishes its own on 127.0.0.1:7447.
+GATEWAY=$(docker network inspect bridge -f '{{range .IPAM.Config}}{{.Gateway}}{{end}}')
+[[ $GATEWAY =~ ^[0-9.]+$ ]] || fail operator-setup "no IPv4 gateway on Docker's default bridge: '$GATEWAY'"
+say "operator: the robot host again, its router published on $GATEWAY (docker0) with MULEBOT_BIND"
+MULEBOT_BIND=$GATEWAY compose up -d >"$WORK/up-robot.log" 2>&1 || fail operator-up "robot: $(tail -10 "$WORK/up-robot.log")"
+wait_healthy "${CORE[@]}" || fail operator-up "the robot host's services did not reach healthy (above)"
+export ROBOT_HOST=$GATEWAY # for every compose call on the operator project, the cleanup's down included
+COMPOSE_FILES=(-f deploy/compose.operator.yml -f "$OPERATOR_OVERRIDE")
+PROJECTS+=("${COMPOSE_FILES[*]}")
+mapfile -t OPERATOR < <(compose config --services)
+say "operator: docker compose ${COMPOSE_FILES[*]} up -d (project $(compose config --format json | "$PY" -c 'import json, sys; print(json.load(sys.stdin)["name"])'); ROBOT_HOST=$ROBOT_HOST)"
+compose up -d >"$WORK/up-operator.log" 2>&1 || fail operator-healthy "$(tail -10 "$WORK/up-operator.log")"
+wait_healthy "${OPERATOR[@]}" || fail operator-healthy "not every operator service reached healthy (above)"
+pass operator-healthy "${OPERATOR[*]} of the operator project: healthy through their own health checks"
+timeout 60 "$VENV/bin/mulebot" health --connect "$ENDPOINT" --robot "$ROBOT" "${service_flags[@]}" --service recorder \
+    >"$WORK/health-operator.txt" 2>&1 || fail operator-mesh "mulebot health through the operator router: $(cat "$WORK/health-operator.txt")"
+sed 's/^/    /' "$WORK/health-operator.txt"
+pass operator-mesh "mulebot health through the operator router ($ENDPOINT) lists the robot's ${SERVICES[*]} and its own recorder"
 rc=0
-timeout 180 "$PY" deploy/ci/stack_checks.py --robot "$ROBOT" recording "$WORK/$(basename "$file")" >"$WORK/recording.txt" 2>&1 || rc=$?
-sed 's/^/    /' "$WORK/recording.txt"
-[[ $rc == 0 ]] || fail recording "$(grep FAILED "$WORK/recording.txt" | tail -1)"
-pass recording "$(grep -o '[0-9]* channels, [0-9]* messages' "$WORK/recording.txt" | head -1) in $(basename "$file"), read by mulebot info"
-compose --profile record down -v >"$WORK/down-core.log" 2>&1 || fail down "compose down -v: $(tail -5 "$WORK/down-core.log")"
+timeout 90 "$PY" deploy/ci/stack_checks.py --connect "$ENDPOINT" --robot "$ROBOT" flow --sim-seconds 3 >"$WORK/flow.txt" 2>&1 || rc=$?
+sed 's/^/    /' "$WORK/flow.txt"
+[[ $rc == 0 ]] || fail operator-flow "$(grep FAILED "$WORK/flow.txt")"
+pass operator-flow "the robot's state/base through the operator router: $(grep -o '[0-9]* state/base samples over [0-9.]* s of sim time' "$WORK/flow.txt")"
+stop_all operator-stop
+read_recording operator-recording mulebot-operator --expect 'mulebot/<robot>/state/base' \
+    --expect 'mulebot/<robot>/state/joints' --expect 'mulebot/<robot>/clock'
 
-# --- 9. the secured layout -------------------------------------------------------------------------------
+compose down -v >"$WORK/down-operator.log" 2>&1 || fail operator-down "compose down -v: $(tail -5 "$WORK/down-operator.log")"
+COMPOSE_FILES=(-f docker-compose.yml -f "$OVERRIDE")
+compose down -v >"$WORK/down-robot.log" 2>&1 || fail operator-down "robot: compose down -v: $(tail -5 "$WORK/down-robot.log")"
+
+# --- 11. the secured layout -------------------------------------------------------------------------------
 if [[ $SECURED == 1 ]]; then
     source deploy/ci/secured.sh
 fi

@@ -57,4 +57,8 @@ pass secured-viewer-legs "viewer's cmd/joints/legs are dropped: $(grep -o 'large
 secured_check secured-ik-control ik forge-legs --expect moved
 pass secured-ik-control "the same commands as ik do move the legs: $(grep -o 'largest leg joint move from rest: [0-9.]* rad' "$WORK/secured-ik-control.txt")"
 
-compose down -v >"$WORK/down-secured.log" 2>&1 || fail secured-down "compose down -v: $(tail -5 "$WORK/down-secured.log")"
+say "secured: docker compose up -d live console (profile live, logged in as client)"
+compose up -d live console >"$WORK/up-secured-live.log" 2>&1 || fail secured-live "$(tail -10 "$WORK/up-secured-live.log")"
+wait_healthy live console || fail secured-live "the live tools did not reach healthy in the secured layout (above)"
+live_ws secured-live
+compose --profile live down -v >"$WORK/down-secured.log" 2>&1 || fail secured-down "compose down -v: $(tail -5 "$WORK/down-secured.log")"

@@ -5,6 +5,8 @@ published port, prints what it saw, and exits 1 with ``FAILED <why>`` when the c
 
     python deploy/ci/stack_checks.py --connect tcp/127.0.0.1:7447 trot
     python deploy/ci/stack_checks.py recording FILE.mcap
+    python deploy/ci/stack_checks.py --connect tcp/127.0.0.1:7447 flow --sim-seconds 3
+    python deploy/ci/stack_checks.py live ws://127.0.0.1:8765
     python deploy/ci/stack_checks.py --config VIEWER.json5 --connect tls/127.0.0.1:7447 forge-legs --expect still
     python deploy/ci/stack_checks.py --config VIEWER.json5 --connect tls/127.0.0.1:7447 refused --strip-password
 
@@ -17,6 +19,7 @@ import argparse
 import json
 import math
 import queue
+import struct
 import subprocess
 import sys
 import time
@@ -26,6 +29,10 @@ from typing import Any
 
 import zenoh
 from pydantic import BaseModel
+from websockets.exceptions import WebSocketException
+from websockets.sync.client import connect
+from websockets.sync.connection import Connection
+from websockets.typing import Subprotocol
 
 from mulebot.bus import query_json
 from mulebot.robot.names import GROUP_JOINTS
@@ -258,6 +265,90 @@ def recording(args: argparse.Namespace) -> None:
         raise CheckFailedError(f"recording: {args.file} is not finished (the recorder did not close it on SIGTERM)")
 
 
+# --- the operator layout: state across the mesh ------------------------------------------------------------
+
+
+def flow(args: argparse.Namespace) -> None:
+    """state/base through the router this session connects to: samples spanning ``--sim-seconds`` of sim time
+    within ``--wall-timeout-s`` (on the operator router, they crossed the mesh from the robot's)."""
+    with _session(args) as session:
+        inbox = Inbox(session, key_for(STATE_BASE, robot=args.robot))
+        try:
+            first = _settled_base(inbox, args.wall_timeout_s, settle_s=0.0)
+            deadline = time.monotonic() + args.wall_timeout_s
+            last, samples = first, 1
+            while (last.stamp_ns - first.stamp_ns) / NS_PER_S < args.sim_seconds:
+                if time.monotonic() > deadline:
+                    raise CheckFailedError(
+                        f"flow: state/base covered only {(last.stamp_ns - first.stamp_ns) / NS_PER_S:.2f} s of sim "
+                        f"time in {args.wall_timeout_s:g} s of wall time"
+                    )
+                time.sleep(0.05)
+                payloads = inbox.drain()
+                if payloads:
+                    last = BaseState.model_validate_json(payloads[-1])
+                    samples += len(payloads)
+        finally:
+            inbox.close()
+    span_s = (last.stamp_ns - first.stamp_ns) / NS_PER_S
+    print(f"flow: {samples} state/base samples over {span_s:.2f} s of sim time through {args.connect}", flush=True)
+
+
+# --- the live tools: the Foxglove bridge from the host -------------------------------------------------------
+
+FOXGLOVE_SUBPROTOCOL = Subprotocol("foxglove.sdk.v1")
+FOXGLOVE_MESSAGE_DATA = 1
+"""The opcode of a server's binary message-data frame: opcode u8, subscription id u32, log time u64, payload."""
+
+
+def _foxglove_json(ws: Connection) -> dict[str, Any]:
+    message = ws.recv(timeout=5.0)
+    return json.loads(message) if isinstance(message, str) else {"op": f"binary{message[0]}"}
+
+
+def _advertised(ws: Connection, topic: str, deadline: float) -> dict[str, int]:
+    """Topic -> channel id of every channel the server advertises, read until ``topic`` is among them."""
+    channels: dict[str, int] = {}
+    while topic not in channels:
+        if time.monotonic() > deadline:
+            raise CheckFailedError(f"live: no {topic} channel advertised; channels: {sorted(channels)}")
+        message = _foxglove_json(ws)
+        if message.get("op") == "advertise":
+            channels.update({c["topic"]: c["id"] for c in message["channels"]})
+    return channels
+
+
+def _first_message(ws: Connection, subscription: int, deadline: float) -> bytes:
+    """The payload of the first message-data frame of ``subscription``."""
+    while time.monotonic() < deadline:
+        frame = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
+        if isinstance(frame, str) or frame[0] != FOXGLOVE_MESSAGE_DATA:
+            continue
+        if struct.unpack_from("<I", frame, 1)[0] == subscription:
+            return frame[13:]
+    raise CheckFailedError("live: no message on the subscription before the wall timeout")
+
+
+def live(args: argparse.Namespace) -> None:
+    """A WebSocket handshake with the bridge at ``url`` (the Foxglove subprotocol), its serverInfo for this robot,
+    the ``/base`` channel advertised, and, once subscribed, a ``/base`` message that is a valid BaseState: the
+    bus reaches the host through the bridge's published port."""
+    deadline = time.monotonic() + args.wall_timeout_s
+    try:
+        with connect(args.url, subprotocols=[FOXGLOVE_SUBPROTOCOL], open_timeout=10.0, max_size=None) as ws:
+            info = _foxglove_json(ws)
+            if info.get("op") != "serverInfo" or info.get("name") != f"mulebot {args.robot}":
+                raise CheckFailedError(f"live: the first message is not the serverInfo of this robot: {info}")
+            print(f"live: handshake on {args.url} (subprotocol {ws.subprotocol}): serverInfo {info['name']!r}")
+            channels = _advertised(ws, "/base", deadline)
+            print(f"live: {len(channels)} channels advertised: {' '.join(sorted(channels))}", flush=True)
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channels["/base"]}]}))
+            base = BaseState.model_validate_json(_first_message(ws, 1, deadline))
+    except (OSError, TimeoutError, WebSocketException) as exc:
+        raise CheckFailedError(f"live: {args.url}: {exc!r}") from exc
+    print(f"live: /base from the bridge: sim t={base.stamp_ns / NS_PER_S:.2f} s, z={base.position_m[2]:.3f} m")
+
+
 # --- the secured layout ------------------------------------------------------------------------------------
 
 LEG_JOINTS = list(GROUP_JOINTS["legs"])
@@ -374,6 +465,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("file", type=Path)
     p.add_argument("--expect", action="append", default=[], metavar="PATTERN", help="a key that must have messages")
     p.set_defaults(run=recording)
+    _secured_parsers(sub)
+    _mesh_and_live_parsers(sub)
+    return parser
+
+
+def _secured_parsers(sub: Any) -> None:
     p = sub.add_parser("forge-legs", help="leg joint targets published as the configured user")
     p.add_argument("--expect", choices=("still", "moved"), required=True)
     p.add_argument("--seconds", type=float, default=3.0)
@@ -384,7 +481,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--strip-password", action="store_true")
     p.add_argument("--workdir", type=Path, default=Path("/tmp"))
     p.set_defaults(run=refused)
-    return parser
+
+
+def _mesh_and_live_parsers(sub: Any) -> None:
+    p = sub.add_parser("flow", help="state/base reaches this session through its router")
+    p.add_argument("--sim-seconds", type=float, default=3.0)
+    p.add_argument("--wall-timeout-s", type=float, default=60.0)
+    p.set_defaults(run=flow)
+    p = sub.add_parser("live", help="the Foxglove bridge at URL serves this robot's /base")
+    p.add_argument("url", help="e.g. ws://127.0.0.1:8765")
+    p.add_argument("--wall-timeout-s", type=float, default=30.0)
+    p.set_defaults(run=live)
 
 
 def main(argv: list[str] | None = None) -> int:
