@@ -39,11 +39,12 @@ start, and the test checks that they start, not how fast."""
 PAUSE = threading.Event()  # never set: its wait() is a bounded pause between polls
 
 RUN_BY_CI = {"make demo", "make test"}
+COMPOSE_TEST = REPO / "deploy" / "ci" / "compose_test.sh"
+"""`make compose-test`, the last stage of .ci/run: it runs the README's `docker compose` commands for real."""
 STATIC_ONLY = {
-    "docker compose up": "tests/test_deploy_static.py",
     "curl -s -H 'Content-Type: application/json' -d": "tests/test_deploy_secured.py",
 }
-"""Commands this machine cannot run (no Docker engine, no zenohd), and the test that checks them instead."""
+"""Commands no run can make here (no zenohd: the REST plugin), and the test that checks them instead."""
 
 
 def readme_commands() -> list[str]:
@@ -92,7 +93,8 @@ def _run(argv: list[str], cwd: Path, **kwargs: object) -> subprocess.CompletedPr
 
 
 def test_every_command_is_accounted_for() -> None:
-    """Each README command is run below, run by .ci/run, or checked by a named deploy test; and the two Python
+    """Each README command is run below, run by .ci/run (a `docker compose` one by its `make compose-test`, word
+    for word), or checked by a named deploy test; and the two Python
     clients the README shows are the IK query (run after the stock client's) and the delivery (run before
     `mulebot deliver`, against `mulebot up`)."""
     ik, delivery = readme_python_blocks()
@@ -101,6 +103,10 @@ def test_every_command_is_accounted_for() -> None:
     for command in readme_commands():
         if command in RUN_BY_CI:
             assert command in ci_lines, f".ci/run must run {command!r}"
+        elif command.startswith("docker compose "):
+            assert "make compose-test" in ci_lines, ".ci/run must run make compose-test"
+            run = f"compose {command.removeprefix('docker compose ')} >"  # as the script calls it, output logged
+            assert run in COMPOSE_TEST.read_text(), f"{COMPOSE_TEST.name} does not run {command!r}"
         elif (test := _static(command)) is not None:
             assert (REPO / test).is_file()
         else:
@@ -115,7 +121,9 @@ def test_readme_session(tmp_path: Path) -> None:
     """The README's plain-process commands, in order: up, record, drive (recorded), stock-client IK queries,
     the zenoh-python delivery against up, deliver (recorded), info, replay, plot, recover, urdf, walk,
     validate."""
-    commands = [c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None]
+    commands = [
+        c for c in readme_commands() if c not in RUN_BY_CI and _static(c) is None and not c.startswith("docker ")
+    ]
     session = _Session(cwd=tmp_path, endpoint=free_endpoint())  # tmp_path: the user's working directory
     try:
         for command in commands:
