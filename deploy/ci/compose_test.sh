@@ -409,8 +409,9 @@ compose --profile record --profile live down -v >"$WORK/down-core.log" 2>&1 || f
 # docker0, the host's side of Docker's default bridge (MULEBOT_BIND, as for a second host, but not on the
 # machine's network). The operator project (deploy/compose.operator.yml, its own network and volume) swaps its
 # router as the robot's is swapped, with ROBOT_HOST that address, and publishes its own on 127.0.0.1:7447.
-GATEWAY=$(docker network inspect bridge -f '{{range .IPAM.Config}}{{.Gateway}}{{end}}')
-[[ $GATEWAY =~ ^[0-9.]+$ ]] || fail operator-setup "no IPv4 gateway on Docker's default bridge: '$GATEWAY'"
+# (The address of the interface itself: a new data root's default network has no Gateway in its IPAM config.)
+GATEWAY=$(ip -4 -o addr show dev docker0 | awk '{print $4}' | cut -d/ -f1 | head -1)
+[[ $GATEWAY =~ ^[0-9.]+$ ]] || fail operator-setup "docker0 has no IPv4 address: '$GATEWAY' ($(ip -4 -o addr show dev docker0 2>&1))"
 say "operator: the robot host again, its router published on $GATEWAY (docker0) with MULEBOT_BIND"
 MULEBOT_BIND=$GATEWAY compose up -d >"$WORK/up-robot.log" 2>&1 || fail operator-up "robot: $(tail -10 "$WORK/up-robot.log")"
 wait_healthy "${CORE[@]}" || fail operator-up "the robot host's services did not reach healthy (above)"
