@@ -45,6 +45,9 @@ NS_PER_S = 1_000_000_000
 VELOCITY_EVERY_S = 0.15
 """The host repeats cmd/velocity this often: the gait counts a command older than 1 s of sim time as zero."""
 FALLEN_TILT_RAD = 0.8
+STANDING_TILT_RAD = 0.2
+"""A trot starts only from a stand tilted less than this, 1 s of sim time after the reset."""
+STAND_RESETS = 3
 FORGE_EVERY_S = 0.002
 """Forged leg commands go out faster than IK's own (one per sim tick), so that an accepted one would show."""
 
@@ -174,12 +177,29 @@ def _drive(session: zenoh.Session, inbox: Inbox, walk: Walk, args: argparse.Name
             walk.samples += len(payloads)
 
 
+def _standing_start(session: zenoh.Session, inbox: Inbox, args: argparse.Namespace) -> BaseState:
+    """The base 1 s of sim time after a ``sim/control`` reset, upright. A reset can leave the robot fallen: the
+    stack's leg commands from before it (a fall, a restarted gait) reach the new stand and throw it over within
+    that second; then it is reset again, up to ``STAND_RESETS`` times, and the check fails if it never stands."""
+    base = None
+    for attempt in range(1, STAND_RESETS + 1):
+        _reset_sim(session, inbox, args.robot)
+        base = _settled_base(inbox, args.wait_s, settle_s=1.0)
+        tilt_rad = max(abs(base.roll_rad), abs(base.pitch_rad))
+        if tilt_rad < STANDING_TILT_RAD:
+            return base
+        print(
+            f"trot: WARNING reset {attempt} left the robot fallen (tilt {tilt_rad:.2f} rad, "
+            f"x={base.position_m[0]:.3f} m 1 s after it): resetting again",
+            flush=True,
+        )
+    raise CheckFailedError(f"trot: {STAND_RESETS} sim resets and the robot never stood (last: {base})")
+
+
 def _trot_once(args: argparse.Namespace) -> Walk:
     with _session(args) as session:
         inbox = Inbox(session, key_for(STATE_BASE, robot=args.robot))
-        if args.reset:
-            _reset_sim(session, inbox, args.robot)
-        start = _settled_base(inbox, args.wait_s, settle_s=1.0 if args.reset else 0.0)
+        start = _standing_start(session, inbox, args) if args.reset else _settled_base(inbox, args.wait_s, 0.0)
         walk = Walk(start=start, base=start)
         _put(session, key_for(CMD_GAIT, robot=args.robot), GaitCommand(stamp_ns=start.stamp_ns, gait="trot"))
         print(
