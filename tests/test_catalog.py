@@ -43,13 +43,18 @@ def test_the_cli_and_the_supervisor_derive_from_the_catalog() -> None:
 
 
 def test_compose_runs_the_catalogued_services() -> None:
-    """Every compose service but the router runs ``python -m`` its catalog module, and every ``in_up`` service has
-    a compose service of the same name outside any profile."""
+    """Every compose service but the router and the live tools runs ``python -m`` its catalog module; the live
+    tools (profile ``live``: clients of the bus, not services) run their ``mulebot`` command of the same name;
+    every ``in_up`` service has a compose service of the same name outside any profile."""
     services: dict[str, dict[str, object]] = yaml.safe_load((REPO / "docker-compose.yml").read_text())["services"]
     for name, service in services.items():
         if name == "router":
             continue
         command = service["command"]
-        assert isinstance(command, list) and command[:3] == ["python", "-m", SERVICE_BY_NAME[name].module], name
+        assert isinstance(command, list), name
+        if service.get("profiles") == ["live"]:
+            assert command[:2] == ["mulebot", name] and name in COMMANDS and name not in SERVICE_BY_NAME, name
+            continue
+        assert command[:3] == ["python", "-m", SERVICE_BY_NAME[name].module], name
     in_default = {name for name, service in services.items() if "profiles" not in service}
     assert {info.name for info in SERVICE_CATALOG if info.in_up} <= in_default
