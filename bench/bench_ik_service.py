@@ -38,13 +38,21 @@ import pydantic_core
 import zenoh
 
 from bench.results import NO_SIM, Run, add_results_flags
-from mulebot.bus import add_service_flags, free_loopback_endpoint, open_session, router_config, zenoh_config
+from mulebot.bus import (
+    add_service_flags,
+    free_loopback_endpoint,
+    open_session,
+    router_config,
+    wait_token,
+    zenoh_config,
+)
 from mulebot.bus.context import JSON
 from mulebot.robot.kinematics import feet_in_base_m_batch, foot_in_base_m, leg_ik, leg_ik_batch
 from mulebot.robot.names import LegName, foot_frame
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.schemas.kinematics import IkLegBatchReply, IkLegRequest
 from mulebot.schemas.registry import IK_LEG, IK_LEG_BATCH
+from mulebot.services.supervisor.children import stop_process
 
 ECHO_KEY = "bench/echo"
 ECHO_TOKEN = "bench/echo/alive"
@@ -88,19 +96,6 @@ def serve_echo(args: argparse.Namespace) -> int:
     return 0
 
 
-def wait_token(session: zenoh.Session, key: str, timeout_s: float = READY_S) -> None:
-    """Block until the liveliness token ``key`` is up (TimeoutError after ``timeout_s``)."""
-    seen = threading.Event()
-    subscriber = session.liveliness().declare_subscriber(
-        key, lambda s: seen.set() if s.kind == zenoh.SampleKind.PUT else None, history=True
-    )
-    try:
-        if not seen.wait(timeout_s):
-            raise TimeoutError(f"no liveliness token {key!r} within {timeout_s} s")
-    finally:
-        subscriber.undeclare()  # type: ignore[no-untyped-call]
-
-
 @contextmanager
 def child(session: zenoh.Session, command: list[str], token: str) -> Iterator[subprocess.Popen[bytes]]:
     """A child process, yielded once its liveliness token is up; SIGTERM (then SIGKILL) by pid on exit."""
@@ -109,12 +104,7 @@ def child(session: zenoh.Session, command: list[str], token: str) -> Iterator[su
         wait_token(session, token, READY_S)
         yield process
     finally:
-        process.terminate()
-        try:
-            process.wait(10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        stop_process(process)
 
 
 def _round_trips_s(session: zenoh.Session, key: str, payload: bytes, n: int) -> list[float]:

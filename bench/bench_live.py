@@ -48,22 +48,20 @@ import zenoh
 from websockets.exceptions import ConnectionClosed
 from websockets.typing import Subprotocol
 
-from bench.bench_ik_service import wait_token
 from bench.bench_realtime import (
     READY_S,
     STACK_SERVICES,
     Traffic,
-    _client_config,
     _cpu_s,
     _drive,
-    _stop,
     _wait_listening,
 )
 from bench.results import REALTIME, Run, add_results_flags
-from mulebot.bus import free_loopback_endpoint
+from mulebot.bus import client_config, free_loopback_endpoint, wait_token
 from mulebot.schemas.commands import GaitCommand
 from mulebot.schemas.registry import CMD_GAIT, STATE_BASE, key_for
 from mulebot.schemas.state import BaseState
+from mulebot.services.supervisor.children import stop_process
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT = "mule1"
@@ -147,9 +145,9 @@ def watched(endpoint: str) -> Iterator[dict[str, int]]:
     console_port = free_loopback_endpoint().rsplit(":", 1)[1]
     with ExitStack() as stack:
         bridge = subprocess.Popen([*base, "live", *flags, "--port", "0"], cwd=ROOT, stdout=subprocess.PIPE)
-        stack.callback(_stop, bridge)
+        stack.callback(stop_process, bridge)
         console = subprocess.Popen([*base, "console", *flags, "--port", console_port], cwd=ROOT, stdout=subprocess.PIPE)
-        stack.callback(_stop, console)
+        stack.callback(stop_process, console)
         assert bridge.stdout is not None and console.stdout is not None
         fox = foxglove_watcher(_first_line(bridge.stdout, "mulebot live: ", bridge))
         stack.callback(fox.close)
@@ -224,7 +222,7 @@ def measure(args: argparse.Namespace) -> Figures:
     drive = threading.Event()
     try:
         _wait_listening(endpoint, READY_S)
-        with zenoh.open(_client_config(endpoint)) as session:
+        with zenoh.open(client_config([endpoint], READY_S)) as session:
             for service in UP_SERVICES:
                 wait_token(session, f"mulebot/{ROBOT}/alive/{service}", READY_S)
             session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
@@ -241,7 +239,7 @@ def measure(args: argparse.Namespace) -> Figures:
                 traffic.close()
     finally:
         drive.set()
-        _stop(up)
+        stop_process(up)
     return summarise(windows)
 
 

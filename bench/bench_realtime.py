@@ -47,15 +47,15 @@ from typing import Any
 import psutil
 import zenoh
 
-from bench.bench_ik_service import wait_token
 from bench.results import Run, add_results_flags
-from mulebot.bus import free_loopback_endpoint, query_json, router_config
+from mulebot.bus import client_config, free_loopback_endpoint, query_json, router_config, wait_token
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.schemas.catalog import SERVICE_CATALOG
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CLOCK, CMD_GAIT, CMD_VELOCITY, SIM_CONTROL, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimTiming
 from mulebot.services.recorder.reader import iter_messages
+from mulebot.services.supervisor.children import stop_process
 from mulebot.sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,7 +105,7 @@ def serve_hop(args: argparse.Namespace) -> int:
     ``--hop-bytes`` on ``--hop-out`` that carries the same leading sequence number, until SIGTERM."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
-    conf = _client_config(args.connect)
+    conf = client_config([args.connect], READY_S)
     with zenoh.open(conf) as session:
         publisher = session.declare_publisher(args.hop_out, express=True)
         filler = b" " * args.hop_bytes
@@ -167,7 +167,7 @@ def _hops(session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int,
         yield
     finally:
         for process in processes:
-            _stop(process)
+            stop_process(process)
 
 
 # --- the stack --------------------------------------------------------------------------------------------
@@ -228,10 +228,10 @@ def stack_run(endpoint: str, args: argparse.Namespace, out: Path) -> Figures:
     up = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL)
     try:
         _wait_listening(endpoint, READY_S)
-        with zenoh.open(_client_config(endpoint)) as session:
+        with zenoh.open(client_config([endpoint], READY_S)) as session:
             return _trot(session, endpoint, args, [up], out)
     finally:
-        _stop(up)
+        stop_process(up)
 
 
 def _trot(
@@ -254,13 +254,13 @@ def _trot(
         traffic.clear()
         time.sleep(args.seconds)
         cpu_after, timing_after, end_ns = _cpu_s(pids), _timing(session), time.time_ns()
-        _stop(processes.pop())  # the recorder: its file is finished before it is read
+        stop_process(processes.pop())  # the recorder: its file is finished before it is read
         return window.figures(traffic, cpu_after, timing_after, recorded_traffic(out, window.started_ns, end_ns))
     finally:
         drive.set()
         traffic.close()
         for process in processes[1:]:
-            _stop(process)
+            stop_process(process)
 
 
 @dataclass(frozen=True)
@@ -327,24 +327,6 @@ def _wait_listening(endpoint: str, timeout_s: float) -> None:
             time.sleep(0.2)
 
 
-def _client_config(endpoint: str) -> zenoh.Config:
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"client"')
-    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/timeout_ms", str(int(READY_S * 1000)))  # the router may still be starting
-    return conf
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    process.terminate()
-    try:
-        process.wait(15)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-
-
 def _percentiles(values: list[float]) -> dict[str, float]:
     ordered = sorted(values)
     cut = statistics.quantiles(ordered, n=100)
@@ -370,10 +352,10 @@ def measure(args: argparse.Namespace) -> Figures:
     endpoint = free_loopback_endpoint()
     router = subprocess.Popen([sys.executable, "-m", "bench", "realtime", "--serve-router", endpoint], cwd=ROOT)
     try:
-        with zenoh.open(_client_config(endpoint)) as session:
+        with zenoh.open(client_config([endpoint], READY_S)) as session:
             chain = chain_latencies_ms(session, endpoint, args.chain_seconds)
     finally:
-        _stop(router)
+        stop_process(router)
     with tempfile.TemporaryDirectory() as tmp:
         stack = stack_run(free_loopback_endpoint(), args, Path(tmp) / "realtime.mcap")
     chain_p = _percentiles(chain)

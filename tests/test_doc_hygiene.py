@@ -183,25 +183,30 @@ def test_the_run_log_rule_fails_on_a_dated_run() -> None:
     assert run_log(fine) == []
 
 
+DIGIT = "7"
+"""The digit the measurement rule's template is filled with."""
+
+
 def test_the_measurement_rule_fails_on_a_typed_figure() -> None:
     """Typed measurements are found in prose and under a Measured lead, but not in a rendered region or output.
-    The figures are invented for the test (no run gave them): only their form matters."""
-    doc = (
-        "The stack ran at real-time factor 0.12, 1.23× the bare physics, 12 k msg/s; 1/10 missions passed, 2 of 3\n"
-        "failed, 12 % of ticks late, p99 12 ms at load 12; the run took 1 min 2 s.\n"
-        "\n"
-        "Measured on this machine:\n"
-        "\n"
-        "| case | CPU |\n"
-        "|---|---|\n"
-        "| idle | 1.2 % |\n"
+    The doc is a template of the figures' forms with one digit ``d`` put in at run time: only the form matters,
+    and no figure here stands for a run."""
+    forms = (
+        "The stack ran at real-time factor {d}.{d}{d}, {d}.{d}{d}× the bare physics, {d}{d} k msg/s; {d}/{d}{d}"
+        " missions passed, {d} of {d}\nfailed, {d}{d} % of ticks late, p99 {d}{d} ms at load {d}{d}; the run took"
+        " {d} min {d} s.\n\nMeasured on this machine:\n\n| case | CPU |\n|---|---|\n| idle | {d}.{d} % |\n"
     )
+    doc = forms.format(d=DIGIT)
     found = {f.text for f in measured_figures(doc)}
-    expected = {"real-time factor 0.12", "1.23×", "12 k msg/s", "1/10", "2 of 3", "12 % of", "p99 12", "load 12"}
-    assert expected | {"1.2"} <= found
+    expected_forms = (
+        "real-time factor {d}.{d}{d}", "{d}.{d}{d}×", "{d}{d} k msg/s", "{d}/{d}{d}", "{d} of {d}", "{d}{d} % of",
+        "p99 {d}{d}", "load {d}{d}", "{d}.{d}",
+    )  # fmt: skip
+    assert {form.format(d=DIGIT) for form in expected_forms} <= found
     assert any(text.startswith("took") for text in found)
-    rendered = f"{BEGIN}x (python -m bench.render; do not edit) -->\nreal-time factor 0.12, 1.23×\n{END}x -->\n"
-    output = "```text\nreal-time factor 0.12; 1/4 kinematics\n```\n"
+    figures = f"real-time factor {DIGIT}.{DIGIT}{DIGIT}, {DIGIT}.{DIGIT}{DIGIT}×"
+    rendered = f"{BEGIN}x (python -m bench.render; do not edit) -->\n{figures}\n{END}x -->\n"
+    output = "```text\n" + f"real-time factor {DIGIT}.{DIGIT}{DIGIT}; {DIGIT}/{DIGIT} kinematics" + "\n```\n"
     assert measured_figures(rendered + output) == []
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -20,6 +19,7 @@ import zenoh
 from pydantic import BaseModel
 
 from mulebot.bus import add_service_flags, free_loopback_endpoint, router_config, zenoh_config
+from mulebot.services.supervisor.children import stop_process as stop_child
 
 REPO = Path(__file__).resolve().parent.parent
 READY_TIMEOUT_S = 30.0
@@ -116,14 +116,9 @@ def python_env() -> dict[str, str]:
 
 
 def stop_process(process: subprocess.Popen[bytes], grace_s: float = STOP_GRACE_S) -> int:
-    """SIGTERM ``process`` (by its pid), SIGKILL it after ``grace_s``; return its exit code."""
-    if process.poll() is None:
-        os.kill(process.pid, signal.SIGTERM)
-        try:
-            return process.wait(grace_s)
-        except subprocess.TimeoutExpired:
-            os.kill(process.pid, signal.SIGKILL)
-    return process.wait(grace_s)
+    """SIGTERM ``process`` (by its pid), SIGKILL it after ``grace_s`` (the tests' longer grace: a loaded
+    machine); return its exit code."""
+    return stop_child(process, grace_s)
 
 
 @contextmanager

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import functools
 import http.server
-import json
 import shutil
 import subprocess
 import sys
@@ -43,11 +42,12 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.connection import Connection
 from websockets.typing import Subprotocol
 
-from mulebot.bus import free_loopback_endpoint
+from mulebot.bus import client_config, free_loopback_endpoint, wait_token
 from mulebot.schemas.catalog import SERVICE_CATALOG
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, key_for
 from mulebot.schemas.state import BaseState
+from mulebot.services.supervisor.children import stop_process
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -71,37 +71,7 @@ SETTLE_S = {"console": 5.0, "foxglove": 20.0}
 def _wait_tokens(session: zenoh.Session, names: list[str]) -> None:
     """Block until each service's liveliness token is up."""
     for name in names:
-        key = f"mulebot/{ROBOT}/alive/{name}"
-        seen = threading.Event()
-
-        def on(sample: zenoh.Sample, seen: threading.Event = seen) -> None:
-            if sample.kind == zenoh.SampleKind.PUT:
-                seen.set()
-
-        subscriber = session.liveliness().declare_subscriber(key, on, history=True)
-        try:
-            if not seen.wait(READY_S):
-                raise TimeoutError(f"no liveliness token {key!r} within {READY_S} s")
-        finally:
-            subscriber.undeclare()  # type: ignore[no-untyped-call]
-
-
-def _session(endpoint: str) -> zenoh.Session:
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"client"')
-    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/timeout_ms", str(int(READY_S * 1000)))
-    return zenoh.open(conf)
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    process.terminate()
-    try:
-        process.wait(15)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
+        wait_token(session, f"mulebot/{ROBOT}/alive/{name}", READY_S)
 
 
 @contextmanager
@@ -110,8 +80,8 @@ def walking(endpoint: str, speed_m_s: float) -> Iterator[zenoh.Session]:
     command = [sys.executable, "-m", "mulebot.cli", "up", "--listen", endpoint, "--log-level", "warning"]
     with ExitStack() as stack:
         up = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL)
-        stack.callback(_stop, up)
-        session = stack.enter_context(_session(endpoint))
+        stack.callback(stop_process, up)
+        session = stack.enter_context(zenoh.open(client_config([endpoint], READY_S)))
         _wait_tokens(session, [info.name for info in SERVICE_CATALOG if info.in_up])
         session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
         stop = threading.Event()
@@ -173,7 +143,7 @@ def served(endpoint: str, tool: str, port: str) -> Iterator[str]:
                 break
         raise RuntimeError(f"mulebot {tool} did not start (exit {process.poll()})")
     finally:
-        _stop(process)
+        stop_process(process)
 
 
 # --- Foxglove Studio, served here -------------------------------------------------------------------------

@@ -68,12 +68,14 @@ MulebotError's code and details, or ``internal``). ``query_json(session, key, pa
 ``details["reply"]`` is the error reply as a dict (``details["reply"]["error"] == "unreachable"``).
 
 Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, config_file=None)``,
+``client_config(connect, wait_s=0)``, ``wait_token(session, key, timeout_s)``,
 ``free_loopback_endpoint()`` (a ``tcp/127.0.0.1:<free port>`` endpoint, for tests, benches and ``mulebot walk``).
 """
 
 from mulebot.bus.config import (
     DEFAULT_ROUTER,
     add_service_flags,
+    client_config,
     free_loopback_endpoint,
     open_session,
     router_config,
@@ -84,6 +86,7 @@ from mulebot.bus.declarations import Declaration, TopologyMismatchError, check_d
 from mulebot.bus.log import ServiceLogger
 from mulebot.bus.query import declare_json_queryable, query_json
 from mulebot.bus.service import Service, run_service, started_service
+from mulebot.bus.tokens import wait_token
 
 __all__ = [
     "DEFAULT_ROUTER",
@@ -95,6 +98,7 @@ __all__ = [
     "TopologyMismatchError",
     "add_service_flags",
     "check_declarations",
+    "client_config",
     "declare_json_queryable",
     "free_loopback_endpoint",
     "open_session",
@@ -102,5 +106,6 @@ __all__ = [
     "router_config",
     "run_service",
     "started_service",
+    "wait_token",
     "zenoh_config",
 ]

@@ -109,6 +109,15 @@ def router_config(listen: Sequence[str], config_file: Path | None = None, connec
     return zenoh_config(args)
 
 
+def client_config(connect: Sequence[str], wait_s: float = 0.0) -> zenoh.Config:
+    """A client's config: mode client connecting to the routers ``connect``, scouting off; ``wait_s`` > 0 lets
+    the open wait that long for a router that is still starting (else it fails at once)."""
+    conf = zenoh_config(argparse.Namespace(config=None, mode="client", connect=list(connect), listen=[]))
+    if wait_s > 0.0:
+        _insert(conf, "connect/timeout_ms", round(wait_s * 1000))
+    return conf
+
+
 def limit_ingress(conf: zenoh.Config, rates_hz: Mapping[str, float]) -> None:
     """Have Zenoh drop, as they arrive, the samples of each key beyond its rate (Hz): a sample passes when
     ``1 / rate`` has gone by since the last one passed. A dropped sample never reaches Python, where a callback

@@ -46,6 +46,17 @@ class Child:
         return self.process.poll()
 
 
+def stop_process(process: subprocess.Popen[bytes], grace_s: float = STOP_GRACE_S) -> int:
+    """SIGTERM ``process`` by its pid, SIGKILL it after ``grace_s``; its exit code."""
+    if process.poll() is None:
+        os.kill(process.pid, signal.SIGTERM)
+        try:
+            return process.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            os.kill(process.pid, signal.SIGKILL)
+    return process.wait()
+
+
 def stop_all(children: list[Child], grace_s: float = STOP_GRACE_S) -> None:
     """SIGTERM every running child by pid, wait up to ``grace_s`` in total, then SIGKILL the rest."""
     running = [c.process for c in children if c.process is not None and c.process.poll() is None]
