@@ -9,13 +9,17 @@ State is published whenever the step count reaches a multiple of ``publish_every
 every ``step`` request, before its reply. Joint commands come from ``pull_targets`` (every pending
 command, oldest first), called at each publish boundary while running and before each control request,
 so a lock-step client that sends commands and then a ``step`` gets them applied before that step.
-In real time the loop never waits for a controller: each tick it paces to the wall clock and applies the
-joint commands that have arrived. A tick whose leg command is late (none answering the state published at
-the previous tick has arrived by then, :mod:`.timing`) counts as a deadline miss, while a controller is in
-the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS` old); the watchdog still
-guards longer gaps. Each leg command's arrival is matched to its state's publication for the sense → act
-latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop then also waits, blocked on the
-leg feed, for the command that answers the state it last published; in lock-step, each ``step`` request
+In real time the loop never waits for a controller, and it runs as a robot's control loop does: each tick
+it steps the physics to the tick's sim time, paces to that time on the wall clock, publishes the state then
+(a sensor reports the world at the moment it reads it), and applies the joint commands that have arrived,
+so a controller has one whole tick from a state to its answer whatever the physics costs, and its command
+acts one tick after the state it answers, as on hardware. A tick whose leg command is late (none answering
+the state published a tick before has arrived by then, :mod:`.timing`) counts as a deadline miss, while a
+controller is in the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS` old); the
+watchdog still guards longer gaps. Each leg command's arrival is matched to its state's publication for the
+sense → act latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop then publishes each
+state as soon as it is stepped and waits, blocked on the leg feed, for the command that answers it, so the
+command acts at once, as in lock-step; in lock-step, each ``step`` request
 first waits so for the answer to the state the last one published, so a client that steps the sim over the
 bus gets the same run as the nodes in one process. The wait is bounded in total: spent
 over consecutive ticks and refilled when a new leg command arrives, so a stalled service only slows the
@@ -204,11 +208,20 @@ class SimRunner:
                     continue
                 self._handle_queue(block=False)
                 self._apply_targets()
-                if self._running():  # the queue may have paused it or switched it to lock-step
-                    self._advance(self.publish_every - self.world.step_count % self.publish_every)
-                    if self.mode == "realtime":
+                if not self._running():  # the queue paused it or switched it to lock-step
+                    continue
+                steps = self.publish_every - self.world.step_count % self.publish_every
+                if self.mode == "realtime" and self.sync_wait_s <= 0.0:
+                    self._advance(steps, publish_last=False)
+                    self._pace()
+                    answered_ns = self._published_ns  # the state the controller has had this tick to answer
+                    self._publish()
+                    self._keep_deadline(answered_ns, stop)
+                else:
+                    self._advance(steps)
+                    if self.mode == "realtime":  # with a sync wait: the state just published is answered now
                         self._pace()
-                        self._keep_deadline(stop)
+                        self._keep_deadline(self._published_ns, stop)
         finally:
             self._closed.set()
             self.world.hold_safe_stand()
@@ -250,11 +263,11 @@ class SimRunner:
             self.log.warning("real time: behind the wall clock", late_ticks=self.rate.late_ticks,
                              slack_ms=self.rate.slack_ns / 1e6)  # fmt: skip
 
-    def _keep_deadline(self, stop: threading.Event) -> None:
+    def _keep_deadline(self, published_ns: int | None, stop: threading.Event) -> None:
+        """Count this tick on time or late: has the answer to the state stamped ``published_ns`` come?"""
         legs = self.io.legs
-        if legs is None:
+        if legs is None or published_ns is None:
             return
-        published_ns = self.world.time_ns
         newest = legs.newest_stamp_ns()
         self._log_arrivals(legs)
         if newest is None or published_ns - newest > SYNC_ACTIVE_NS:
@@ -301,16 +314,18 @@ class SimRunner:
         for stamp_ns, wall_ns in legs.arrivals():
             self.deadlines.arrived(stamp_ns, wall_ns)
 
-    def _advance(self, steps: int) -> None:
+    def _advance(self, steps: int, publish_last: bool = True) -> None:
+        """Step ``steps`` physics steps, publishing at each publish boundary and at the end; the end's
+        publication is the caller's when not ``publish_last``."""
         every = self.publish_every
         remaining = steps
         while remaining > 0:
             chunk = min(remaining, every - self.world.step_count % every)
             self.world.step(chunk)
             remaining -= chunk
-            if self.world.step_count % every == 0:
+            if self.world.step_count % every == 0 and (remaining > 0 or publish_last):
                 self._publish()
-        if self.world.step_count % every:
+        if self.world.step_count % every and publish_last:
             self._publish()
 
     def _publish(self) -> None:

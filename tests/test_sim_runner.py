@@ -7,6 +7,7 @@ answer by that clock, so every outcome here is the same on an idle machine and o
 
 from __future__ import annotations
 
+import itertools
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -142,6 +143,29 @@ def test_a_controller_within_the_tick_meets_every_deadline(world: SimWorld) -> N
     assert timing.ticks >= TICKS - 2 and timing.deadline_misses == 0
     assert timing.latency_p99_ms == pytest.approx(2.0)
     assert all(controller.answered_before_next[1:])
+
+
+def test_a_controller_has_the_whole_tick_whatever_the_physics_costs(
+    world: SimWorld, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The physics takes 3 ms of each 4 ms tick on the wall clock and the controller answers 2 ms after each
+    state: each state goes out at its tick's wall time, after the physics, so every answer comes within its
+    tick (it would not if the state went out when stepped, with only the 1 ms of the tick's rest to go)."""
+    clock = FakeClock()
+    step = world.step
+
+    def slow_step(n: int = 1) -> None:
+        step(n)
+        clock.now_ns += n * 750_000
+
+    monkeypatch.setattr(world, "step", slow_step)
+    controller = _Controller(clock, delay_ns=2_000_000)
+    runner = _run(world, controller, clock)
+    published_ns = [wall for _stamp, wall in controller.published]
+    assert [b - a for a, b in itertools.pairwise(published_ns[1:])] == [TICK_NS] * (TICKS - 2)
+    timing = runner.deadlines.snapshot()
+    assert timing.ticks >= TICKS - 2 and timing.deadline_misses == 0
+    assert timing.latency_p99_ms == pytest.approx(2.0)
 
 
 def test_with_a_sync_wait_the_loop_waits_for_the_late_command(world: SimWorld) -> None:

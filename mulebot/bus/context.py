@@ -12,7 +12,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Generic, TypeVar, overload
 
 import zenoh
@@ -183,6 +183,19 @@ class ServiceContext:
         try:
             self._cached(key).put(type(message).__pydantic_serializer__.to_json(message))
         except Exception:  # zenoh's own errors on an undeclared publisher or a closing session, and ours
+            if not self._closed:
+                raise
+            self.count("dropped_closing")
+
+    def publish_all(self, messages: Sequence[tuple[str, BaseModel]]) -> None:
+        """Put each ``(key, message)`` as :meth:`publish` does, every one serialised before the first put, so the
+        puts go out back to back: a subscriber of several of them wakes once for the lot, and a wake-up, not a
+        message, is most of what a sample costs its receiver."""
+        payloads = [(key, type(message).__pydantic_serializer__.to_json(message)) for key, message in messages]
+        try:
+            for key, payload in payloads:
+                self._cached(key).put(payload)
+        except Exception:  # as in publish
             if not self._closed:
                 raise
             self.count("dropped_closing")

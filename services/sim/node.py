@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import Final, TypeVar, get_args
 
 import zenoh
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
@@ -136,14 +136,18 @@ class Outputs:
             ctx.publisher(key)
 
     def __call__(self, state: SimState, real_time_factor: float) -> None:
-        """Publish ``state``: joints, base, contacts, the clock, and the tracked objects if there are any."""
+        """Publish ``state`` in one burst (:meth:`ServiceContext.publish_all`): the base and contacts the gait
+        ticks on first, then the joints, the clock, and the tracked objects if there are any."""
         keys = self.keys
-        self.ctx.publish(keys[STATE_JOINTS], joint_state_message(state.joints))
-        self.ctx.publish(keys[STATE_BASE], base_state_message(state.base))
-        self.ctx.publish(keys[STATE_CONTACTS], contacts_message(state.contacts))
-        self.ctx.publish(keys[CLOCK], clock_message(state.clock, real_time_factor))
+        messages: list[tuple[str, BaseModel]] = [
+            (keys[STATE_BASE], base_state_message(state.base)),
+            (keys[STATE_CONTACTS], contacts_message(state.contacts)),
+            (keys[STATE_JOINTS], joint_state_message(state.joints)),
+            (keys[CLOCK], clock_message(state.clock, real_time_factor)),
+        ]
         if state.objects:
-            self.ctx.publish(keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects))
+            messages.append((keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects)))
+        self.ctx.publish_all(messages)
 
 
 def _watchdog_log(ctx: ServiceContext) -> Callable[[bool, int], None]:
