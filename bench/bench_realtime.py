@@ -6,7 +6,8 @@ through a trot that an outside client commands, each figure beside its anchor fr
 2. Anchor, bare Zenoh chain: three processes with the stack's hops and payload sizes: this one publishes a
    base-sized and a contacts-sized message at 250 Hz, an echo standing in for the gait answers each pair with
    a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one, back
-   here; all through a router process opened as ``mulebot up`` opens it. Its round-trip percentiles.
+   here; all through a router process opened as ``mulebot up`` opens it. Its round-trip percentiles, and each echo
+   process's CPU per second: the floor that a Python process woken every tick costs, before any work of its own.
 3. The stack: ``mulebot up`` (its router and every service the catalog starts with it, the sim without a sync
    wait) and ``mulebot record``; this process sends ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over
    ``--seconds`` of wall time measures the real-time factor (``clock`` stamps against the wall clock), each
@@ -126,8 +127,10 @@ def serve_hop(args: argparse.Namespace) -> int:
     return 0
 
 
-def chain_latencies_ms(session: zenoh.Session, endpoint: str, seconds: float) -> list[float]:
-    """Round trips (ms) of the three-process chain, at the stack's 250 Hz, for ``seconds``."""
+def chain_latencies_ms(session: zenoh.Session, endpoint: str, seconds: float) -> tuple[list[float], list[float]]:
+    """Round trips (ms) of the three-process chain, at the stack's 250 Hz, for ``seconds``; and each echo
+    process's CPU seconds per second meanwhile: what a Python process costs that Zenoh wakes every tick and
+    that answers with one put, doing no work of its own (the floor under each of the stack's 250 Hz hops)."""
     hops = [("bench/chain/state", "bench/chain/feet", PAYLOAD_BYTES["feet"], True),
             ("bench/chain/feet", "bench/chain/legs", PAYLOAD_BYTES["legs"], False)]  # fmt: skip
     sent: dict[bytes, int] = {}
@@ -139,9 +142,11 @@ def chain_latencies_ms(session: zenoh.Session, endpoint: str, seconds: float) ->
             rtt_ms.append((time.monotonic_ns() - sent.pop(sequence)) / 1e6)
 
     subscriber = session.declare_subscriber("bench/chain/legs", on_legs)
-    with _hops(session, endpoint, hops):
+    with _hops(session, endpoint, hops) as processes:
         publisher = session.declare_publisher("bench/chain/state", express=True)
         base, contacts = (b" " * PAYLOAD_BYTES[k] for k in ("base", "contacts"))
+        hop_pids = {str(i): process.pid for i, process in enumerate(processes)}
+        cpu_before = _cpu_s(hop_pids)
         start = time.monotonic()
         for i in range(round(seconds / TICK_S)):
             time.sleep(max(0.0, start + i * TICK_S - time.monotonic()))
@@ -149,14 +154,17 @@ def chain_latencies_ms(session: zenoh.Session, endpoint: str, seconds: float) ->
             sent[sequence] = time.monotonic_ns()
             publisher.put(b"B" + sequence + b" " + base)
             publisher.put(b"C" + sequence + b" " + contacts)
+        hop_cpu = [(after - cpu_before[i]) / (time.monotonic() - start) for i, after in _cpu_s(hop_pids).items()]
         time.sleep(0.2)
         publisher.undeclare()  # type: ignore[no-untyped-call]
     subscriber.undeclare()  # type: ignore[no-untyped-call]
-    return rtt_ms
+    return rtt_ms, hop_cpu
 
 
 @contextmanager
-def _hops(session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int, bool]]) -> Iterator[None]:
+def _hops(
+    session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int, bool]]
+) -> Iterator[list[subprocess.Popen[bytes]]]:
     processes = []
     try:
         for hop_in, hop_out, size, pairs in hops:
@@ -164,7 +172,7 @@ def _hops(session: zenoh.Session, endpoint: str, hops: list[tuple[str, str, int,
                        "--hop-out", hop_out, "--hop-bytes", str(size), *(["--pairs"] if pairs else [])]  # fmt: skip
             processes.append(subprocess.Popen(command, cwd=ROOT))
             wait_token(session, f"{hop_out}/alive", READY_S)
-        yield
+        yield processes
     finally:
         for process in processes:
             stop_process(process)
@@ -353,7 +361,7 @@ def measure(args: argparse.Namespace) -> Figures:
     router = subprocess.Popen([sys.executable, "-m", "bench", "realtime", "--serve-router", endpoint], cwd=ROOT)
     try:
         with zenoh.open(client_config([endpoint], READY_S)) as session:
-            chain = chain_latencies_ms(session, endpoint, args.chain_seconds)
+            chain, hop_cpu = chain_latencies_ms(session, endpoint, args.chain_seconds)
     finally:
         stop_process(router)
     with tempfile.TemporaryDirectory() as tmp:
@@ -366,7 +374,8 @@ def measure(args: argparse.Namespace) -> Figures:
         "latency_p99_over_chain": round(stack["latency_ms"]["p99"] / chain_p["p99"], 3),
     }
     figures: Figures = {"bare_physics_cpu_s_per_sim_s": round(bare, 4), "chain_rtt_ms": chain_p,
-                        "chain_samples": len(chain), "stack": stack, "ratios": ratios, "bars": BARS}  # fmt: skip
+                        "chain_samples": len(chain), "chain_hop_cpu_s_per_s": round(statistics.median(hop_cpu), 4),
+                        "stack": stack, "ratios": ratios, "bars": BARS}  # fmt: skip
     figures["met"] = verdict(figures)
     return figures
 
@@ -395,6 +404,7 @@ def report(figures: Figures) -> None:
     print(f"gait + ik / bare {control:.2f} (bar {BARS['control_over_bare']}): {_met(met['control'])}")
     print(f"sense → act ms  {_quantiles(stack['latency_ms'])}")
     print(f"bare chain ms   {_quantiles(figures['chain_rtt_ms'])}")
+    print(f"bare chain: an echo process's CPU s / s {figures['chain_hop_cpu_s_per_s']:.3f} (woken every tick, no work)")
     bar = f"bar {BARS['latency_p99_over_chain']}, and p99 ≤ {BARS['latency_p99_ms']} ms"
     print(f"p99 / chain p99 {ratios['latency_p99_over_chain']:.2f} ({bar}): {_met(met['latency'])}")
     print(f"{'key':44s} {'msg/s':>8s} {'kB/s':>8s}")

@@ -24,7 +24,17 @@ class ServiceInfo:
     summary: str
     in_up: bool
     """Started by ``mulebot up`` (and by compose's default profile)."""
+    niceness: int = 0
+    """How much of its CPU priority the process gives up at start (``os.nice``): the control loop (sim, gait, IK)
+    keeps the default, so that on a small computer the state's answer is not queued behind the observers
+    (recorder, viz, FK, the mission's planning) that the same state wakes; the arm controller, which streams
+    commands only while it moves, gives up a little. Raising niceness needs no privilege, so it holds in
+    containers too."""
 
+
+OBSERVER_NICENESS: Final = 10
+"""The niceness of the services that watch, record or plan rather than close the control loop."""
+ARM_NICENESS: Final = 5
 
 SERVICE_CATALOG: Final[tuple[ServiceInfo, ...]] = (
     ServiceInfo("sim", "mulebot.services.sim", "sim", "run the pybullet simulator service", True),
@@ -33,25 +43,30 @@ SERVICE_CATALOG: Final[tuple[ServiceInfo, ...]] = (
         "stream)", True,
     ),
     ServiceInfo("fk", "mulebot.services.fk", "fk", "run the FK service (mulebot/fk, and joint states to frame states)",
-                True),
+                True, niceness=OBSERVER_NICENESS),
     ServiceInfo("gait", "mulebot.services.gait", "gait", "run the gait scheduler service", True),
     ServiceInfo(
         "arms", "mulebot.services.arms", "arms", "run the arm-control service: Cartesian tool goals → planned joint "
-        "commands", True,
+        "commands", True, niceness=ARM_NICENESS,
     ),
     ServiceInfo(
         "viz", "mulebot.services.viz", "viz", "run the viz service: foxglove.FrameTransforms and foxglove.SceneUpdate "
-        "from state", True,
+        "from state", True, niceness=OBSERVER_NICENESS,
     ),
     ServiceInfo(
         "mission", "mulebot.services.mission", "mission", "run the mission service: deliveries on request, through "
-        "the arms and gait services", True,
+        "the arms and gait services", True, niceness=OBSERVER_NICENESS,
     ),
     ServiceInfo("recorder", "mulebot.services.recorder", "record", "record mulebot/** (or a filter) into an MCAP file",
-                False),
+                False, niceness=OBSERVER_NICENESS),
     ServiceInfo("replay", "mulebot.services.replay", "replay",
                 "publish a recording back onto Zenoh with its original timing", False),
 )  # fmt: skip
 """Every service process, in start order (the sim first: the others follow its clock)."""
+
+SUPERVISOR_PID_ENV: Final = "MULEBOT_SUPERVISOR_PID"
+"""Set by ``mulebot up`` in each child's environment to its own pid: a service that finds it has the kernel
+stop it when that process dies (:func:`mulebot.bus.service.run_service`), so a supervisor killed before it could
+stop its children leaves none running."""
 
 SERVICE_BY_NAME: Final[dict[str, ServiceInfo]] = {info.name: info for info in SERVICE_CATALOG}

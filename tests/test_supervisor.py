@@ -142,3 +142,29 @@ def test_up_supervises_restarts_and_stops_everything() -> None:
         out.seek(0)
         printed = out.read().decode()
     assert "restarts" in printed and "ready" in printed
+
+
+@pytest.mark.integration
+def test_a_killed_supervisor_leaves_no_service_running() -> None:
+    """SIGKILL to mulebot up (no chance to stop its children): the kernel stops each child for it."""
+    endpoint = free_endpoint()
+    command = _mulebot("up", "--listen", endpoint, "--robot", ROBOT, "--services", ",".join(SERVICES))
+    up = subprocess.Popen(command, cwd=REPO, env=python_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    children: list[psutil.Process] = []
+    try:
+        with client_session(endpoint, wait_s=WAIT_S) as session:
+            tokens = TokenWatch(session)
+            for name in SERVICES:
+                tokens.wait(f"mulebot/{ROBOT}/alive/{name}", WAIT_S)
+            tokens.close()
+        children = psutil.Process(up.pid).children()
+        assert len(children) == len(SERVICES)
+        os.kill(up.pid, signal.SIGKILL)
+        up.wait(WAIT_S)
+        gone, alive = psutil.wait_procs(children, timeout=WAIT_S)
+        assert alive == [] and len(gone) == len(SERVICES)
+    finally:
+        stop_process(up)
+        for child in children:  # only on failure: the processes this test started, by pid
+            if child.is_running():
+                child.kill()

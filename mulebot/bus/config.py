@@ -4,7 +4,9 @@ Precedence: a Zenoh JSON5 config file (``--config FILE``, else the ``ZENOH_CONFI
 variable) is read first; the flags given on the command line override it. Without a file, a service is a
 **client** that connects to ``tcp/127.0.0.1:7447`` with multicast scouting **off**: services reach each
 other through a router (``mulebot up`` starts one), and multicast would only add start-up traffic and
-surprise links on shared networks. Peers (``--mode peer``, as ``mulebot up`` starts its children) learn of
+surprise links on shared networks. QoS (Zenoh's per-priority queues) is **off**: mulebot sends at one
+priority, and one queue a link costs each sample less on the way in and out (a peer that keeps QoS on still
+connects; the link then goes without). Peers (``--mode peer``, as ``mulebot up`` starts its children) learn of
 each other from the router's gossip, which stays on, and link directly.
 """
 
@@ -84,6 +86,7 @@ def zenoh_config(args: argparse.Namespace) -> zenoh.Config:
     if path is None:
         conf = zenoh.Config()
         _insert(conf, "scouting/multicast/enabled", False)
+        _insert(conf, "transport/unicast/qos/enabled", False)
     else:
         if not path.is_file():
             raise ConfigError(f"zenoh config file {str(path)!r} does not exist", path=str(path))

@@ -8,8 +8,10 @@ A node builds a :class:`Service` from its flags (its name, setup and whether it 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
@@ -22,6 +24,7 @@ from mulebot import __version__
 from mulebot.bus.config import open_session
 from mulebot.bus.context import JSON, ServiceContext
 from mulebot.bus.log import ServiceLogger
+from mulebot.schemas.catalog import SERVICE_BY_NAME, SUPERVISOR_PID_ENV
 from mulebot.schemas.health import ServiceHealth, ServiceName
 from mulebot.schemas.registry import ALIVE
 
@@ -70,6 +73,22 @@ def started_service(
             logger.close()
 
 
+PR_SET_PDEATHSIG = 1
+"""Linux's ``prctl`` option: the signal this process gets when its parent dies."""
+
+
+def _stop_with_supervisor() -> None:
+    """Under ``mulebot up`` (its pid in :data:`SUPERVISOR_PID_ENV`), have the kernel send this process SIGTERM
+    when the supervisor dies, and stop now if it already has (it did before the ``prctl``): a killed supervisor
+    leaves no service running. Linux only; elsewhere the supervisor's own stop is all there is."""
+    supervisor = os.environ.get(SUPERVISOR_PID_ENV)
+    if not supervisor or not sys.platform.startswith("linux"):
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if str(os.getppid()) != supervisor:
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clock: bool = True) -> int:
     """Run service ``name`` until SIGINT or SIGTERM (or ``ctx.shutdown``); return its exit code.
 
@@ -84,7 +103,11 @@ def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clo
             ctx.stop.set()
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    _stop_with_supervisor()
     log = ServiceLogger(name, args.robot, args.log_level)
+    info = SERVICE_BY_NAME.get(name)
+    if info is not None and info.niceness:
+        os.nice(info.niceness)  # the catalog's priority: an observer yields the CPU to the control loop
     try:
         with started_service(name, args, setup, follow_clock=follow_clock, log=log) as ctx:
             contexts.append(ctx)

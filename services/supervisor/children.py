@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from mulebot.schemas.catalog import SUPERVISOR_PID_ENV
 from mulebot.services.supervisor.catalog import ServiceEntry
 from mulebot.services.supervisor.policy import ChildState, ChildStatus
 
@@ -19,9 +20,11 @@ _ROOT = str(Path(__file__).resolve().parents[2])  # the directory holding the se
 
 
 def child_env() -> dict[str, str]:
-    """The supervisor's environment with the packages' root first on PYTHONPATH."""
+    """The supervisor's environment with the packages' root first on PYTHONPATH, and its pid, so that each child
+    stops when the supervisor dies (:data:`~mulebot.schemas.catalog.SUPERVISOR_PID_ENV`)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (_ROOT, env.get("PYTHONPATH", "")) if p)
+    env[SUPERVISOR_PID_ENV] = str(os.getpid())
     return env
 
 
