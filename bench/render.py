@@ -290,6 +290,18 @@ def render_services_realtime(results: Loader) -> list[str]:
             f"**{ratios['cpu_over_bare']:.2f}×** ({sum(cpu.values()):.2f} vs {bare:.2f} CPU s per sim s)",
             f"≤ {bars['cpu_over_bare']:.1f}×: {_met(met['cpu'])}",
         ],
+        *(
+            [
+                [
+                    "CPU of a Python process that Zenoh wakes every tick, doing no work (the bare chain's echoes)",
+                    f"{f['chain_hop_cpu_s_per_s']:.3f} CPU s per s: the floor under each process of the stack that a "
+                    "250 Hz stream wakes",
+                    "–",
+                ]
+            ]
+            if "chain_hop_cpu_s_per_s" in f
+            else []
+        ),
         [
             "CPU of gait + IK / the bare physics",
             f"**{ratios['control_over_bare']:.2f}×**",
@@ -297,7 +309,7 @@ def render_services_realtime(results: Loader) -> list[str]:
         ],
         [
             "sense → act latency / the bare chain's round trip",
-            f"p99 **{ratios['latency_p99_over_chain']:.2f}×** ({lat['p99']:.0f} vs {chain['p99']:.0f} ms); {quantiles}",
+            f"p99 **{ratios['latency_p99_over_chain']:.2f}×** ({lat['p99']:.1f} vs {chain['p99']:.1f} ms); {quantiles}",
             f"≤ {bars['latency_p99_over_chain']:.1f}× and ≤ {bars['latency_p99_ms']:g} ms: {_met(met['latency'])}",
         ],
     ]
