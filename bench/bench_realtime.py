@@ -22,7 +22,7 @@ p99 ≤ 1.5× the bare chain's and within one 4 ms tick; real-time factor ≥ 0.
 
 Results: ``bench/results/realtime.json`` (:mod:`bench.results`).
 
-``python -m bench realtime [--seconds S] [--speed V] [--results FILE]``
+``python -m bench realtime [--seconds S] [--speed V] [--repeats N] [--results FILE]``
 """
 
 from __future__ import annotations
@@ -418,6 +418,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=0.25, help="commanded trot speed, m/s (default 0.25)")
     parser.add_argument("--bare-sim-s", type=float, default=20.0, help="sim seconds of the bare physics anchor")
     parser.add_argument("--chain-seconds", type=float, default=20.0, help="wall seconds of the bare chain anchor")
+    parser.add_argument(
+        "--repeats", type=int, default=1, metavar="N",
+        help="measure N times, anchors included, and keep the median run by the share of ticks missed (default 1)",
+    )  # fmt: skip
     hop = parser.add_argument_group("child modes (the bare chain's router and hops)")
     hop.add_argument("--serve-router", metavar="ENDPOINT", help=argparse.SUPPRESS)
     hop.add_argument("--connect", help=argparse.SUPPRESS)
@@ -431,8 +435,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         return serve_router(args.serve_router)
     if args.hop_in:
         return serve_hop(args)
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, got {args.repeats}")
     run = Run("realtime", list(argv or []), args)
-    figures = measure(args)
-    report(figures)
+    runs = []
+    for i in range(args.repeats):
+        if args.repeats > 1:
+            print(f"-- run {i + 1} of {args.repeats} (load average {os.getloadavg()[0]:.2f})", flush=True)
+        runs.append(measure(args))
+        report(runs[-1])
+    figures = median_run(runs)
+    if len(runs) > 1:
+        print(f"-- the median run, by the share of ticks missed: {runs.index(figures) + 1} of {len(runs)}")
     run.write(figures, pacing=REAL_TIME, notes=[f"machine load: {os.getloadavg()}"])
     return 0 if all(figures["met"].values()) else 1
+
+
+def median_run(runs: list[Figures]) -> Figures:
+    """The run whose share of ticks missed is the median of ``runs`` (the lower middle one of an even number),
+    its figures whole, with every run's headline figures beside them under ``runs``: one run's figures are
+    consistent with each other, where medians taken figure by figure would mix runs."""
+    ordered = sorted(runs, key=lambda f: f["stack"]["deadline_miss_fraction"] or 0.0)
+    chosen = dict(ordered[(len(ordered) - 1) // 2])
+    chosen["runs"] = [
+        {"deadline_miss_fraction": f["stack"]["deadline_miss_fraction"],
+         "real_time_factor": f["stack"]["real_time_factor"], "latency_p99_ms": f["stack"]["latency_ms"]["p99"],
+         "ratios": f["ratios"], "met": f["met"]}
+        for f in runs
+    ]  # fmt: skip
+    return chosen

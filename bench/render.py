@@ -321,9 +321,21 @@ def render_services_realtime(results: Loader) -> list[str]:
     keys = [
         [f"`{key}`", f"{rate['msg_per_s']:,.1f}", f"{rate['kB_per_s']:,.1f}"] for key, rate in stack["keys"].items()
     ]
+    runs = f.get("runs", [])
+    repeated = []
+    if len(runs) > 1:
+        shares = ", ".join(f"{100 * (one['deadline_miss_fraction'] or 0.0):.1f} %" for one in runs)
+        factors = ", ".join(f"{one['real_time_factor']:.3f}" for one in runs)
+        p99s = ", ".join(f"{one['latency_p99_ms']:.1f} ms" for one in runs)
+        repeated = [
+            f"The median of {len(runs)} runs, one after another, by the share of ticks missed. Each run's share, in "
+            f"order: {shares}; real-time factors {factors}; sense → act p99 {p99s}.",
+            "",
+        ]
     return [
         *_table(["what", "result", "bar"], rows),
         "",
+        *repeated,
         *_table(["process", "CPU s per sim s", "share of the stack's CPU"], processes),
         "",
         *_table(["key (as recorded)", "messages/s (wall clock)", "kB/s"], keys),
