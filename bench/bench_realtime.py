@@ -247,6 +247,7 @@ def _trot(
 ) -> Figures:
     traffic = Traffic(session)
     drive = threading.Event()
+    driver = threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True)
     try:
         record = [sys.executable, "-m", "mulebot.cli", "record", "--connect", endpoint, "--out", str(out),
                   "--log-level", "warning"]  # fmt: skip
@@ -255,7 +256,7 @@ def _trot(
                 processes.append(subprocess.Popen(record, cwd=ROOT))
             wait_token(session, f"mulebot/{ROBOT}/alive/{service}", READY_S)
         session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
-        threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True).start()
+        driver.start()
         time.sleep(WARMUP_S)
         pids = _stack_pids(*processes)
         window = Window(_timing(session), _cpu_s(pids), time.monotonic(), time.time_ns())
@@ -266,6 +267,8 @@ def _trot(
         return window.figures(traffic, cpu_after, timing_after, recorded_traffic(out, window.started_ns, end_ns))
     finally:
         drive.set()
+        if driver.is_alive():
+            driver.join()  # before the session closes: a put racing the close broke zenoh-python's next open
         traffic.close()
         for process in processes[1:]:
             stop_process(process)
@@ -438,29 +441,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     run = Run("realtime", list(argv or []), args)
+    figures = measure_repeated(args)
+    run.write(figures, pacing=REAL_TIME, notes=[f"machine load: {os.getloadavg()}"])
+    return 0 if all(figures["met"].values()) else 1
+
+
+def measure_repeated(args: argparse.Namespace) -> Figures:
+    """``--repeats`` measurements, each reported as it ends; the median run (:func:`median_run`)."""
     runs = []
     for i in range(args.repeats):
         if args.repeats > 1:
             print(f"-- run {i + 1} of {args.repeats} (load average {os.getloadavg()[0]:.2f})", flush=True)
         runs.append(measure(args))
         report(runs[-1])
-    figures = median_run(runs)
+    index, figures = median_run(runs)
     if len(runs) > 1:
-        print(f"-- the median run, by the share of ticks missed: {runs.index(figures) + 1} of {len(runs)}")
-    run.write(figures, pacing=REAL_TIME, notes=[f"machine load: {os.getloadavg()}"])
-    return 0 if all(figures["met"].values()) else 1
+        print(f"-- the median run, by the share of ticks missed: {index + 1} of {len(runs)}")
+    return figures
 
 
-def median_run(runs: list[Figures]) -> Figures:
-    """The run whose share of ticks missed is the median of ``runs`` (the lower middle one of an even number),
-    its figures whole, with every run's headline figures beside them under ``runs``: one run's figures are
-    consistent with each other, where medians taken figure by figure would mix runs."""
-    ordered = sorted(runs, key=lambda f: f["stack"]["deadline_miss_fraction"] or 0.0)
-    chosen = dict(ordered[(len(ordered) - 1) // 2])
+def median_run(runs: list[Figures]) -> tuple[int, Figures]:
+    """The index of the run whose share of ticks missed is the median of ``runs`` (the lower middle one of an
+    even number), and its figures whole, with every run's headline figures beside them under ``runs``: one run's
+    figures are consistent with each other, where medians taken figure by figure would mix runs."""
+    ordered = sorted(range(len(runs)), key=lambda i: runs[i]["stack"]["deadline_miss_fraction"] or 0.0)
+    index = ordered[(len(ordered) - 1) // 2]
+    chosen = dict(runs[index])
     chosen["runs"] = [
         {"deadline_miss_fraction": f["stack"]["deadline_miss_fraction"],
          "real_time_factor": f["stack"]["real_time_factor"], "latency_p99_ms": f["stack"]["latency_ms"]["p99"],
          "ratios": f["ratios"], "met": f["met"]}
         for f in runs
     ]  # fmt: skip
-    return chosen
+    return index, chosen
