@@ -13,6 +13,8 @@ from mulebot.schemas.catalog import SERVICE_BY_NAME
 from tests.zenoh_fixtures import TokenWatch, service_process
 
 pytestmark = pytest.mark.integration
+MAX_NICENESS = 19
+"""The kernel's cap: a process niced beyond it runs at it."""
 
 
 def _niceness(pid: int) -> int:
@@ -24,5 +26,5 @@ def _niceness(pid: int) -> int:
 def test_a_service_runs_at_its_catalogued_priority(name: str, router: str, tokens: TokenWatch) -> None:
     """IK (the control loop's) keeps this process's niceness; FK (an observer) runs that much nicer."""
     with service_process(name, router, tokens) as process:
-        assert _niceness(process.pid) == os.nice(0) + SERVICE_BY_NAME[name].niceness
+        assert _niceness(process.pid) == min(MAX_NICENESS, os.nice(0) + SERVICE_BY_NAME[name].niceness)
     assert SERVICE_BY_NAME["ik"].niceness == 0 < SERVICE_BY_NAME["fk"].niceness

@@ -105,9 +105,6 @@ def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clo
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     _stop_with_supervisor()
     log = ServiceLogger(name, args.robot, args.log_level)
-    info = SERVICE_BY_NAME.get(name)
-    if info is not None and info.niceness:
-        os.nice(info.niceness)  # the catalog's priority: an observer yields the CPU to the control loop
     try:
         with started_service(name, args, setup, follow_clock=follow_clock, log=log) as ctx:
             contexts.append(ctx)
@@ -137,7 +134,14 @@ class Service:
     its inputs' stamps or the wall clock, and for the sim, which publishes the clock."""
 
     def run(self) -> int:
-        """Run until SIGINT or SIGTERM (or ``ctx.shutdown``); the exit code (see :func:`run_service`)."""
+        """Run until SIGINT or SIGTERM (or ``ctx.shutdown``); the exit code (see :func:`run_service`).
+
+        This is the service's own process (``python -m``, ``mulebot <service>``), so it first takes the catalog's
+        CPU priority: an observer yields the CPU to the control loop. :func:`run_service` called directly (a
+        test, in its own process) leaves the caller's priority alone."""
+        info = SERVICE_BY_NAME.get(self.name)
+        if info is not None and info.niceness:
+            os.nice(info.niceness)
         return run_service(self.name, self.args, self.setup, follow_clock=self.follow_clock)
 
     def started(self) -> AbstractContextManager[ServiceContext]:
