@@ -32,6 +32,7 @@ from mulebot.schemas.registry import (
     ALIVE,
     CLOCK,
     CMD_ARM_GOAL,
+    CMD_JOINTS,
     CMD_VELOCITY,
     MISSION_CANCEL,
     MISSION_DELIVER,
@@ -295,15 +296,19 @@ def test_the_stack_declares_nothing_after_readiness(
 
 
 class _CancelledMission:
-    """A delivery in place, asked for once the sim has stepped (the mission needs a state/base) and cancelled once
-    its first stage started: the mission stands, reports its stages and its end."""
+    """A delivery in place, asked for once the test's arm goal has moved the grippers (so the mission's own arm
+    goals, which preempt it, cannot come before the arms service has ticked it) and the sim has stepped (the
+    mission needs a state/base), and cancelled once its first stage started: the mission stands, reports its
+    stages and its end."""
 
     def __init__(self, client: zenoh.Session, robot: str) -> None:
         self.client, self.robot = client, robot
+        self.requested = False
         self.cancelled = False
 
     def advance(self, attempt: int, seen: set[str]) -> None:
-        if attempt == 1:
+        if attempt >= 1 and not self.requested and key_for(CMD_JOINTS["grippers"], robot=self.robot) in seen:
+            self.requested = True
             request = {"reset": False, "gait": None}
             reply = query_json(self.client, key_for(MISSION_DELIVER, robot=self.robot), request, WAIT_S)
             assert reply.accepted, reply  # type: ignore[attr-defined]
