@@ -5,7 +5,7 @@ A trajectory streamed as position samples with their velocities (``JointCommand.
 little after the sim time it was computed for; the sim applies ``p + v (now − stamp)``, the elapsed time
 clipped to [0, :data:`mulebot.sim.world.CARRY_S`], and then carries the target on along ``v`` at each physics
 step until the next sample (:meth:`mulebot.sim.world.SimWorld.set_joint_targets`). A command stamped after now
-(the sim was reset since) is applied as it is.
+(an arm command from before a reset) is applied as it is; the sim node drops such a leg command on arrival.
 """
 
 from __future__ import annotations

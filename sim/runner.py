@@ -83,6 +83,10 @@ class LegFeed(Protocol):
         """(stamp ns, arrival wall ns on the loop's clock) of each leg command that arrived since the last call."""
         ...
 
+    def restart(self) -> None:
+        """Forget every leg command so far: the sim was reset, and they answer states of the time before."""
+        ...
+
 
 class WallClock(Protocol):
     """The wall clock that paces real time; a test passes one that moves only when slept on."""
@@ -339,6 +343,8 @@ class SimRunner:
         ok, message = True, ""
         if request.op == "reset":
             self.world.reset(request.base_position_m, request.base_yaw_rad, request.seed)
+            if self.io.legs is not None:
+                self.io.legs.restart()
             self.rtf.clear()
             self.deadlines.clear()
             self._publish()

@@ -60,9 +60,9 @@ class Loop:
             self.bases.append(base)
 
     def _publish(self) -> None:
-        stamp = 0
         while not self._stop.wait(0.01):
-            stamp += 10_000_000
+            with self._lock:  # a controller's answer carries the stamp of the newest state it has seen
+                stamp = self.bases[-1].stamp_ns if self.bases else 0
             message = FootTargets(stamp_ns=stamp, feet_in_base_m=_feet(self.foot_z_m))  # type: ignore[arg-type]
             self._publisher.put(message.model_dump_json())
 

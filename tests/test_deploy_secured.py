@@ -34,6 +34,7 @@ from tests.zenoh_fixtures import Inbox, TokenWatch, free_endpoint, has_match, py
 pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parent.parent
+HEALTHCHECK = ROOT / "deploy" / "healthcheck.py"
 ZENOH_DIR = ROOT / "deploy" / "zenoh"
 SECURED_DIR = ZENOH_DIR / "secured"
 MOUNT = "/etc/mulebot/secrets/"
@@ -256,6 +257,8 @@ def test_foot_targets_reach_the_sim_joints(
     with secured.session("gait") as gait, secured.session("client") as operator:
         sim_control = key_for(SIM_CONTROL, robot=ROBOT)
         assert query_json(operator, sim_control, {"op": "reset"}, reply_model=SimControlReply).ok
+        # one tick on: the sim drops a leg command stamped after its time (one from before the reset)
+        assert query_json(operator, sim_control, {"op": "step", "steps": 4}, reply_model=SimControlReply).ok
         for session, stamp_ns in ((viewer, 1), (gait, 2)):
             publisher = matched_publisher(session, key_for(CMD_FEET, robot=ROBOT))
             publisher.put(FootTargets(stamp_ns=stamp_ns, feet_in_base_m=feet).model_dump_json())
@@ -263,7 +266,7 @@ def test_foot_targets_reach_the_sim_joints(
         command = commands.wait(bool)[0]
         assert command.stamp_ns == 2 and command.source == "ik"
         assert query_json(operator, sim_control, {"op": "step", "steps": 200}, reply_model=SimControlReply).ok
-        state = joints.wait(lambda items: bool(items) and items[-1].stamp_ns == 200_000_000)[-1]
+        state = joints.wait(lambda items: bool(items) and items[-1].stamp_ns == 204_000_000)[-1]
     commands.close()
     joints.close()
     assert len(command.position_rad) == 2 * len(LEGS)
@@ -287,18 +290,20 @@ def test_compose_health_checks_pass_through_the_policy(
 ) -> None:
     """docker-compose.yml's health check of a service, with its secured config, finds its running token;
     another service's check, with the same credentials, finds nothing of a service that is not running.
-    ``mulebot`` is this checkout's CLI (the image installs it as a console script)."""
+    ``mulebot-healthcheck`` is this checkout's deploy/healthcheck.py (the image installs it under that name)."""
     compose = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
     check = [
         a.replace("${MULEBOT_ROBOT:-mule1}", ROBOT) for a in compose["services"][service]["healthcheck"]["test"][1:]
     ]
-    cli = tmp_path / "mulebot"
-    cli.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} -m mulebot.cli "$@"\n')
+    assert check[0] == "mulebot-healthcheck" and check[-1] == key_for(ALIVE, robot=ROBOT, service=service)
+    cli = tmp_path / "mulebot-healthcheck"
+    cli.write_text(f'#!/bin/sh\nexec {shlex.quote(sys.executable)} {shlex.quote(str(HEALTHCHECK))} "$@"\n')
     cli.chmod(0o755)
     env = {**python_env(), "ZENOH_CONFIG": str(secured.config(service))}
     env["PATH"] = os.pathsep.join((str(tmp_path), env["PATH"]))
-    assert subprocess.run(check, env=env, capture_output=True, timeout=60).returncode == 0
-    absent = [*check[:-1], "arms"]
+    done = subprocess.run(check, env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done
+    absent = [*check[:-1], key_for(ALIVE, robot=ROBOT, service="arms")]
     assert subprocess.run(absent, env=env, capture_output=True, timeout=60).returncode == 1
 
 

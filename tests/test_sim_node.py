@@ -215,6 +215,22 @@ def test_watchdog_holds_the_stand_when_commands_stop(streams: Streams, zenoh_cli
     assert all(held.position_rad[n] == pytest.approx(v, abs=0.02) for n, v in stand_leg_targets().items())
 
 
+def test_a_leg_command_from_before_a_reset_is_dropped(streams: Streams, zenoh_client: zenoh.Session) -> None:
+    """A crouch stamped 0.4 s, sent just after a reset to sim time 0 (an answer to a state of the time before
+    the reset), is never applied: the legs keep the stand. The same crouch stamped at the new time is followed."""
+    control(zenoh_client, op="step", steps=400)
+    streams.reset_sim(zenoh_client)
+    crouch = stand_leg_targets(foot_z_in_base_m=-0.13)
+    command_legs(zenoh_client, crouch, stamp_ns=400_000_000)
+    control(zenoh_client, op="step", steps=100)
+    kept = streams.wait(STATE_JOINTS, lambda s: bool(s) and s[-1].stamp_ns == 100_000_000)[-1]
+    assert all(kept.position_rad[n] == pytest.approx(v, abs=0.02) for n, v in stand_leg_targets().items())
+    command_legs(zenoh_client, crouch, stamp_ns=kept.stamp_ns)
+    control(zenoh_client, op="step", steps=200)
+    crouched = streams.wait(STATE_JOINTS, lambda s: bool(s) and s[-1].stamp_ns == 300_000_000)[-1]
+    assert all(crouched.position_rad[n] == pytest.approx(v, abs=0.02) for n, v in crouch.items())
+
+
 def test_sigterm_stops_the_sim_cleanly(router: str, tokens: TokenWatch) -> None:
     """A second sim (own robot id) started in real-time mode exits with code 0 on SIGTERM and drops its token."""
     with service_process("sim", router, tokens, ["--log-level", "warning"], robot="simterm") as process:

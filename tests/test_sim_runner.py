@@ -89,6 +89,9 @@ class _Controller:
         fresh, self._reported = arrived[self._reported :], len(arrived)
         return fresh
 
+    def restart(self) -> None:
+        self._answered, self._applied, self._reported = [], 0, 0
+
 
 def _nothing(_now_ns: int) -> list[Targets]:
     """No joint commands."""
@@ -227,6 +230,9 @@ class _StuckFeed:
 
     def arrivals(self) -> list[tuple[int, int]]:
         return []
+
+    def restart(self) -> None:
+        pass
 
 
 def test_a_stop_ends_a_wait_at_once_and_counts_no_miss(world: SimWorld) -> None:

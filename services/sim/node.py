@@ -120,7 +120,7 @@ def build_runner(ctx: ServiceContext, args: argparse.Namespace, terrain: Terrain
     and the in-process stack's (which drives it from one thread instead of the loop)."""
     world = SimWorld(terrain=terrain, seed=args.seed, gui=args.gui, on_watchdog=_watchdog_log(ctx))
     clock = SystemClock()
-    inbox = CommandInbox(ctx, clock.monotonic_ns)
+    inbox = CommandInbox(ctx, clock.monotonic_ns, lambda: world.time_ns)
     every = publish_every(args.publish_hz)
     config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
     return SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
@@ -166,15 +166,21 @@ class CommandInbox:
     """The three ``cmd/joints/<group>`` subscribers, drained by the physics thread; the leg stream is its
     :class:`~mulebot.sim.runner.LegFeed`.
 
+    A leg command is stamped with the sim time of the state it answers, so one stamped after the sim's time
+    (``sim_time_ns``) belongs to the timeline before a reset (an answer that was in flight when the sim was
+    reset, or a controller not yet restarted): it is dropped, counted and logged, never applied to the new
+    stand. :meth:`restart` forgets the commands that came before a reset.
+
     Arms and grippers come on FIFO channels; legs on a callback run directly on Zenoh's receive thread (not
     indirect), which parses each command, notes its arrival time and wakes a loop waiting for it. Both are
     filled on the receive thread in arrival order, before it hands a later query to the queryable's own
     thread, so when a control request is carried out every command sent before it is in the inbox.
     """
 
-    def __init__(self, ctx: ServiceContext, clock_ns: Callable[[], int]) -> None:
+    def __init__(self, ctx: ServiceContext, clock_ns: Callable[[], int], sim_time_ns: Callable[[], int]) -> None:
         self.ctx = ctx
         self._clock_ns = clock_ns
+        self._sim_time_ns = sim_time_ns
         self._arrived = threading.Condition()
         self._legs: list[JointCommand] = []
         self._arrivals: list[tuple[int, int]] = []
@@ -186,11 +192,21 @@ class CommandInbox:
         command = self._parse("legs", sample.payload.to_bytes())
         if command is None:
             return
+        with self._arrived:  # the stamp is judged under the lock that a reset's restart() takes
+            ahead = command.stamp_ns > self._sim_time_ns()
+            if not ahead:
+                self._legs.append(command)
+                self._arrivals.append((command.stamp_ns, self._clock_ns()))
+                self._newest_leg_ns = max(command.stamp_ns, self._newest_leg_ns or 0)
+                self._arrived.notify_all()
+        if ahead:
+            self._warn("ahead:legs", "leg command stamped after the sim's time (from before a reset): dropped",
+                       stamp_ns=command.stamp_ns, source=command.source)  # fmt: skip
+
+    def restart(self) -> None:
+        """Forget every leg command received so far, applied or not: the sim was reset."""
         with self._arrived:
-            self._legs.append(command)
-            self._arrivals.append((command.stamp_ns, self._clock_ns()))
-            self._newest_leg_ns = max(command.stamp_ns, self._newest_leg_ns or 0)
-            self._arrived.notify_all()
+            self._legs, self._arrivals, self._newest_leg_ns = [], [], None
 
     def newest_stamp_ns(self) -> int | None:
         """The stamp of the newest valid leg command received (None before the first)."""
