@@ -29,6 +29,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 \
     ZENOH_CONFIG=/etc/mulebot/zenoh/service.json5
 COPY --from=build /opt/mulebot /opt/mulebot
 COPY deploy/zenoh /etc/mulebot/zenoh
+COPY deploy/healthcheck.py /usr/local/bin/mulebot-healthcheck
 # A fixed non-root user; /data/recordings belongs to it, so a new named volume mounted there does too.
 RUN useradd --system --uid 10001 --create-home --home-dir /home/mulebot mulebot \
     && mkdir -p /data/recordings && chown -R mulebot:mulebot /data

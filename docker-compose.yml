@@ -41,8 +41,9 @@ services:
   sim:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.sim", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 1024
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "sim"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/sim"]
       interval: 10s
       timeout: 8s
       start_period: 60s
@@ -51,8 +52,9 @@ services:
   fk:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.fk", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 110
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "fk"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/fk"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -61,8 +63,9 @@ services:
   ik:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.ik", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 1024
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "ik"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/ik"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -71,8 +74,9 @@ services:
   gait:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.gait", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 1024
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "gait"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/gait"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -81,8 +85,9 @@ services:
   arms:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.arms", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 335
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "arms"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/arms"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -91,8 +96,9 @@ services:
   viz:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.viz", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 110
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "viz"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/viz"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -101,8 +107,9 @@ services:
   mission:
     <<: *mulebot
     command: ["python", "-m", "mulebot.services.mission", "--robot", "${MULEBOT_ROBOT:-mule1}"]
+    cpu_shares: 110
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "mission"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/mission"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -112,10 +119,11 @@ services:
     <<: *mulebot
     profiles: ["record"]
     command: ["python", "-m", "mulebot.services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
+    cpu_shares: 110
     volumes:
       - recordings:/data/recordings
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "recorder"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/recorder"]
       interval: 10s
       timeout: 8s
       start_period: 30s
@@ -128,6 +136,7 @@ services:
     <<: *mulebot
     profiles: ["live"]
     command: ["mulebot", "live", "--robot", "${MULEBOT_ROBOT:-mule1}", "--host", "0.0.0.0", "--port", "8765"]
+    cpu_shares: 110
     ports:
       - "${MULEBOT_BIND:-127.0.0.1}:8765:8765/tcp"
     healthcheck:
@@ -141,6 +150,7 @@ services:
     <<: *mulebot
     profiles: ["live"]
     command: ["mulebot", "console", "--robot", "${MULEBOT_ROBOT:-mule1}", "--host", "0.0.0.0", "--port", "8080"]
+    cpu_shares: 110
     ports:
       - "${MULEBOT_BIND:-127.0.0.1}:8080:8080/tcp"
     healthcheck:
@@ -155,6 +165,7 @@ services:
     profiles: ["replay"]
     restart: "no"
     command: ["python", "-m", "mulebot.services.replay", "--robot", "${MULEBOT_ROBOT:-mule1}", "recordings/replay.mcap"]
+    cpu_shares: 1024
     volumes:
       - recordings:/data/recordings:ro
 

@@ -40,10 +40,11 @@ services:
       router:
         condition: service_healthy
     command: ["python", "-m", "mulebot.services.recorder", "--robot", "${MULEBOT_ROBOT:-mule1}", "--split-duration-s", "600"]
+    cpu_shares: 110
     volumes:
       - recordings:/data/recordings
     healthcheck:
-      test: ["CMD", "mulebot", "health", "--robot", "${MULEBOT_ROBOT:-mule1}", "--service", "recorder"]
+      test: ["CMD", "mulebot-healthcheck", "--alive", "mulebot/${MULEBOT_ROBOT:-mule1}/alive/recorder"]
       interval: 10s
       timeout: 8s
       start_period: 30s

@@ -28,8 +28,22 @@ class ServiceInfo:
     """How much of its CPU priority the process gives up at start (``os.nice``): the control loop (sim, gait, IK)
     keeps the default, so that on a small computer the state's answer is not queued behind the observers
     (recorder, viz, FK, the mission's planning) that the same state wakes; the arm controller, which streams
-    commands only while it moves, gives up a little. Raising niceness needs no privilege, so it holds in
-    containers too."""
+    commands only while it moves, gives up a little. Raising niceness needs no privilege. It orders the
+    processes of one scheduling group: ``mulebot up``'s children share one; each compose container is a
+    group of its own, so compose gives each container :attr:`cpu_shares` instead."""
+
+    @property
+    def cpu_shares(self) -> int:
+        """The container's CPU weight (compose ``cpu_shares``): the kernel's weight of :attr:`niceness`."""
+        return CFS_WEIGHT_BY_NICENESS[self.niceness]
+
+
+CFS_WEIGHT_BY_NICENESS: Final = (
+    1024, 820, 655, 526, 423, 335, 272, 215, 172, 137, 110, 87, 70, 56, 45, 36, 29, 23, 18, 15,
+)  # fmt: skip
+"""The Linux scheduler's weight of a task at niceness 0 to 19 (``sched_prio_to_weight`` in kernel/sched/core.c;
+each step is about 1.25 times less CPU under contention). A cgroup's ``cpu.shares`` is the same weight, so a
+container given the weight of a niceness competes with the others as a process at that niceness would."""
 
 
 OBSERVER_NICENESS: Final = 10

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.metadata
+import importlib.util
 import json
 import re
 import shutil
@@ -21,8 +22,10 @@ import zenoh
 
 import mulebot
 from mulebot.cli import COMMANDS
+from mulebot.schemas.catalog import SERVICE_BY_NAME
 from mulebot.schemas.health import SERVICES
 from mulebot.schemas.registry import (
+    ALIVE,
     MISSION_CANCEL,
     MISSION_DELIVER,
     RECORDER_CONTROL,
@@ -44,6 +47,7 @@ ZENOH_DIR = ROOT / "deploy" / "zenoh"
 SECURED_ROUTER = ZENOH_DIR / "secured" / "router.json5"
 DOCKERFILE = ROOT / "Dockerfile"
 DEPLOY_DOC = ROOT / "docs" / "deploy.md"
+HEALTHCHECK = ROOT / "deploy" / "healthcheck.py"
 ENV = {"ROBOT_HOST": "robot.test"}
 """Values for the variables that the compose files require (``${VAR:?message}``)."""
 EXTRA_USERS = {"viewer", "operator-router"}
@@ -182,26 +186,49 @@ def test_commands_are_real_entry_points(path: Path) -> None:
         assert key_for(STATE_JOINTS, robot=parsed.robot), name
 
 
+def _healthcheck_parser() -> argparse.ArgumentParser:
+    """deploy/healthcheck.py's own parser (the script is not a module of the package)."""
+    spec = importlib.util.spec_from_file_location("healthcheck", HEALTHCHECK)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    parser: argparse.ArgumentParser = module.parser()
+    return parser
+
+
 @pytest.mark.parametrize("path", [COMPOSE, OPERATOR_COMPOSE], ids=lambda p: p.name)
 def test_health_checks_ask_for_their_own_service(path: Path) -> None:
-    """Each health check runs ``mulebot health`` with valid flags and looks for its own service's token."""
+    """Each health check runs the image's ``mulebot-healthcheck`` (deploy/healthcheck.py) with valid flags, on
+    the service's own config, for its own service's liveliness token."""
     compose = _compose(path)
-    health_module = importlib.import_module(COMMANDS["health"][0])
+    parser = _healthcheck_parser()
+    assert ("COPY", f"{HEALTHCHECK.relative_to(ROOT)} /usr/local/bin/mulebot-healthcheck") in _dockerfile()
     for name, service in _mulebot_services(compose).items():
         if name == "replay":  # a finite job: it has no health, only an exit code
             assert "healthcheck" not in service and service["restart"] == "no"
             continue
         if name in LIVE_TOOLS:  # no liveliness token: test_live_tools_listen_where_published
             continue
-        kind, program, command, *args = service["healthcheck"]["test"]
-        assert (kind, program, command) == ("CMD", "mulebot", "health")
-        parser = argparse.ArgumentParser(exit_on_error=False)
-        health_module.configure(parser)
-        parsed = parser.parse_args([a.replace("${MULEBOT_ROBOT:-mule1}", ROBOT) for a in args])
-        assert parsed.robot == ROBOT and parsed.service == [name] and name in SERVICES
+        kind, program, *args = service["healthcheck"]["test"]
+        assert (kind, program) == ("CMD", "mulebot-healthcheck")
+        parsed = parser.parse_args(args)
+        assert parsed.alive == key_for(ALIVE, robot=ROBOT, service=name) and name in SERVICES
+        assert parsed.config is None and parsed.endpoint is None, f"{name}: the check must use ZENOH_CONFIG"
         assert service["restart"] == "unless-stopped"
         assert service["depends_on"] == {"router": {"condition": "service_healthy"}}
     assert "healthcheck" in compose["services"]["router"]
+
+
+@pytest.mark.parametrize("path", [COMPOSE, OPERATOR_COMPOSE], ids=lambda p: p.name)
+def test_each_container_has_its_services_cpu_priority(path: Path) -> None:
+    """A container's ``cpu_shares`` is the kernel's weight of its service's niceness (the catalog's), so that
+    the control loop's priority over the observers holds across containers, where each container is its own
+    scheduling group and niceness orders only the processes inside it. The live tools watch: observers."""
+    for name, service in _mulebot_services(_compose(path)).items():
+        info = SERVICE_BY_NAME.get(name, SERVICE_BY_NAME["viz"] if name in LIVE_TOOLS else None)
+        assert info is not None, f"{name} is neither a catalog service nor a live tool"
+        assert service["cpu_shares"] == info.cpu_shares, name
+    assert _compose(COMPOSE)["services"]["sim"]["cpu_shares"] > _compose(COMPOSE)["services"]["viz"]["cpu_shares"]
 
 
 @pytest.mark.parametrize("path", [COMPOSE, SECURED_COMPOSE, OPERATOR_COMPOSE], ids=lambda p: p.name)
@@ -299,11 +326,13 @@ def test_secrets_stay_out_of_git_and_the_image() -> None:
 
 
 def test_every_zenoh_config_loads() -> None:
-    """zenoh itself parses every committed Zenoh config file."""
+    """zenoh itself parses every committed Zenoh config file, and each turns QoS off as the default configs do."""
     files = sorted(ZENOH_DIR.rglob("*.json5"))
     assert len(files) >= 6
     for path in files:
-        assert json.loads(zenoh.Config.from_file(str(path)).get_json("mode")) in ("client", "router"), path
+        conf = zenoh.Config.from_file(str(path))
+        assert json.loads(conf.get_json("mode")) in ("client", "router"), path
+        assert json.loads(conf.get_json("transport/unicast/qos/enabled")) is False, f"{path}: QoS off (services.md)"
 
 
 def test_secured_override_logs_each_service_in_as_itself() -> None:

@@ -16,4 +16,4 @@ services:
       - "--listen"
       - "tls/[::]:7447"
     healthcheck:
-      test: ["CMD", "python", "/etc/mulebot/router/healthcheck.py", "--config", "/etc/mulebot/secrets/zenoh/viewer.json5", "tls/127.0.0.1:7447"]
+      test: ["CMD", "mulebot-healthcheck", "--config", "/etc/mulebot/secrets/zenoh/viewer.json5", "tls/127.0.0.1:7447"]

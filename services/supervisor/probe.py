@@ -7,7 +7,9 @@
 its ``serverInfo`` naming this robot (``mulebot live`` names its server ``mulebot <robot>``). ``http``: a GET that
 must answer 200 with an HTML page (``mulebot console``'s viser client). Both tools open their Zenoh session
 before they listen, so a server that answers has its bus session. Exit 0 when healthy, 1 with the reason on
-stdout otherwise (what ``docker inspect`` shows as the health check's output).
+stdout otherwise (what ``docker inspect`` shows as the health check's output). It imports no mulebot schema
+(so ``--robot`` has no default): Docker runs it on a timer, and an import of the schemas costs more than the
+probe.
 """
 
 from __future__ import annotations
@@ -22,8 +24,6 @@ from typing import Final
 from websockets.exceptions import WebSocketException
 from websockets.sync.client import connect
 from websockets.typing import Subprotocol
-
-from mulebot.schemas.base import DEFAULT_ROBOT
 
 FOXGLOVE_SUBPROTOCOL: Final = "foxglove.sdk.v1"
 """The subprotocol of foxglove-sdk 0.30's WebSocket server (it refuses a handshake without it)."""
@@ -66,7 +66,7 @@ def probe_http(url: str, timeout_s: float = TIMEOUT_S) -> str:
 
 
 def parser() -> argparse.ArgumentParser:
-    """The probe's command line: ``foxglove URL [--robot R]`` or ``http URL``."""
+    """The probe's command line: ``foxglove URL --robot R`` or ``http URL``."""
     parser = argparse.ArgumentParser(
         prog="python -m mulebot.services.supervisor.probe",
         description="The health check of a live tool's server: exit 0 if it answers as it should, else 1.",
@@ -74,7 +74,7 @@ def parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="kind", required=True)
     fox = sub.add_parser("foxglove", help="a Foxglove WebSocket server serving this robot (mulebot live)")
     fox.add_argument("url", help="e.g. ws://127.0.0.1:8765")
-    fox.add_argument("--robot", default=DEFAULT_ROBOT, help=f"the robot it must serve (default {DEFAULT_ROBOT})")
+    fox.add_argument("--robot", required=True, help="the robot it must serve")
     web = sub.add_parser("http", help="an HTTP server answering 200 with an HTML page (mulebot console)")
     web.add_argument("url", help="e.g. http://127.0.0.1:8080/")
     return parser
