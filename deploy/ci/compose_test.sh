@@ -13,7 +13,8 @@
 #   ik             the stock `zenoh` CLI (zenoh-cli) gets the README's IK joint angles through port 7447
 #   record-up      the `record` profile's recorder reaches `healthy`
 #   trot           from a sim reset, cmd/gait trot, then cmd/velocity every 0.15 s, from the host: state/base
-#                  moves forward (a trot that ends in a fall is tried once more; a second fall fails)
+#                  moves forward (a trot that falls after a stall of the controller, in the sim's record, is
+#                  tried again, up to 3 trots; a fall without a stall fails)
 #   restart        the gait service's process killed (SIGKILL): Docker's restart policy brings it back
 #   trot-resumes   the same trot after the restart moves the robot again
 #   live-healthy   the `live` profile's Foxglove bridge and browser console reach `healthy` (their own probes)
@@ -317,7 +318,9 @@ trot() { # trot CHECK: a trot commanded from the host moves state/base
     sed 's/^/    /' "$WORK/$1.txt"
     [[ $rc == 0 ]] || fail "$1" "$(grep -E 'FAILED|Error' "$WORK/$1.txt" | tail -1)"
     local note=""
-    grep -q 'WARNING the robot fell' "$WORK/$1.txt" && note=" (after one fall and a retry from a reset)"
+    local falls
+    falls=$(grep -c 'WARNING the robot fell' "$WORK/$1.txt") || true
+    [[ $falls == 0 ]] || note=" (after $falls fall(s) on a stalled controller, each retried from a reset)"
     pass "$1" "$(grep -o '"advance_m": [-0-9.]*, "mean_speed_m_s": [-0-9.]*' "$WORK/$1.txt" | tail -1)$note"
 }
 trot trot

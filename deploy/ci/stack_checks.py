@@ -40,6 +40,7 @@ from mulebot.schemas.commands import GaitCommand, JointCommand, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_JOINTS, CMD_VELOCITY, SIM_CONTROL, STATE_BASE, STATE_JOINTS, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
 from mulebot.schemas.state import BaseState
+from mulebot.sim.world import CARRY_S
 
 NS_PER_S = 1_000_000_000
 VELOCITY_EVERY_S = 0.15
@@ -48,6 +49,12 @@ FALLEN_TILT_RAD = 0.8
 STANDING_TILT_RAD = 0.2
 """A trot starts only from a stand tilted less than this, 1 s of sim time after the reset."""
 STAND_RESETS = 3
+TROT_ATTEMPTS = 3
+STALL_MS = 1000.0 * CARRY_S
+"""A leg command later than this (the sim's record of a trot, ``latency_max_ms``) is a stall of the controller:
+past the time the sim carries each joint along its last command's velocity, the legs freeze mid-stride, which
+a trot does not ride out (decisions/compose-trot-retry.md). A trot that falls after such a stall is tried again
+from a reset; one that falls without one fails at once."""
 FORGE_EVERY_S = 0.002
 """Forged leg commands go out faster than IK's own (one per sim tick), so that an accepted one would show."""
 
@@ -151,6 +158,22 @@ def _reset_sim(session: zenoh.Session, inbox: Inbox, robot: str) -> None:
     print("trot: sim reset to the spawn point (sim/control op reset)", flush=True)
 
 
+def _sim_timing(session: zenoh.Session, robot: str) -> dict[str, Any]:
+    """The sim's real-time record since its last reset (``sim/control`` op status): ticks, deadline misses and
+    the sense-to-act latency, to read a fall against."""
+    reply = query_json(
+        session, key_for(SIM_CONTROL, robot=robot), SimControlRequest(op="status"), 10.0, reply_model=SimControlReply
+    )
+    timing = reply.timing
+    return {
+        "ticks": timing.ticks,
+        "deadline_misses": timing.deadline_misses,
+        "latency_p50_ms": timing.latency_p50_ms,
+        "latency_p99_ms": timing.latency_p99_ms,
+        "latency_max_ms": timing.latency_max_ms,
+    }
+
+
 def _drive(session: zenoh.Session, inbox: Inbox, walk: Walk, args: argparse.Namespace) -> None:
     """Repeat cmd/velocity until ``--sim-seconds`` of sim time have passed, within ``--wall-timeout-s``."""
     velocity_key = key_for(CMD_VELOCITY, robot=args.robot)
@@ -180,7 +203,8 @@ def _drive(session: zenoh.Session, inbox: Inbox, walk: Walk, args: argparse.Name
 def _standing_start(session: zenoh.Session, inbox: Inbox, args: argparse.Namespace) -> BaseState:
     """The base 1 s of sim time after a ``sim/control`` reset, upright. A reset can leave the robot fallen: the
     stack's leg commands from before it (a fall, a restarted gait) reach the new stand and throw it over within
-    that second; then it is reset again, up to ``STAND_RESETS`` times, and the check fails if it never stands."""
+    that second; then it is reset again, up to ``STAND_RESETS`` times, and the check fails if it never stands.
+    The sim drops leg commands from before a reset, so this is a guard, not a workaround."""
     base = None
     for attempt in range(1, STAND_RESETS + 1):
         _reset_sim(session, inbox, args.robot)
@@ -196,7 +220,7 @@ def _standing_start(session: zenoh.Session, inbox: Inbox, args: argparse.Namespa
     raise CheckFailedError(f"trot: {STAND_RESETS} sim resets and the robot never stood (last: {base})")
 
 
-def _trot_once(args: argparse.Namespace) -> Walk:
+def _trot_once(args: argparse.Namespace) -> tuple[Walk, dict[str, Any]]:
     with _session(args) as session:
         inbox = Inbox(session, key_for(STATE_BASE, robot=args.robot))
         start = _standing_start(session, inbox, args) if args.reset else _settled_base(inbox, args.wait_s, 0.0)
@@ -216,6 +240,7 @@ def _trot_once(args: argparse.Namespace) -> Walk:
             )
             _put(session, key_for(CMD_GAIT, robot=args.robot), GaitCommand(stamp_ns=stamp, gait="stand"))
             inbox.close()
+        timing = _sim_timing(session, args.robot)
     result = {
         "sim_s": round(walk.sim_s, 3),
         "advance_m": round(walk.advance_m, 4),
@@ -223,27 +248,36 @@ def _trot_once(args: argparse.Namespace) -> Walk:
         "tilt_rad": round(walk.tilt_rad, 3),
         "height_m": round(walk.base.position_m[2], 4),
         "base_samples": walk.samples,
+        "sim_timing": timing,
     }
     print(f"trot: {json.dumps(result)}", flush=True)
-    return walk
+    return walk, timing
 
 
 def trot(args: argparse.Namespace) -> None:
     """Command a trot (cmd/gait, then cmd/velocity every 0.15 s), then stand; state/base must move forward by
     ``--min-advance-m`` and the robot stay upright. With ``--reset`` (the default) the sim is reset first, so
-    every trot starts from the same stand; a trot that ends in a fall is tried once more from a reset (falls
-    happen under CPU contention, docs/deploy.md), and a second fall fails the check. A robot that does not
-    move fails at once: that is what a broken command path looks like."""
-    walk = _trot_once(args)
-    if walk.tilt_rad > FALLEN_TILT_RAD and args.reset:
+    every trot starts from the same stand. A trot that falls after a stall of the controller (a leg command at
+    least ``STALL_MS`` late in the sim's record: the machine was short of CPU for a real-time stack, docs/deploy.md)
+    is tried again from a reset, up to ``TROT_ATTEMPTS`` trots in all; a fall without such a stall fails at once.
+    A robot that does not move fails at once: that is what a broken command path looks like."""
+    for attempt in range(1, TROT_ATTEMPTS + 1):
+        walk, timing = _trot_once(args)
+        if walk.tilt_rad <= FALLEN_TILT_RAD:
+            break
+        late_ms = timing["latency_max_ms"] or 0.0
+        fell = f"the robot fell (tilt {walk.tilt_rad:.2f} rad > {FALLEN_TILT_RAD} rad) after {walk.advance_m:.3f} m"
+        if late_ms < STALL_MS:
+            raise CheckFailedError(
+                f"trot: {fell}, with no stall of the controller (leg commands at most {late_ms:.0f} ms late)"
+            )
+        if not args.reset or attempt == TROT_ATTEMPTS:
+            raise CheckFailedError(f"trot: {fell} in {attempt} trot(s), each after a stall of the controller")
         print(
-            f"trot: WARNING the robot fell (tilt {walk.tilt_rad:.2f} rad) after {walk.advance_m:.3f} m; "
-            "trying once more from a reset",
+            f"trot: WARNING {fell}, after a stall of the controller (a leg command {late_ms:.0f} ms late, "
+            f">= {STALL_MS:.0f} ms); trying again from a reset ({attempt + 1} of {TROT_ATTEMPTS})",
             flush=True,
         )
-        walk = _trot_once(args)
-    if walk.tilt_rad > FALLEN_TILT_RAD:
-        raise CheckFailedError(f"trot: the robot fell (tilt {walk.tilt_rad:.2f} rad > {FALLEN_TILT_RAD} rad)")
     if walk.advance_m < args.min_advance_m:
         raise CheckFailedError(
             f"trot: state/base moved {walk.advance_m:.3f} m forward in {walk.sim_s:.1f} s of sim time; "
@@ -405,14 +439,15 @@ def _forge(session: zenoh.Session, inbox: Inbox, rest: list[float], args: argpar
     """Publish the crouch for ``--seconds``; the largest move of any leg joint from ``rest``, states seen, sent."""
     crouch = {name: (0.9 if name.endswith("knee") else -0.9) for name in LEG_JOINTS}
     key = key_for(CMD_JOINTS["legs"], robot=args.robot)
-    moved, seen, sent = 0.0, 0, 0
+    moved, seen, sent, stamp_ns = 0.0, 0, 0, 0
     deadline = time.monotonic() + args.seconds
-    while time.monotonic() < deadline:
-        _put(session, key, JointCommand(stamp_ns=time.time_ns(), group="legs", position_rad=crouch, source="forged"))
+    while time.monotonic() < deadline:  # stamped with the newest state seen, as a controller's answer is
+        _put(session, key, JointCommand(stamp_ns=stamp_ns, group="legs", position_rad=crouch, source="forged"))
         sent += 1
         time.sleep(FORGE_EVERY_S)
         for payload in inbox.drain():
             seen += 1
+            stamp_ns = max(stamp_ns, int(json.loads(payload)["stamp_ns"]))
             moved = max(moved, *(abs(a - b) for a, b in zip(_legs(payload), rest, strict=True)))
     return moved, seen, sent
 
