@@ -101,11 +101,12 @@ class StackOptions:
 
 
 class LockstepStack:
-    """The nodes on one in-memory bus, each on a context of its own, and the sim runner they answer. Use as a
-    context manager; :meth:`close` finishes the recording."""
+    """The nodes on one in-memory bus (``bus``: a :class:`LocalBus` of the caller's, e.g. one that delays some
+    keys), each on a context of its own, and the sim runner they answer. Use as a context manager; :meth:`close`
+    finishes the recording."""
 
-    def __init__(self, robot: str, options: StackOptions = StackOptions()) -> None:
-        self.session = cast(zenoh.Session, LocalBus())  # the part of a session a context uses, in memory
+    def __init__(self, robot: str, options: StackOptions = StackOptions(), bus: LocalBus | None = None) -> None:
+        self.session = cast(zenoh.Session, bus or LocalBus())  # the part of a session a context uses, in memory
         self.robot = robot
         self.log = ServiceLogger("in-process", robot, "warning")
         self.contexts: list[ServiceContext] = []

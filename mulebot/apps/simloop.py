@@ -17,6 +17,7 @@ from collections.abc import Callable, Iterator
 from pydantic import BaseModel
 
 from mulebot.apps.lockstep import WALK, LockstepStack, StackOptions
+from mulebot.bus.local import LocalBus
 from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
 from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY
@@ -67,9 +68,13 @@ def in_stamp_order(stream: list[tuple[str, BaseModel]]) -> list[Message]:
     return sorted(kept, key=lambda item: (item[2], rank(item[0])))
 
 
-def chain_stack(terrain: str = "flat", seed: int = 0, config: PlannerConfig | None = None) -> LockstepStack:
-    """The in-process stack of a walk: the sim (``terrain``, ``seed``), gait (planner ``config``) and IK nodes."""
-    return LockstepStack(DEFAULT_ROBOT, StackOptions(seed=seed, terrain=terrain, services=WALK, gait_config=config))
+def chain_stack(
+    terrain: str = "flat", seed: int = 0, config: PlannerConfig | None = None, bus: LocalBus | None = None
+) -> LockstepStack:
+    """The in-process stack of a walk: the sim (``terrain``, ``seed``), gait (planner ``config``) and IK nodes,
+    on ``bus`` (default: a plain in-memory bus)."""
+    options = StackOptions(seed=seed, terrain=terrain, services=WALK, gait_config=config)
+    return LockstepStack(DEFAULT_ROBOT, options, bus)
 
 
 def run_chain(stack: LockstepStack, command_at: CommandAt, duration_s: float) -> Iterator[Message]:
