@@ -23,7 +23,9 @@ from mulebot.schemas.registry import CMD_GAIT, CMD_VELOCITY, STATE_BASE, key_for
 from mulebot.schemas.state import BaseState
 from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_process, stop_process
 
-pytestmark = [pytest.mark.integration, pytest.mark.sim]
+pytestmark = [pytest.mark.integration, pytest.mark.sim, pytest.mark.realtime]
+"""Realtime: the robot must walk 0.2 m on the wall clock while chromium renders the page in software; beside
+the parallel batch the starved stack stalls and the trot falls (docs/decisions/compose-trot-retry.md)."""
 
 ROBOT = "consoletest"
 CHROMIUM = shutil.which("chromium")
