@@ -11,7 +11,7 @@ import zenoh
 
 from mulebot.bus import ServiceContext, started_service
 from mulebot.bus.context import Latest, leading_stamp_ns
-from mulebot.schemas.registry import CMD_FEET, STATE_JOINTS, key_for
+from mulebot.schemas.registry import CMD_FEET, CMD_JOINTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import JointState
 from tests.zenoh_fixtures import TokenWatch, poll_until, service_args
 
@@ -19,6 +19,7 @@ pytestmark = pytest.mark.integration
 
 WAIT_S = 60.0
 INVALID = b'{"stamp_ns": -1}'
+ORDERED_SAMPLES = 200
 
 
 def _joints(stamp_ns: int, hip_rad: float = 0.25) -> JointState:
@@ -140,3 +141,24 @@ def test_unwanted_stamps_are_dropped_before_decoding(
         zenoh_client.put(key, b'{"position_rad": {"left_front_hip": 0.1}, "stamp_ns": 5}')  # no leading stamp
         assert [received.get(timeout=WAIT_S).stamp_ns for _ in range(3)] == [2, 4, 5]
         assert ctx.counters[f"invalid:{key}"] == 0
+
+
+def test_callbacks_subscribed_in_order_run_in_the_order_their_samples_came(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """Samples put on two keys, alternately, over one link: the two subscriptions' callbacks see them in the
+    order they were put (with :meth:`ServiceContext.subscribe`'s thread for each, they interleave freely)."""
+    seen: list[tuple[str, int]] = []
+    keys = {"joints": key_for(STATE_JOINTS, robot="hot6"), "legs": key_for(CMD_JOINTS["legs"], robot="hot6")}
+
+    def setup(ctx: ServiceContext) -> None:
+        ctx.subscribe_in_order(STATE_JOINTS, JointState, lambda m: seen.append(("joints", m.stamp_ns)))
+        ctx.subscribe_in_order(CMD_JOINTS["legs"], JointState, lambda m: seen.append(("legs", m.stamp_ns)))
+
+    with started_service("gait", service_args(router, "--robot", "hot6"), setup, follow_clock=False):
+        tokens.wait("mulebot/hot6/alive/gait", WAIT_S)
+        sent = [("joints" if i % 2 == 0 else "legs", i) for i in range(ORDERED_SAMPLES)]
+        for name, stamp in sent:
+            zenoh_client.put(keys[name], _joints(stamp).model_dump_json())
+        assert poll_until(lambda: len(seen) == len(sent), WAIT_S)
+        assert seen == sent

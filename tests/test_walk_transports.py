@@ -20,9 +20,6 @@ from tests.zenoh_fixtures import REPO, python_env
 pytestmark = [pytest.mark.sim, pytest.mark.integration]
 
 TROT = ("--gait", "trot", "--speed", "0.25", "--duration", "3")
-CRAWL_TURNING_ON_ROUGH = ("--gait", "walk", "--speed", "0.08", "--yaw-rate", "0.2", "--duration", "4", "--seed", "3",
-                          "--terrain", "rough:0.01:2")  # fmt: skip
-TROT = ("--gait", "trot", "--speed", "0.25", "--duration", "3")
 CRAWL_TURNING_ON_ROUGH = (
     *("--gait", "walk", "--speed", "0.08", "--yaw-rate", "0.2"),
     *("--duration", "4", "--seed", "3", "--terrain", "rough:0.01:2"),

@@ -244,7 +244,9 @@ class ServiceContext:
         when: Callable[[], bool] | None = None,
         wants: Callable[[int], bool] | None = None,
     ) -> zenoh.Subscriber[None]:
-        """Call ``callback`` with each sample on ``key`` validated as ``model``.
+        """Call ``callback`` with each sample on ``key`` validated as ``model``, on a Python thread that Zenoh
+        keeps for this subscription (the callbacks of two subscriptions run in either order, whatever the order
+        their samples came in; :meth:`subscribe_in_order` keeps it).
 
         Two filters drop a sample before it is validated, for a service that uses only some of a stream:
         ``when()`` false (e.g. ``lambda: ctx.matched(OUT)``: nobody takes what the callback would make of it),
@@ -255,6 +257,26 @@ class ServiceContext:
         ``callback_error:<key>``), never raised into Zenoh.
         """
         concrete = self.resolve(key)
+        return self.declare_subscriber(concrete, self._on_sample(concrete, model, callback, when, wants))
+
+    def subscribe_in_order(self, key: str, model: type[M], callback: Callable[[M], None]) -> zenoh.Subscriber[None]:
+        """As :meth:`subscribe` without its filters, the callback run on the Zenoh thread that received the
+        sample: the samples of one link reach their callbacks in the order they came, whichever subscription
+        of this kind they are for, and each costs one thread wake-up less. Only for a callback that is short and
+        never waits on the bus: that link's receiving waits while it runs."""
+        concrete = self.resolve(key)
+        on_sample = self._on_sample(concrete, model, callback, None, None)
+        return self.declare_subscriber(concrete, zenoh.handlers.Callback(on_sample, indirect=False))
+
+    def _on_sample(
+        self,
+        concrete: str,
+        model: type[M],
+        callback: Callable[[M], None],
+        when: Callable[[], bool] | None,
+        wants: Callable[[int], bool] | None,
+    ) -> Callable[[zenoh.Sample], None]:
+        """The sample handler of :meth:`subscribe`: filter, validate, call, count what failed."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             if when is not None and not when():
@@ -280,7 +302,7 @@ class ServiceContext:
                     self._running_callbacks -= 1
                     self._idle.notify_all()
 
-        return self.declare_subscriber(concrete, on_sample)
+        return on_sample
 
     def latest(self, key: str, model: type[M]) -> Latest[M]:
         """The latest sample on ``key``, validated as ``model`` only when read (:class:`Latest`).

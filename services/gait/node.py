@@ -11,11 +11,17 @@ switch); the gait, body height and pitch commands latch, and so does the CoM a b
 feet are centred under it: a carried parcel shifts it). When the sim's time goes back (a reset put the robot
 back in its stand), the planner starts over from the stand.
 
-A tick uses the contacts of its own base sample. The sim publishes the base state, then the contacts, and the
-two subscriptions' callbacks may run in either order: a base sample that finds the contacts one sample
-behind waits for them (:meth:`GaitNode.on_base`, :meth:`GaitNode.on_contacts`), unless the contacts are more
-than :data:`CONTACTS_WAIT_TICKS` ticks old (no contact stream: it ticks with what it has); a waiting sample
-whose contacts have not come when the next base sample does ticks then, so no tick is lost.
+A tick uses the contacts of its own base sample. The sim publishes the base state, then the contacts: a base
+sample that finds the contacts one sample behind waits for them (:meth:`GaitNode.on_base`,
+:meth:`GaitNode.on_contacts`), unless the contacts are more than :data:`CONTACTS_WAIT_TICKS` ticks old (no
+contact stream: it ticks with what it has); a waiting sample whose contacts have not come when the next base
+sample does ticks then, so no tick is lost.
+
+Every callback runs on the Zenoh thread that received its sample
+(:meth:`~mulebot.bus.ServiceContext.subscribe_in_order`), in the order the samples came on their link. In
+lock-step every sample comes through the router on one link, after what caused it: a command sent after the
+answer to a state acts from the next state on, as on the in-memory bus. With a thread for each subscription a
+command could overtake the state it followed, or be overtaken by the state it preceded.
 """
 
 from __future__ import annotations
@@ -158,11 +164,11 @@ def build_setup(args: argparse.Namespace, config: PlannerConfig | None = None) -
                 publish(node.on_base(msg))
 
         ctx.publisher(CMD_FEET)
-        ctx.subscribe(CMD_VELOCITY, VelocityCommand, on_velocity)
-        ctx.subscribe(CMD_BODY, BodyPoseCommand, on_body)
-        ctx.subscribe(CMD_GAIT, GaitCommand, on_gait)
-        ctx.subscribe(STATE_CONTACTS, FootContacts, on_contacts)
-        ctx.subscribe(STATE_BASE, BaseState, on_base)
+        ctx.subscribe_in_order(CMD_VELOCITY, VelocityCommand, on_velocity)
+        ctx.subscribe_in_order(CMD_BODY, BodyPoseCommand, on_body)
+        ctx.subscribe_in_order(CMD_GAIT, GaitCommand, on_gait)
+        ctx.subscribe_in_order(STATE_CONTACTS, FootContacts, on_contacts)
+        ctx.subscribe_in_order(STATE_BASE, BaseState, on_base)
 
     return node, setup
 
