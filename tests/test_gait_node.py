@@ -23,7 +23,7 @@ from mulebot.schemas.state import BaseState, FootContact, FootContacts
 from mulebot.services.gait.com import stand_com_x_m
 from mulebot.services.gait.node import GaitNode, build_setup, configure
 from mulebot.services.gait.planner import PlannerConfig
-from tests.zenoh_fixtures import REPO, TokenWatch, poll_until, python_env, service_args
+from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_args
 
 ROBOT = "gaittest"
 WAIT_S = 60.0
@@ -71,7 +71,8 @@ def test_targets_follow_sim_time_and_commands(
     try:
         _put(zenoh_client, CMD_GAIT, GaitCommand(stamp_ns=0, gait="trot"))
         _put(zenoh_client, CMD_VELOCITY, VelocityCommand(stamp_ns=0, vx_m_s=0.2, yaw_rate_rad_s=0.0))
-        assert poll_until(lambda: node.command.gait == "trot" and node.command.vx_m_s == 0.2, WAIT_S)
+        queued_gait = node.command.gait  # queued: taken at the next state sample, not before
+        assert queued_gait == "stand"
         feet = {leg: FootContact(in_contact=True, normal_force_n=5.0) for leg in LEGS}
         stamps = [BASE_EVERY_NS * k for k in range(1, 251)]  # one sim second
         for stamp in stamps:
@@ -108,8 +109,7 @@ def test_velocity_dead_mans_switch(gait: tuple[ServiceContext, GaitNode], zenoh_
         _put(zenoh_client, STATE_BASE, _base(start))
         received.get(timeout=WAIT_S)
         _put(zenoh_client, CMD_VELOCITY, VelocityCommand(stamp_ns=start, vx_m_s=0.2, yaw_rate_rad_s=0.0))
-        # the command latches on its own subscriber's thread: wait for it, or the bases below could overtake it
-        assert poll_until(lambda: node.command.vx_m_s == 0.2, WAIT_S)
+        # queued as it comes, and taken at the next base sample, which comes after it on the same link
         speeds = []
         for k in range(1, 751):  # three sim seconds
             _put(zenoh_client, STATE_BASE, _base(start + BASE_EVERY_NS * k))
@@ -121,6 +121,7 @@ def test_velocity_dead_mans_switch(gait: tuple[ServiceContext, GaitNode], zenoh_
                     speeds.append(node.state.vx_m_s)
     finally:
         sub.undeclare()  # type: ignore[no-untyped-call]
+    assert node.velocity_at_ns == start  # taken at the first base after it, latched at the sample before
     assert speeds[1] == pytest.approx(0.2)  # after one sim second the command still holds
     assert speeds[-1] == 0.0  # after three it has timed out and the speed ramped down
 

@@ -64,3 +64,19 @@ def test_a_service_context_publishes_and_subscribes_validated_models_on_it() -> 
     receiver.close()
     sender.close()
     assert not LocalBus().matches("mulebot/a/cmd/velocity")
+
+
+def test_queued_commands_wait_for_the_drain_in_order_and_the_invalid_are_counted() -> None:
+    """``ServiceContext.queued``: nothing runs on arrival; a drain gives the valid messages oldest first."""
+    session = cast(zenoh.Session, LocalBus())
+    ctx = ServiceContext(session, "receiver", "a", ServiceLogger("test", "a", "error"))
+    queued = ctx.queued(CMD_VELOCITY, VelocityCommand)
+    for stamp_ns in (1, 2):
+        session.put(
+            "mulebot/a/cmd/velocity",
+            VelocityCommand(stamp_ns=stamp_ns, vx_m_s=0.1, yaw_rate_rad_s=0.0).model_dump_json(),
+        )
+    session.put("mulebot/a/cmd/velocity", b'{"stamp_ns": -1}')
+    assert [m.stamp_ns for m in queued.drain()] == [1, 2]
+    assert queued.drain() == [] and ctx.counters["invalid:mulebot/a/cmd/velocity"] == 1
+    ctx.close()

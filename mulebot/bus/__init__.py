@@ -49,7 +49,14 @@ a context manager without signal handling (tests run a service in-process with i
 - ``publish(key, model)``: ``model.model_dump_json()`` on that publisher.
 - ``subscribe(key, model, callback)``: validates each sample into ``model``; invalid samples and callback
   exceptions are logged (rate-limited) and counted in ``counters`` (``invalid:<key>``,
-  ``callback_error:<key>``), never raised. Callbacks run on Zenoh's threads.
+  ``callback_error:<key>``), never raised. Callbacks run on Zenoh's threads, each subscription's on a thread
+  of its own, so two subscriptions' callbacks need not run in the order their samples came;
+  ``subscribe_in_order(key, model, callback)`` runs its callback on Zenoh's receiving thread, in the order the
+  link brought the samples.
+- ``latest(key, model)``: the newest sample only, decoded when read; ``queued(key, model)``: the samples in
+  arrival order (the newest :data:`~mulebot.bus.context.QUEUED_CAPACITY`), queued by Zenoh and decoded when
+  drained (``drain()``), for inputs another stream's callback takes in order (the gait takes its commands and
+  contacts at each base state sample).
 - ``declare_subscriber(key_expr[, callback])`` (raw samples; without a callback a FIFO channel),
   ``declare_queryable(key, callback)``, ``declare_token(key)``: the other declarations, each kept until close.
 - ``declarations``: every declaration so far, as :class:`Declaration` (role and key expression);

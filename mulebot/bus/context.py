@@ -87,6 +87,29 @@ class Latest(Generic[M]):
             return self._value
 
 
+QUEUED_CAPACITY = 64
+"""How many samples a :class:`Queued` keeps for its next drain; the oldest go first. A FIFO channel would stop
+the link's receiving when full, and with it every other sample on that link."""
+
+
+class Queued(Generic[M]):
+    """The samples of a stream in arrival order, queued by Zenoh itself on its receiving thread (no Python thread
+    wakes for one) and validated when drained, on the draining thread."""
+
+    def __init__(self, subscriber: Any, decode: Callable[[zenoh.Sample], M | None]) -> None:
+        self._subscriber = subscriber
+        self._decode = decode
+
+    def drain(self) -> list[M]:
+        """The valid messages that came since the last drain, oldest first (invalid ones are logged and counted)."""
+        out: list[M] = []
+        while (sample := self._subscriber.try_recv()) is not None:
+            message = self._decode(sample)
+            if message is not None:
+                out.append(message)
+        return out
+
+
 class ServiceContext:
     """Everything a service's setup and callbacks use; built by :func:`mulebot.bus.run_service`."""
 
@@ -314,6 +337,18 @@ class ServiceContext:
         latest: Latest[M] = Latest(lambda sample: self._decode(concrete, model, sample))
         self.declare_subscriber(concrete, latest.keep)
         return latest
+
+    def queued(self, key: str, model: type[M]) -> Queued[M]:
+        """The samples on ``key``, validated as ``model`` when drained (:class:`Queued`).
+
+        For inputs that the callback of another stream takes: drained at the top of a callback subscribed
+        in order (:meth:`subscribe_in_order`), they hold every sample that came before its sample on the same
+        link, and none that came after.
+        """
+        concrete = self.resolve(key)
+        self._record("subscriber", concrete)
+        subscriber = self.keep(self.session.declare_subscriber(concrete, zenoh.handlers.RingChannel(QUEUED_CAPACITY)))
+        return Queued(subscriber, lambda sample: self._decode(concrete, model, sample))
 
     @overload
     def declare_subscriber(self, key_expr: str) -> zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]: ...

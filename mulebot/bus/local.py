@@ -154,7 +154,13 @@ class LocalBus:
         self.add(publisher)
         return publisher
 
-    def declare_subscriber(self, key: str, callback: Callable[[LocalSample], None] | None = None) -> _Subscriber:
+    def declare_subscriber(
+        self, key: str, callback: Callable[[LocalSample], None] | zenoh.handlers.RingChannel[Any] | None = None
+    ) -> _Subscriber:
+        """A subscriber with a callback, or, without one or with a ring channel, a queue (unbounded: each put
+        here is delivered before it returns, and the queue's drains run on the nodes' own callbacks)."""
+        if isinstance(callback, zenoh.handlers.RingChannel):
+            callback = None
         subscriber = _Subscriber(self, zenoh.KeyExpr(key), callback)
         self.add(subscriber)
         return subscriber

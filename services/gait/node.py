@@ -11,17 +11,21 @@ switch); the gait, body height and pitch commands latch, and so does the CoM a b
 feet are centred under it: a carried parcel shifts it). When the sim's time goes back (a reset put the robot
 back in its stand), the planner starts over from the stand.
 
-A tick uses the contacts of its own base sample. The sim publishes the base state, then the contacts: a base
-sample that finds the contacts one sample behind waits for them (:meth:`GaitNode.on_base`,
-:meth:`GaitNode.on_contacts`), unless the contacts are more than :data:`CONTACTS_WAIT_TICKS` ticks old (no
-contact stream: it ticks with what it has); a waiting sample whose contacts have not come when the next base
-sample does ticks then, so no tick is lost.
+Only the base state has a callback, run on the Zenoh thread that received it
+(:meth:`~mulebot.bus.ServiceContext.subscribe_in_order`). The commands and the contacts are queued by Zenoh as
+they come (:meth:`~mulebot.bus.ServiceContext.queued`) and taken when a base sample comes, before it is used:
+the samples of one link are taken in the order they came. In lock-step every sample comes through the router
+on one link, after what caused it, so a command sent after the answer to a state acts from the next state on,
+as on the in-memory bus. (With a thread for each subscription, a command could overtake the state it followed
+or be overtaken by the state it preceded, and a lock-step walk through the stack differed from the same walk
+in process.) A tick costs one wake-up of the process, not one for each stream.
 
-Every callback runs on the Zenoh thread that received its sample
-(:meth:`~mulebot.bus.ServiceContext.subscribe_in_order`), in the order the samples came on their link. In
-lock-step every sample comes through the router on one link, after what caused it: a command sent after the
-answer to a state acts from the next state on, as on the in-memory bus. With a thread for each subscription a
-command could overtake the state it followed, or be overtaken by the state it preceded.
+A tick uses the contacts of its own base sample. The sim publishes the contacts, then the base state, on one
+link, so the contacts of a base sample are queued when it comes. Should they not be (another publisher), the
+sample waits for them (:meth:`GaitNode.on_base`, :meth:`GaitNode.on_contacts`: the next base sample takes
+them), unless the contacts are more than :data:`CONTACTS_WAIT_TICKS` ticks old (no contact stream: it ticks
+with what it has); a waiting sample whose contacts have not come when the next base sample does ticks then,
+so no tick is lost.
 """
 
 from __future__ import annotations
@@ -138,36 +142,30 @@ def build_setup(args: argparse.Namespace, config: PlannerConfig | None = None) -
     node = GaitNode(args.control_hz, args.command_timeout, config or PlannerConfig(com_x_m=stand_com_x_m()))
 
     def setup(ctx: ServiceContext) -> None:
-        def on_velocity(msg: VelocityCommand) -> None:
-            with node.lock:
-                node.on_velocity(msg)
+        gaits, bodies = ctx.queued(CMD_GAIT, GaitCommand), ctx.queued(CMD_BODY, BodyPoseCommand)
+        velocities, contacts = ctx.queued(CMD_VELOCITY, VelocityCommand), ctx.queued(STATE_CONTACTS, FootContacts)
 
-        def on_body(msg: BodyPoseCommand) -> None:
-            with node.lock:
-                node.on_body(msg)
+        def take_commands() -> None:  # under the lock, before a state sample is used
+            for gait in gaits.drain():
+                node.command = replace(node.command, gait=gait.gait)
+                ctx.log.info("gait", gait=gait.gait)
+            for body in bodies.drain():
+                node.on_body(body)
+            for velocity in velocities.drain():
+                node.on_velocity(velocity)
 
-        def on_gait(msg: GaitCommand) -> None:
-            with node.lock:
-                node.command = replace(node.command, gait=msg.gait)
-            ctx.log.info("gait", gait=msg.gait)
-
-        def publish(ticks: list[FootTargets]) -> None:  # under the lock: the two callbacks' ticks stay in order
+        def publish(ticks: list[FootTargets]) -> None:
             for targets in ticks:
                 ctx.publish(CMD_FEET, targets)
 
-        def on_contacts(msg: FootContacts) -> None:
-            with node.lock:
-                publish(node.on_contacts(msg))
-
         def on_base(msg: BaseState) -> None:
             with node.lock:
+                take_commands()
+                for sample in contacts.drain():
+                    publish(node.on_contacts(sample))
                 publish(node.on_base(msg))
 
         ctx.publisher(CMD_FEET)
-        ctx.subscribe_in_order(CMD_VELOCITY, VelocityCommand, on_velocity)
-        ctx.subscribe_in_order(CMD_BODY, BodyPoseCommand, on_body)
-        ctx.subscribe_in_order(CMD_GAIT, GaitCommand, on_gait)
-        ctx.subscribe_in_order(STATE_CONTACTS, FootContacts, on_contacts)
         ctx.subscribe_in_order(STATE_BASE, BaseState, on_base)
 
     return node, setup

@@ -37,7 +37,7 @@ def setup(ctx: ServiceContext) -> None:
         if command is not None:
             ctx.publish(CMD_JOINTS["legs"], command)
 
-    ctx.subscribe_in_order(CMD_FEET, FootTargets, on_feet)
+    ctx.subscribe(CMD_FEET, FootTargets, on_feet)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -136,12 +136,13 @@ class Outputs:
             ctx.publisher(key)
 
     def __call__(self, state: SimState, real_time_factor: float) -> None:
-        """Publish ``state`` in one burst (:meth:`ServiceContext.publish_all`): the base and contacts the gait
-        ticks on first, then the joints, the clock, and the tracked objects if there are any."""
+        """Publish ``state`` in one burst (:meth:`ServiceContext.publish_all`): the contacts and the base the gait
+        ticks on first, the contacts before the base (the gait takes the contacts queued when the base comes),
+        then the joints, the clock, and the tracked objects if there are any."""
         keys = self.keys
         messages: list[tuple[str, BaseModel]] = [
-            (keys[STATE_BASE], base_state_message(state.base)),
             (keys[STATE_CONTACTS], contacts_message(state.contacts)),
+            (keys[STATE_BASE], base_state_message(state.base)),
             (keys[STATE_JOINTS], joint_state_message(state.joints)),
             (keys[CLOCK], clock_message(state.clock, real_time_factor)),
         ]
