@@ -10,7 +10,7 @@ import pytest
 import zenoh
 
 from mulebot.bus import ServiceContext, started_service
-from mulebot.bus.context import Latest, leading_stamp_ns
+from mulebot.bus.context import QUEUED_CAPACITY, Latest, Queued, leading_stamp_ns
 from mulebot.schemas.registry import CMD_FEET, CMD_JOINTS, STATE_JOINTS, key_for
 from mulebot.schemas.state import JointState
 from tests.zenoh_fixtures import TokenWatch, poll_until, service_args
@@ -162,3 +162,27 @@ def test_callbacks_subscribed_in_order_run_in_the_order_their_samples_came(
             zenoh_client.put(keys[name], _joints(stamp).model_dump_json())
         assert poll_until(lambda: len(seen) == len(sent), WAIT_S)
         assert seen == sent
+
+
+def test_a_queued_stream_nobody_drains_keeps_its_newest_and_never_stops_the_link(
+    router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
+) -> None:
+    """More samples than a queue holds, undrained: the link goes on delivering (a sample on another key, after
+    them, still reaches its callback), and a drain gives the newest ``QUEUED_CAPACITY``, oldest first."""
+    holder: list[Queued[JointState]] = []
+    after: queue.Queue[JointState] = queue.Queue()
+
+    def setup(ctx: ServiceContext) -> None:
+        holder.append(ctx.queued(STATE_JOINTS, JointState))
+        ctx.subscribe(CMD_JOINTS["legs"], JointState, after.put)
+
+    with started_service("gait", service_args(router, "--robot", "hot7"), setup, follow_clock=False):
+        tokens.wait("mulebot/hot7/alive/gait", WAIT_S)
+        sent = 8 * QUEUED_CAPACITY  # more than a default FIFO channel holds
+        for stamp in range(sent):
+            zenoh_client.put(key_for(STATE_JOINTS, robot="hot7"), _joints(stamp).model_dump_json())
+        zenoh_client.put(key_for(CMD_JOINTS["legs"], robot="hot7"), _joints(sent).model_dump_json())
+        assert after.get(timeout=WAIT_S).stamp_ns == sent
+        (queued,) = holder
+        assert [m.stamp_ns for m in queued.drain()] == list(range(sent - QUEUED_CAPACITY, sent))
+        assert queued.drain() == []
