@@ -2,7 +2,8 @@
 through a trot that an outside client commands, each figure beside its anchor from the same run.
 
 1. Anchor, bare physics: a :class:`mulebot.sim.world.SimWorld` scene stepped by ``pybullet.stepSimulation`` at
-   its 1 kHz, with the stand's joint-control call every 4 steps, in this process: CPU seconds per sim second.
+   its 1 kHz, with the stand's joint-control call every 4 steps, in this process: CPU seconds per sim second,
+   the mean of a measurement before the stack and one after it.
 2. Anchor, bare Zenoh chain: three processes with the stack's hops and payload sizes: this one publishes a
    base-sized and a contacts-sized message at 250 Hz, an echo standing in for the gait answers each pair with
    a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one, back
@@ -358,8 +359,10 @@ def verdict(figures: Figures) -> dict[str, bool]:
 
 
 def measure(args: argparse.Namespace) -> Figures:
-    """The anchors, then the stack, on one router endpoint of a ``mulebot up`` for the chain."""
-    bare = bare_physics_cpu_per_sim_s(args.bare_sim_s)
+    """The anchors, then the stack, then the bare physics again: on this shared machine a short burst of the
+    bare physics varies far more from minute to minute than the stack's 60 s do, so its anchor is the mean of
+    a measurement before the stack and one after it (both are kept)."""
+    bare_before = bare_physics_cpu_per_sim_s(args.bare_sim_s)
     endpoint = free_loopback_endpoint()
     router = subprocess.Popen([sys.executable, "-m", "bench", "realtime", "--serve-router", endpoint], cwd=ROOT)
     try:
@@ -369,6 +372,8 @@ def measure(args: argparse.Namespace) -> Figures:
         stop_process(router)
     with tempfile.TemporaryDirectory() as tmp:
         stack = stack_run(free_loopback_endpoint(), args, Path(tmp) / "realtime.mcap")
+    bare_after = bare_physics_cpu_per_sim_s(args.bare_sim_s)
+    bare = (bare_before + bare_after) / 2
     chain_p = _percentiles(chain)
     cpu = stack["cpu_s_per_sim_s"]
     ratios = {
@@ -376,7 +381,9 @@ def measure(args: argparse.Namespace) -> Figures:
         "control_over_bare": round((cpu.get("gait", 0.0) + cpu.get("ik", 0.0)) / bare, 3),
         "latency_p99_over_chain": round(stack["latency_ms"]["p99"] / chain_p["p99"], 3),
     }
-    figures: Figures = {"bare_physics_cpu_s_per_sim_s": round(bare, 4), "chain_rtt_ms": chain_p,
+    figures: Figures = {"bare_physics_cpu_s_per_sim_s": round(bare, 4),
+                        "bare_physics_before_after": [round(bare_before, 4), round(bare_after, 4)],
+                        "chain_rtt_ms": chain_p,
                         "chain_samples": len(chain), "chain_hop_cpu_s_per_s": round(statistics.median(hop_cpu), 4),
                         "stack": stack, "ratios": ratios, "bars": BARS}  # fmt: skip
     figures["met"] = verdict(figures)
@@ -401,7 +408,9 @@ def report(figures: Figures) -> None:
     print(f"{'process':24s} {'CPU s / sim s':>14s}")
     for name, value in stack["cpu_s_per_sim_s"].items():
         print(f"{name:24s} {value:14.3f}")
-    print(f"{'bare physics (anchor)':24s} {figures['bare_physics_cpu_s_per_sim_s']:14.3f}")
+    before, after = figures["bare_physics_before_after"]
+    print(f"{'bare physics (anchor)':24s} {figures['bare_physics_cpu_s_per_sim_s']:14.3f}"
+          f"  (the mean of {before:.3f} before the stack and {after:.3f} after)")  # fmt: skip
     print(f"stack / bare {ratios['cpu_over_bare']:.2f} (bar {BARS['cpu_over_bare']}): {_met(met['cpu'])}")
     control = ratios["control_over_bare"]
     print(f"gait + ik / bare {control:.2f} (bar {BARS['control_over_bare']}): {_met(met['control'])}")
