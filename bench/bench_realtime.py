@@ -9,14 +9,14 @@ through a trot that an outside client commands, each figure beside its anchor fr
    a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one, back
    here; all through a router process opened as ``mulebot up`` opens it. Its round-trip percentiles, and each echo
    process's CPU per second: the floor that a Python process woken every tick costs, before any work of its own.
-3. The stack: ``mulebot up`` (its router and every service the catalog starts with it, the sim without a sync
-   wait) and ``mulebot record``; this process sends ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over
-   ``--seconds`` of wall time measures the real-time factor (``clock`` stamps against the wall clock), each
-   process's CPU (``/proc``), each key's messages and bytes per second (counted in the recording over the
-   window, by the recorder's receive time: an observer of its own on ``mulebot/**`` would double the
-   router's fan-out of every message), and the sim's own deadline record (``sim/control`` status: ticks
-   without their leg command, and the sense → act latency of every leg command against the publication of
-   the state it answers, on the sim's clock).
+3. The stack: ``mulebot up --record`` (its router and every service the catalog starts with it, the sim without a
+   sync wait, and the recorder as one more of its services), in a working directory of its own; this process sends
+   ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over ``--seconds`` of wall time measures the real-time
+   factor (``clock`` stamps against the wall clock), each process's CPU (``/proc``), each key's messages and bytes
+   per second (counted in the recording over the window, by the recorder's receive time: an observer of its own on
+   ``mulebot/**`` would double the router's fan-out of every message), and the sim's own deadline record
+   (``sim/control`` status: ticks without their leg command, and the sense → act latency of every leg command
+   against the publication of the state it answers, on the sim's clock).
 
 The bars (issue #15): stack CPU per sim second ≤ 2.0× the bare physics'; gait + IK ≤ 0.6× it; sense → act
 p99 ≤ 1.5× the bare chain's and within one 4 ms tick; real-time factor ≥ 0.98 with < 1 % of ticks missed.
@@ -200,12 +200,12 @@ class Traffic:
         self._subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
-def recorded_traffic(out: Path, start_ns: int, end_ns: int) -> tuple[Counter[str], Counter[str]]:
+def recorded_traffic(recordings: Path, start_ns: int, end_ns: int) -> tuple[Counter[str], Counter[str]]:
     """Messages and bytes per key that the recorder received between ``start_ns`` and ``end_ns`` (wall time),
-    over every file of the recording (``out`` and any parts beside it)."""
+    over every file in ``recordings``."""
     messages: Counter[str] = Counter()
     sizes: Counter[str] = Counter()
-    for path in sorted(out.parent.glob("*.mcap")):
+    for path in sorted(recordings.glob("*.mcap")):
         for message in iter_messages(path):
             if start_ns <= message.log_time_ns <= end_ns:
                 messages[message.key] += 1
@@ -221,58 +221,62 @@ def _cpu_s(pids: dict[str, int]) -> dict[str, float]:
     return times
 
 
-def _stack_pids(up: subprocess.Popen[bytes], recorder: subprocess.Popen[bytes]) -> dict[str, int]:
-    """Each service's pid (the children of ``mulebot up``, by their module), the router's (``up``) and the
-    recorder's."""
-    pids = {"router (mulebot up)": up.pid, "recorder": recorder.pid}
+def _stack_pids(up: subprocess.Popen[bytes]) -> dict[str, int]:
+    """Each service's pid (the children of ``mulebot up``, by their module), and the router's (``up``)."""
+    pids = {"router (mulebot up)": up.pid}
     for child in psutil.Process(up.pid).children():
         module = next((w for w in child.cmdline() if w.startswith("mulebot.services.")), "")
         pids[module.rsplit(".", 1)[-1]] = child.pid
     return pids
 
 
-def stack_run(endpoint: str, args: argparse.Namespace, out: Path) -> Figures:
-    """The stack in real time through the commanded trot; its figures over ``args.seconds`` of wall time."""
-    command = [sys.executable, "-m", "mulebot.cli", "up", "--listen", endpoint, "--log-level", "warning"]
-    up = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL)
+def stack_run(endpoint: str, args: argparse.Namespace, workdir: Path) -> Figures:
+    """The stack in real time through the commanded trot; its figures over ``args.seconds`` of wall time. The
+    recorder writes into ``workdir``/recordings, read once ``mulebot up`` has stopped and the file is finished."""
+    command = [sys.executable, "-m", "mulebot.cli", "up", "--listen", endpoint, "--record", "--log-level", "warning"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    up = subprocess.Popen(command, cwd=workdir, env=env, stdout=subprocess.DEVNULL)
     try:
         _wait_listening(endpoint, READY_S)
         with zenoh.open(client_config([endpoint], READY_S)) as session:
-            return _trot(session, endpoint, args, [up], out)
+            traffic, window, end = _trot(session, args, up)
     finally:
         stop_process(up)
+    return window.figures(traffic, end, recorded_traffic(workdir / "recordings", window.started_ns, end.ended_ns))
 
 
 def _trot(
-    session: zenoh.Session, endpoint: str, args: argparse.Namespace, processes: list[subprocess.Popen[bytes]], out: Path
-) -> Figures:
+    session: zenoh.Session, args: argparse.Namespace, up: subprocess.Popen[bytes]
+) -> tuple[Traffic, Window, WindowEnd]:
     traffic = Traffic(session)
     drive = threading.Event()
     driver = threading.Thread(target=_drive, args=(session, args.speed, drive), daemon=True)
     try:
-        record = [sys.executable, "-m", "mulebot.cli", "record", "--connect", endpoint, "--out", str(out),
-                  "--log-level", "warning"]  # fmt: skip
         for service in STACK_SERVICES:
-            if service == "recorder":  # started once the router and the services are up: it cannot race them
-                processes.append(subprocess.Popen(record, cwd=ROOT))
             wait_token(session, f"mulebot/{ROBOT}/alive/{service}", READY_S)
         session.put(key_for(CMD_GAIT, robot=ROBOT), GaitCommand(stamp_ns=0, gait="trot").model_dump_json())
         driver.start()
         time.sleep(WARMUP_S)
-        pids = _stack_pids(*processes)
+        pids = _stack_pids(up)
         window = Window(_timing(session), _cpu_s(pids), time.monotonic(), time.time_ns())
         traffic.clear()
         time.sleep(args.seconds)
-        cpu_after, timing_after, end_ns = _cpu_s(pids), _timing(session), time.time_ns()
-        stop_process(processes.pop())  # the recorder: its file is finished before it is read
-        return window.figures(traffic, cpu_after, timing_after, recorded_traffic(out, window.started_ns, end_ns))
+        return traffic, window, WindowEnd(_cpu_s(pids), _timing(session), time.monotonic(), time.time_ns())
     finally:
         drive.set()
         if driver.is_alive():
             driver.join()  # before the session closes: a put racing the close broke zenoh-python's next open
         traffic.close()
-        for process in processes[1:]:
-            stop_process(process)
+
+
+@dataclass(frozen=True)
+class WindowEnd:
+    """The end of the measured window: each process's CPU, the sim's deadline record, the clocks."""
+
+    cpu_s: dict[str, float]
+    timing: SimTiming
+    ended_s: float
+    ended_ns: int  # wall time, as the recording's receive times
 
 
 @dataclass(frozen=True)
@@ -284,11 +288,10 @@ class Window:
     started_s: float
     started_ns: int  # wall time, as the recording's receive times
 
-    def figures(
-        self, traffic: Traffic, cpu_s: dict[str, float], timing: SimTiming, recorded: tuple[Counter[str], Counter[str]]
-    ) -> Figures:
+    def figures(self, traffic: Traffic, end: WindowEnd, recorded: tuple[Counter[str], Counter[str]]) -> Figures:
         """The window's figures, given what was seen and counted by its end, and recorded in it."""
-        wall_s = time.monotonic() - self.started_s
+        cpu_s, timing = end.cpu_s, end.timing
+        wall_s = end.ended_s - self.started_s
         clock = list(traffic.clock)
         sim_s = (clock[-1][1] - clock[0][1]) / 1e9
         ticks = timing.ticks - self.timing.ticks
@@ -371,7 +374,7 @@ def measure(args: argparse.Namespace) -> Figures:
     finally:
         stop_process(router)
     with tempfile.TemporaryDirectory() as tmp:
-        stack = stack_run(free_loopback_endpoint(), args, Path(tmp) / "realtime.mcap")
+        stack = stack_run(free_loopback_endpoint(), args, Path(tmp))
     bare_after = bare_physics_cpu_per_sim_s(args.bare_sim_s)
     bare = (bare_before + bare_after) / 2
     chain_p = _percentiles(chain)

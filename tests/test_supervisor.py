@@ -8,22 +8,27 @@ import signal
 import subprocess
 import sys
 import tempfile
+from pathlib import Path
 
 import psutil
 import pytest
 import zenoh
+from mcap.reader import make_reader
 
 from mulebot.bus import query_json
 from mulebot.errors import ConfigError, UnknownNameError
 from mulebot.schemas.health import ServiceHealth
+from mulebot.services.recorder.reader import iter_messages
 from mulebot.services.supervisor.catalog import CATALOG, default_services, select
 from mulebot.services.supervisor.policy import ChildState, ChildStatus, RestartPolicy, status_table
 from mulebot.services.supervisor.up import connect_endpoint
-from tests.zenoh_fixtures import REPO, TokenWatch, client_session, free_endpoint, python_env, stop_process
+from tests.zenoh_fixtures import REPO, TokenWatch, client_session, free_endpoint, poll_until, python_env, stop_process
 
 ROBOT = "suptest"
 SERVICES = ("ik", "fk")
 WAIT_S = 30.0
+SIM_WAIT_S = 120.0
+"""A sim and a recorder starting on a loaded machine."""
 
 
 def test_restart_delay_is_zero_then_doubles_up_to_the_cap() -> None:
@@ -168,3 +173,36 @@ def test_a_killed_supervisor_leaves_no_service_running() -> None:
         for child in children:  # only on failure: the processes this test started, by pid
             if child.is_running():
                 child.kill()
+
+
+@pytest.mark.integration
+@pytest.mark.sim
+def test_up_with_record_runs_the_recorder_as_a_peer_service(tmp_path: Path) -> None:
+    """mulebot up --record: the recorder is one of the supervised services, a peer like the others, and writes
+    the sim's state into recordings/ under the working directory; SIGINT finishes the file."""
+    endpoint = free_endpoint()
+    command = _mulebot("up", "--listen", endpoint, "--robot", ROBOT, "--services", "sim", "--record")
+    up = subprocess.Popen(command, cwd=tmp_path, env=python_env(), stdout=subprocess.DEVNULL)
+    try:
+        with client_session(endpoint, wait_s=WAIT_S) as session:
+            tokens = TokenWatch(session)
+            for name in ("sim", "recorder"):
+                tokens.wait(f"mulebot/{ROBOT}/alive/{name}", SIM_WAIT_S)
+            tokens.close()
+        recorder = next(c for c in psutil.Process(up.pid).children() if "mulebot.services.recorder" in c.cmdline())
+        assert recorder.cmdline()[recorder.cmdline().index("--mode") + 1] == "peer"
+        recordings = tmp_path / "recordings"
+        base_key = f"mulebot/{ROBOT}/state/base"
+        assert poll_until(lambda: any(recordings.glob("*.mcap")) and _recorded(recordings, base_key) > 0, SIM_WAIT_S)
+        os.kill(up.pid, signal.SIGINT)
+        assert up.wait(SIM_WAIT_S) == 0
+    finally:
+        stop_process(up)
+    (path,) = recordings.glob(f"{ROBOT}-*.mcap")
+    with path.open("rb") as stream:
+        assert make_reader(stream).get_summary() is not None  # finished: indexed, with its summary
+    assert _recorded(recordings, base_key) > 0
+
+
+def _recorded(recordings: Path, key: str) -> int:
+    return sum(1 for path in recordings.glob("*.mcap") for m in iter_messages(path) if m.key == key)

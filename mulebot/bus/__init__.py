@@ -53,7 +53,8 @@ a context manager without signal handling (tests run a service in-process with i
   of its own, so two subscriptions' callbacks need not run in the order their samples came;
   ``subscribe_in_order(key, model, callback)`` runs its callback on Zenoh's receiving thread, in the order the
   link brought the samples.
-- ``latest(key, model)``: the newest sample only, decoded when read; ``queued(key, model)``: the samples in
+- ``latest(key, model)``: the newest sample only, kept by Zenoh (a ring of one: no Python thread wakes for an
+  arrival) and decoded when read; ``queued(key, model)``: the samples in
   arrival order (the newest :data:`~mulebot.bus.context.QUEUED_CAPACITY`), queued by Zenoh and decoded when
   drained (``drain()``), for inputs another stream's callback takes in order (the gait takes its commands and
   contacts at each base state sample).

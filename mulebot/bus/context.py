@@ -64,24 +64,22 @@ def should_log(count: int) -> bool:
 
 
 class Latest(Generic[M]):
-    """The latest sample of a stream, decoded when read, at most once per sample (thread-safe)."""
+    """The latest sample of a stream, kept by Zenoh in a ring of one on its receiving thread (no Python thread
+    wakes for an arrival), decoded when read, at most once per sample (thread-safe)."""
 
-    def __init__(self, decode: Callable[[zenoh.Sample], M | None]) -> None:
+    def __init__(self, subscriber: Any, decode: Callable[[zenoh.Sample], M | None]) -> None:
+        self._subscriber = subscriber
         self._decode = decode
         self._lock = threading.Lock()
-        self._sample: zenoh.Sample | None = None
         self._value: M | None = None
-
-    def keep(self, sample: zenoh.Sample) -> None:
-        """The subscriber's callback: hold ``sample`` in place of the one before."""
-        with self._lock:
-            self._sample = sample
 
     def get(self) -> M | None:
         """The latest valid message, or None before the first (an invalid latest sample keeps the one before)."""
         with self._lock:
-            sample, self._sample = self._sample, None
-            decoded = None if sample is None else self._decode(sample)
+            newest = None
+            while (sample := self._subscriber.try_recv()) is not None:
+                newest = sample
+            decoded = None if newest is None else self._decode(newest)
             if decoded is not None:
                 self._value = decoded
             return self._value
@@ -331,12 +329,13 @@ class ServiceContext:
         """The latest sample on ``key``, validated as ``model`` only when read (:class:`Latest`).
 
         For a stream a service only samples (the viz keeps the base state and contacts for the transforms it
-        sends at a fraction of their rate): each arrival only keeps its bytes.
+        sends at a fraction of their rate; the arm controller the joint states for its ticks): an arrival
+        wakes no Python thread, and the samples that nobody read are never decoded.
         """
         concrete = self.resolve(key)
-        latest: Latest[M] = Latest(lambda sample: self._decode(concrete, model, sample))
-        self.declare_subscriber(concrete, latest.keep)
-        return latest
+        self._record("subscriber", concrete)
+        subscriber = self.keep(self.session.declare_subscriber(concrete, zenoh.handlers.RingChannel(1)))
+        return Latest(subscriber, lambda sample: self._decode(concrete, model, sample))
 
     def queued(self, key: str, model: type[M]) -> Queued[M]:
         """The samples on ``key``, validated as ``model`` when drained (:class:`Queued`).

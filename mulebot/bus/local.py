@@ -18,6 +18,7 @@ from typing import Any
 
 import zenoh
 
+from mulebot.bus.context import QUEUED_CAPACITY
 from mulebot.errors import ServiceError
 
 
@@ -157,11 +158,14 @@ class LocalBus:
     def declare_subscriber(
         self, key: str, callback: Callable[[LocalSample], None] | zenoh.handlers.RingChannel[Any] | None = None
     ) -> _Subscriber:
-        """A subscriber with a callback, or, without one or with a ring channel, a queue (unbounded: each put
-        here is delivered before it returns, and the queue's drains run on the nodes' own callbacks)."""
+        """A subscriber with a callback, or without one a queue; with a ring channel, a queue of the newest
+        :data:`~mulebot.bus.context.QUEUED_CAPACITY` (the largest ring a node declares: each put here is
+        delivered before it returns, so a node that drains at each of its ticks finds what Zenoh's ring would
+        have kept, and one that never drains holds no more than that)."""
         if isinstance(callback, zenoh.handlers.RingChannel):
-            callback = None
-        subscriber = _Subscriber(self, zenoh.KeyExpr(key), callback)
+            subscriber = _Subscriber(self, zenoh.KeyExpr(key), None, deque(maxlen=QUEUED_CAPACITY))
+        else:
+            subscriber = _Subscriber(self, zenoh.KeyExpr(key), callback)
         self.add(subscriber)
         return subscriber
 

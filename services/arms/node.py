@@ -19,6 +19,7 @@ import time
 from typing import Final
 
 from mulebot.bus import Service, ServiceContext, add_service_flags
+from mulebot.bus.context import Latest
 from mulebot.bus.service import Setup
 from mulebot.schemas.arms import ArmGoal
 from mulebot.schemas.commands import JointCommand
@@ -34,10 +35,9 @@ def setup_with(control_hz: float, hold_every: int) -> Setup:
     """The node's setup for ``run_service``: its publishers, its subscriptions and the control thread."""
 
     def setup(ctx: ServiceContext) -> None:
-        node = _ArmsNode(ctx, control_hz, hold_every)
+        node = _ArmsNode(ctx, control_hz, hold_every, ctx.latest(STATE_JOINTS, JointState))
         for key in (STATE_ARM_STATUS, CMD_JOINTS["arms"], CMD_JOINTS["grippers"]):
             ctx.publisher(key)
-        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints)
         ctx.subscribe(CMD_ARM_GOAL, ArmGoal, node.on_goal)
         ctx.subscribe(CLOCK, SimClock, node.on_clock)
         thread = threading.Thread(target=node.loop, name="arms-control", daemon=True)
@@ -48,10 +48,13 @@ def setup_with(control_hz: float, hold_every: int) -> Setup:
 
 
 class _ArmsNode:
-    """The controller with the latest measured joints, between the callbacks and the control thread (``lock``)."""
+    """The controller, between the callbacks and the control thread (``lock``); the measured joints are the
+    latest joint state, read when a tick or a goal needs them (:meth:`ServiceContext.latest`: the 250 Hz
+    stream wakes nothing here)."""
 
-    def __init__(self, ctx: ServiceContext, control_hz: float, hold_every: int) -> None:
+    def __init__(self, ctx: ServiceContext, control_hz: float, hold_every: int, joints: Latest[JointState]) -> None:
         self.ctx = ctx
+        self.joints = joints
         self.period_s = 1.0 / control_hz
         self.period_ns = round(1e9 / control_hz)
         self.next_tick_ns = 0
@@ -59,22 +62,21 @@ class _ArmsNode:
         self.hold_every = hold_every
         self.controller = ArmController()
         self.lock = threading.Lock()
-        self.measured: dict[str, float] = {}
         self.last: dict[str, float] = {}
         """The arm targets last sent, re-sent every ``hold_every`` ticks while the arms hold still."""
         self.last_grippers: dict[str, float] = {}
         self.ticks = 0
         self.status_key = ctx.key(STATE_ARM_STATUS)
 
-    def on_joints(self, state: JointState) -> None:
-        """Keep the measured joint positions."""
-        with self.lock:
-            self.measured.update(state.position_rad)
+    def measured(self) -> dict[str, float]:
+        """The latest joint state's positions (none before the first)."""
+        state = self.joints.get()
+        return {} if state is None else state.position_rad
 
     def on_goal(self, goal: ArmGoal) -> None:
         """Plan ``goal`` from the measured joints and publish the status: accepted, or failed with the error."""
         with self.lock:
-            start = {**self.measured, **self.last, **self.last_grippers}
+            start = {**self.measured(), **self.last, **self.last_grippers}
             status = self.controller.accept(goal, start, self.now_ns())
             self.ctx.publish(self.status_key, status)  # under the lock: no tick's status of this goal comes first
         if status.state == "failed":
@@ -104,7 +106,7 @@ class _ArmsNode:
     def tick(self, now_ns: int) -> None:
         """Publish the trajectory's targets at ``now_ns`` (or the held ones when due) and any status change."""
         with self.lock:
-            tick = self.controller.tick(now_ns, self.measured)
+            tick = self.controller.tick(now_ns, self.measured())
             if tick.status is not None and tick.status.state != "moving":
                 self.ctx.publish(self.status_key, tick.status)
         if tick.grippers_m:

@@ -23,7 +23,7 @@ from mulebot.bus.config import CONFIG_ENV, LOG_LEVELS
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.base import DEFAULT_ROBOT
 from mulebot.schemas.registry import liveliness_selector
-from mulebot.services.supervisor.catalog import CATALOG, default_services, select
+from mulebot.services.supervisor.catalog import CATALOG, default_services, entry, select
 from mulebot.services.supervisor.children import Child, stop_all
 from mulebot.services.supervisor.policy import ChildState, RestartPolicy, status_table
 
@@ -61,6 +61,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=READY_TIMEOUT_S,
         metavar="S",
         help=f"seconds to wait for every liveliness token (default: {READY_TIMEOUT_S:g})",
+    )
+    parser.add_argument(
+        "--record",
+        action="store_true",
+        help="also run the recorder, as one of the services: mulebot/** into recordings/<robot>-<UTC time>.mcap "
+        "under the working directory, a new file each time it starts",
     )
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="log level of every service")
 
@@ -168,6 +174,8 @@ def run(args: argparse.Namespace) -> int:
     listen = args.listen or [DEFAULT_ROUTER]
     connect = connect_endpoint(listen[0])
     entries = select(args.services if args.services is not None else default_services())
+    if args.record:  # a peer among the others: the router forwards nothing for it
+        entries.append(entry("recorder"))
     log = ServiceLogger("supervisor", args.robot, args.log_level)
     flags = child_flags(connect, args.robot, args.log_level)
     try:
