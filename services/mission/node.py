@@ -233,7 +233,7 @@ def _refusal(request: DeliverRequest) -> DeliverReply | None:
 def subscribe_senses(ctx: ServiceContext, senses: Senses) -> None:
     """Feed ``senses`` from the state streams the mission follows."""
     ctx.subscribe(STATE_BASE, BaseState, senses.on_base)
-    ctx.subscribe(STATE_JOINTS, JointState, senses.on_joints)
+    senses.joint_state = ctx.latest(STATE_JOINTS, JointState).get  # read by a stage, not at each of its 250 Hz
     ctx.subscribe(STATE_OBJECTS, ObjectStates, senses.on_objects)
     ctx.subscribe(STATE_ARM_STATUS, ArmStatus, senses.on_arm_status)
 

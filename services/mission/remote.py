@@ -94,7 +94,8 @@ class Senses:
     def __init__(self) -> None:
         self.changed = threading.Condition()
         self.base: BaseState | None = None
-        self.joints: dict[str, float] = {}
+        self.joint_state: Callable[[], JointState | None] = lambda: None
+        """The latest joint state, read when a stage needs it (the node sets it: Zenoh keeps the newest)."""
         self.objects: ObjectStates | None = None
         self.arm_status: dict[str, ArmStatus] = {}
         self.latest_goal_id: str | None = None
@@ -106,10 +107,11 @@ class Senses:
             self.base = message
             self.changed.notify_all()
 
-    def on_joints(self, message: JointState) -> None:
-        """Keep the joint positions."""
-        with self.changed:
-            self.joints.update(message.position_rad)
+    @property
+    def joints(self) -> dict[str, float]:
+        """The latest joint state's positions (none before the first)."""
+        state = self.joint_state()
+        return {} if state is None else state.position_rad
 
     def on_objects(self, message: ObjectStates) -> None:
         """Keep the tracked objects."""
