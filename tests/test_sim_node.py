@@ -15,7 +15,7 @@ import zenoh
 
 from mulebot.bus import query_json
 from mulebot.errors import ServiceError
-from mulebot.robot.names import LEGS
+from mulebot.robot.names import ARM_JOINTS, LEGS
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.schemas.commands import JointCommand
 from mulebot.schemas.registry import (
@@ -37,6 +37,8 @@ pytestmark = [pytest.mark.integration, pytest.mark.sim]
 
 ROBOT = "simtest"
 WAIT_S = 20.0
+ARM_COMMANDS = 600
+"""More arm commands than a default FIFO channel (256) holds."""
 STREAMS: dict[str, type[Any]] = {STATE_JOINTS: JointState, STATE_BASE: BaseState, STATE_CONTACTS: FootContacts}
 STREAMS[CLOCK] = SimClock
 
@@ -274,3 +276,24 @@ def test_spawned_parcel_is_published_on_state_objects_until_reset(
         subscriber.undeclare()  # type: ignore[no-untyped-call]
     with pytest.raises(ServiceError):
         control(zenoh_client, op="spawn_parcel", parcel_size_m=[0.1, 0.2, 0.12])  # mass and position missing
+
+
+def test_arm_commands_a_stopped_sim_does_not_drain_never_stop_its_control(
+    streams: Streams, zenoh_client: zenoh.Session
+) -> None:
+    """More arm commands than a FIFO channel holds, sent to the lock-step sim between steps (it drains them only
+    when it steps): its control queries, on the same link after them, still answer, and at the next steps the
+    newest command is the one followed (a ring keeps the newest)."""
+    control(zenoh_client, op="step", steps=4)
+    first = streams.wait(STATE_JOINTS, bool)[-1].position_rad
+    hold = {name: first[name] for name in ARM_JOINTS}
+    wrists_out = {**hold, **{name: hold[name] + 0.1 for name in ARM_JOINTS if name.endswith("_wrist")}}
+    key = key_for(CMD_JOINTS["arms"], robot=ROBOT)
+    for k in range(ARM_COMMANDS):
+        targets = wrists_out if k == ARM_COMMANDS - 1 else hold
+        message = JointCommand(stamp_ns=0, group="arms", position_rad=targets, source="test")
+        zenoh_client.put(key, message.model_dump_json())
+    assert control(zenoh_client, op="status").ok
+    control(zenoh_client, op="step", steps=196)  # within the watchdog's 0.25 s of the commands' stamp
+    moved = streams.wait(STATE_JOINTS, lambda s: bool(s) and s[-1].stamp_ns == 200_000_000)[-1]
+    assert all(moved.position_rad[n] == pytest.approx(v, abs=0.03) for n, v in wrists_out.items())

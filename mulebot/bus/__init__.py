@@ -58,7 +58,8 @@ a context manager without signal handling (tests run a service in-process with i
   arrival order (the newest :data:`~mulebot.bus.context.QUEUED_CAPACITY`), queued by Zenoh and decoded when
   drained (``drain()``), for inputs another stream's callback takes in order (the gait takes its commands and
   contacts at each base state sample).
-- ``declare_subscriber(key_expr[, callback])`` (raw samples; without a callback a FIFO channel),
+- ``declare_ring(key_expr[, capacity])`` (raw samples into a ring of the newest: never stops the link),
+  ``declare_subscriber(key_expr[, callback])`` (raw samples; without a callback a FIFO channel),
   ``declare_queryable(key, callback)``, ``declare_token(key)``: the other declarations, each kept until close.
 - ``declarations``: every declaration so far, as :class:`Declaration` (role and key expression);
   :func:`check_declarations` compares a service's with the topology, both ways, and raises

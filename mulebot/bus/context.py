@@ -333,9 +333,7 @@ class ServiceContext:
         wakes no Python thread, and the samples that nobody read are never decoded.
         """
         concrete = self.resolve(key)
-        self._record("subscriber", concrete)
-        subscriber = self.keep(self.session.declare_subscriber(concrete, zenoh.handlers.RingChannel(1)))
-        return Latest(subscriber, lambda sample: self._decode(concrete, model, sample))
+        return Latest(self.declare_ring(concrete, 1), lambda sample: self._decode(concrete, model, sample))
 
     def queued(self, key: str, model: type[M]) -> Queued[M]:
         """The samples on ``key``, validated as ``model`` when drained (:class:`Queued`).
@@ -345,9 +343,15 @@ class ServiceContext:
         link, and none that came after.
         """
         concrete = self.resolve(key)
+        return Queued(self.declare_ring(concrete), lambda sample: self._decode(concrete, model, sample))
+
+    def declare_ring(self, key_expr: str, capacity: int = QUEUED_CAPACITY) -> zenoh.Subscriber[Any]:
+        """A subscriber of raw samples on ``key_expr`` into a ring of the newest ``capacity`` (``try_recv``), kept
+        until close. Unlike a FIFO channel, a ring nobody drains never stops the link's receiving: the oldest
+        sample goes instead."""
+        concrete = self.resolve(key_expr)
         self._record("subscriber", concrete)
-        subscriber = self.keep(self.session.declare_subscriber(concrete, zenoh.handlers.RingChannel(QUEUED_CAPACITY)))
-        return Queued(subscriber, lambda sample: self._decode(concrete, model, sample))
+        return self.keep(self.session.declare_subscriber(concrete, zenoh.handlers.RingChannel(capacity)))  # type: ignore[no-any-return]
 
     @overload
     def declare_subscriber(self, key_expr: str) -> zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]: ...

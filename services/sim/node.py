@@ -172,7 +172,9 @@ class CommandInbox:
     reset, or a controller not yet restarted): it is dropped, counted and logged, never applied to the new
     stand. :meth:`restart` forgets the commands that came before a reset.
 
-    Arms and grippers come on FIFO channels; legs on a callback run directly on Zenoh's receive thread (not
+    Arms and grippers come on rings of the newest few (:meth:`ServiceContext.declare_ring`: a paused or lock-step
+    sim that is not stepped drains nothing, and a full FIFO channel would stop the link, and with it the
+    control query that would resume it); legs on a callback run directly on Zenoh's receive thread (not
     indirect), which parses each command, notes its arrival time and wakes a loop waiting for it. Both are
     filled on the receive thread in arrival order, before it hands a later query to the queryable's own
     thread, so when a control request is carried out every command sent before it is in the inbox.
@@ -186,7 +188,7 @@ class CommandInbox:
         self._legs: list[JointCommand] = []
         self._arrivals: list[tuple[int, int]] = []
         self._newest_leg_ns: int | None = None
-        self.subscribers = {g: ctx.declare_subscriber(CMD_JOINTS[g]) for g in JOINT_GROUPS if g != "legs"}
+        self.subscribers = {g: ctx.declare_ring(CMD_JOINTS[g]) for g in JOINT_GROUPS if g != "legs"}
         ctx.declare_subscriber(CMD_JOINTS["legs"], zenoh.handlers.Callback(self._on_legs, indirect=False))
 
     def _on_legs(self, sample: zenoh.Sample) -> None:
