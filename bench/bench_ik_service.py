@@ -43,6 +43,7 @@ from mulebot.bus import (
     free_loopback_endpoint,
     open_session,
     router_config,
+    wait_for_stop,
     wait_token,
     zenoh_config,
 )
@@ -90,7 +91,7 @@ def serve_echo(args: argparse.Namespace) -> int:
 
         queryable = session.declare_queryable(key, echo)
         token = session.liveliness().declare_token(alive)
-        stop.wait()
+        wait_for_stop(stop)
         token.undeclare()  # type: ignore[no-untyped-call]
         queryable.undeclare()  # type: ignore[no-untyped-call]
     return 0

@@ -50,7 +50,7 @@ import psutil
 import zenoh
 
 from bench.results import Run, add_results_flags
-from mulebot.bus import client_config, free_loopback_endpoint, query_json, router_config, wait_token
+from mulebot.bus import client_config, free_loopback_endpoint, query_json, router_config, wait_for_stop, wait_token
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.schemas.catalog import SERVICE_CATALOG
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
@@ -98,7 +98,7 @@ def serve_router(endpoint: str) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
     with zenoh.open(router_config([endpoint])):
-        stop.wait()
+        wait_for_stop(stop)
     return 0
 
 
@@ -121,7 +121,7 @@ def serve_hop(args: argparse.Namespace) -> int:
 
         subscriber = session.declare_subscriber(args.hop_in, on)
         token = session.liveliness().declare_token(f"{args.hop_out}/alive")
-        stop.wait()
+        wait_for_stop(stop)
         token.undeclare()  # type: ignore[no-untyped-call]
         subscriber.undeclare()  # type: ignore[no-untyped-call]
         publisher.undeclare()  # type: ignore[no-untyped-call]

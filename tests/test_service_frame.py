@@ -318,3 +318,26 @@ def test_every_declaration_is_recorded_in_order(router: str) -> None:
         ("queryable", "mulebot/frame10/alive/fk"),
         ("liveliness", "mulebot/frame10/alive/fk"),
     ]
+
+
+STOPPED_BY_A_THREADS_SIGNAL = """
+import signal, sys, threading, time
+from mulebot.bus import wait_for_stop
+stop = threading.Event()
+signal.signal(signal.SIGTERM, lambda *_: stop.set())
+def other_thread():
+    time.sleep(0.2)
+    signal.pthread_kill(threading.get_ident(), signal.SIGTERM)  # delivered to this thread, not the main one
+threading.Thread(target=other_thread).start()
+wait_for_stop(stop)
+print("stopped")
+"""
+
+
+def test_a_sigterm_delivered_to_another_thread_still_stops_the_wait() -> None:
+    """The kernel may hand a process's SIGTERM to any of its threads (Zenoh's, mostly): the main thread, waiting in
+    ``wait_for_stop``, still runs the handler and returns (blocked in a bare ``Event.wait()`` it would not)."""
+    done = subprocess.run(
+        [sys.executable, "-c", STOPPED_BY_A_THREADS_SIGNAL], env=python_env(), capture_output=True, timeout=30
+    )
+    assert done.returncode == 0 and done.stdout == b"stopped\n", done.stderr.decode()[-500:]

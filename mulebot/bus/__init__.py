@@ -77,7 +77,8 @@ MulebotError's code and details, or ``internal``). ``query_json(session, key, pa
 ``details["reply"]`` is the error reply as a dict (``details["reply"]["error"] == "unreachable"``).
 
 Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, config_file=None)``,
-``client_config(connect, wait_s=0)``, ``wait_token(session, key, timeout_s)``,
+``client_config(connect, wait_s=0)``, ``wait_token(session, key, timeout_s)``, ``wait_for_stop(event)`` (a
+process's main thread waiting to be stopped by a signal: it wakes to run the handler),
 ``free_loopback_endpoint()`` (a ``tcp/127.0.0.1:<free port>`` endpoint, for tests, benches and ``mulebot walk``).
 """
 
@@ -94,7 +95,7 @@ from mulebot.bus.context import JSON, ServiceContext
 from mulebot.bus.declarations import Declaration, TopologyMismatchError, check_declarations
 from mulebot.bus.log import ServiceLogger
 from mulebot.bus.query import declare_json_queryable, query_json
-from mulebot.bus.service import Service, run_service, started_service
+from mulebot.bus.service import Service, run_service, started_service, wait_for_stop
 from mulebot.bus.tokens import wait_token
 
 __all__ = [
@@ -115,6 +116,7 @@ __all__ = [
     "router_config",
     "run_service",
     "started_service",
+    "wait_for_stop",
     "wait_token",
     "zenoh_config",
 ]

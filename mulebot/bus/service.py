@@ -12,6 +12,7 @@ import ctypes
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
@@ -73,6 +74,19 @@ def started_service(
             logger.close()
 
 
+STOP_POLL_S = 0.5
+"""How often a process waiting to be stopped looks at its signals (see :func:`wait_for_stop`)."""
+
+
+def wait_for_stop(stop: threading.Event) -> None:
+    """Return once ``stop`` is set, waking every :data:`STOP_POLL_S`. The kernel may deliver SIGTERM to any
+    thread, most often one of Zenoh's; Python's handler then only marks it pending, and the main thread runs it
+    when it next runs Python. Blocked in a wait without a timeout it never does, and the process outlives a
+    killed supervisor."""
+    while not stop.wait(STOP_POLL_S):
+        pass
+
+
 PR_SET_PDEATHSIG = 1
 """Linux's ``prctl`` option: the signal this process gets when its parent dies."""
 
@@ -110,7 +124,7 @@ def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clo
             contexts.append(ctx)
             if stop_requested:
                 ctx.stop.set()
-            ctx.stop.wait()
+            wait_for_stop(ctx.stop)
             log.info("stopping", signal=stop_requested[0] if stop_requested else None, exit_code=ctx.exit_code)
             return ctx.exit_code
     except Exception as exc:
