@@ -283,7 +283,8 @@ class ServiceContext:
     def subscribe_in_order(self, key: str, model: type[M], callback: Callable[[M], None]) -> zenoh.Subscriber[None]:
         """As :meth:`subscribe` without its filters, the callback run on the Zenoh thread that received the
         sample: the samples of one link reach their callbacks in the order they came, whichever subscription
-        of this kind they are for, and each costs one thread wake-up less. Only for a callback that is short and
+        of this kind they are for. It is for order, not speed: Python then takes the GIL from a thread of
+        Zenoh's own, which costs no less than waking a thread of its own. Only for a callback that is short and
         never waits on the bus: that link's receiving waits while it runs."""
         concrete = self.resolve(key)
         on_sample = self._on_sample(concrete, model, callback, None, None)
