@@ -95,7 +95,7 @@ from mulebot.bus.context import JSON, ServiceContext
 from mulebot.bus.declarations import Declaration, TopologyMismatchError, check_declarations
 from mulebot.bus.log import ServiceLogger
 from mulebot.bus.query import declare_json_queryable, query_json
-from mulebot.bus.service import Service, run_service, started_service, wait_for_stop
+from mulebot.bus.service import Service, bound_cleanup, run_service, started_service, wait_for_stop
 from mulebot.bus.tokens import wait_token
 
 __all__ = [
@@ -107,6 +107,7 @@ __all__ = [
     "ServiceLogger",
     "TopologyMismatchError",
     "add_service_flags",
+    "bound_cleanup",
     "check_declarations",
     "client_config",
     "declare_json_queryable",

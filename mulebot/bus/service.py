@@ -87,6 +87,24 @@ def wait_for_stop(stop: threading.Event) -> None:
         pass
 
 
+CLEANUP_S = 5.0
+"""How long a stopping process may take to close its servers and session (within compose's grace period)."""
+
+
+def bound_cleanup(log: ServiceLogger, exit_code: int) -> None:
+    """Once stopped, give the cleanup that follows :data:`CLEANUP_S`: then end the process with ``exit_code``,
+    logged, whatever is still closing (a server or a session waiting on a peer that is itself going away), so
+    that a stop never ends in a kill after the grace period."""
+
+    def give_up() -> None:
+        log.warning("cleanup did not finish: exiting without it", after_s=CLEANUP_S)
+        os._exit(exit_code)
+
+    timer = threading.Timer(CLEANUP_S, give_up)
+    timer.daemon = True
+    timer.start()
+
+
 PR_SET_PDEATHSIG = 1
 """Linux's ``prctl`` option: the signal this process gets when its parent dies."""
 

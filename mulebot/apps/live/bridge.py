@@ -71,7 +71,7 @@ from mulebot.apps.live.bridge_core import (
 from mulebot.apps.live.gated import ingress_rates, subscribe_gated
 from mulebot.apps.live.json_schema import foxglove_readable
 from mulebot.apps.live.teleop import Velocity
-from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
+from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, bound_cleanup, open_session, query_json
 from mulebot.errors import MulebotError
 from mulebot.robot.urdf import urdf_text
 from mulebot.schemas.base import StrictModel
@@ -521,6 +521,7 @@ def run(args: argparse.Namespace) -> int:
             if stop is not None:
                 bridge.send_velocity(stop)
         finally:
+            bound_cleanup(log, ctx.exit_code)
             if bridge.server is not None:
                 bridge.server.stop()
             ctx.close()

@@ -24,7 +24,7 @@ from viser.extras import ViserUrdf
 
 from mulebot.apps.live.gated import ingress_rates, subscribe_gated
 from mulebot.apps.live.teleop import Velocity
-from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, open_session, query_json
+from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, bound_cleanup, open_session, query_json
 from mulebot.errors import MulebotError
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.robot.urdf import committed_urdf_path
@@ -324,6 +324,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"mulebot console: http://{args.host}:{server.get_port()} (robot {args.robot})", flush=True)
             console.resend()  # until the stop
         finally:
+            bound_cleanup(log, ctx.exit_code)
             if console is not None and not console.command.is_zero:
                 console.send_velocity(Velocity())
             server.stop()
