@@ -321,17 +321,23 @@ def test_every_declaration_is_recorded_in_order(router: str) -> None:
 
 
 STOPPED_BY_A_THREADS_SIGNAL = """
-import signal, sys, threading, time
+import signal, threading
 from mulebot.bus import wait_for_stop
-stop = threading.Event()
+class Stop(threading.Event):
+    entered = threading.Event()
+    def wait(self, timeout=None):
+        self.entered.set()  # the main thread keeps the GIL from here until it blocks in the wait below
+        return super().wait(timeout)
+stop = Stop()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
 def other_thread():
-    time.sleep(0.2)
+    stop.entered.wait()  # readiness, not time: the main thread is in its wait
     signal.pthread_kill(threading.get_ident(), signal.SIGTERM)  # delivered to this thread, not the main one
 threading.Thread(target=other_thread).start()
 wait_for_stop(stop)
 print("stopped")
 """
+"""The subprocess's own bound (``timeout``) is met only by a wait that never runs the handler."""
 
 
 def test_a_sigterm_delivered_to_another_thread_still_stops_the_wait() -> None:
