@@ -296,6 +296,7 @@ class Window:
         sim_s = (clock[-1][1] - clock[0][1]) / 1e9
         ticks = timing.ticks - self.timing.ticks
         misses = timing.deadline_misses - self.timing.deadline_misses
+        late = timing.acted_next_tick - self.timing.acted_next_tick
         messages, sizes = recorded
         keys = {key: {"msg_per_s": round(count / wall_s, 1), "kB_per_s": round(sizes[key] / wall_s / 1e3, 1)}
                 for key, count in sorted(messages.items())}  # fmt: skip
@@ -307,6 +308,7 @@ class Window:
             "ticks": ticks,
             "deadline_misses": misses,
             "deadline_miss_fraction": round(misses / ticks, 5) if ticks else None,
+            "acted_next_tick_fraction": round(late / ticks, 5) if ticks else None,
             "latency_ms": {q: getattr(timing, f"latency_{q}_ms") for q in ("p50", "p90", "p99", "max")},
             "latency_samples": timing.latency_samples,
             "keys": keys,
@@ -406,7 +408,10 @@ def report(figures: Figures) -> None:
     stack, ratios, met = figures["stack"], figures["ratios"], figures["met"]
     misses = 100 * (stack["deadline_miss_fraction"] or 0.0)
     print(f"real-time factor {stack['real_time_factor']:.3f} over {stack['wall_s']:.0f} s of wall time")
-    print(f"ticks {stack['ticks']}, without their leg command {stack['deadline_misses']} ({misses:.2f} %)")
+    print(
+        f"ticks {stack['ticks']}, without their leg command {stack['deadline_misses']} ({misses:.2f} %), "
+        f"their command acting a tick late {100 * (stack['acted_next_tick_fraction'] or 0.0):.2f} %"
+    )
     print(f"  real time: {_met(met['real_time'])}")
     print(f"{'process':24s} {'CPU s / sim s':>14s}")
     for name, value in stack["cpu_s_per_sim_s"].items():

@@ -32,6 +32,13 @@ class ServiceInfo:
     processes of one scheduling group: ``mulebot up``'s children share one; each compose container is a
     group of its own, so compose gives each container :attr:`cpu_shares` instead."""
 
+    realtime_priority: int = 0
+    """The real-time (``SCHED_FIFO``) priority the process asks for at start, 0 for none
+    (:mod:`mulebot.bus.priority`). The control loop's three ask for one: a real-time task preempts the observers
+    that the same state wakes at once, where niceness only weighs their shares. Granted only with
+    ``CAP_SYS_NICE`` (root, or a container with the capability and a real-time budget); refused, the process
+    keeps its niceness and logs so."""
+
     @property
     def cpu_shares(self) -> int:
         """The container's CPU weight (compose ``cpu_shares``): the kernel's weight of :attr:`niceness`."""
@@ -46,19 +53,25 @@ each step is about 1.25 times less CPU under contention). A cgroup's ``cpu.share
 container given the weight of a niceness competes with the others as a process at that niceness would."""
 
 
+CONTROL_PRIORITY: Final = 10
+"""The real-time priority of the control loop's processes (sim, gait, IK): one level for all three, so none
+preempts another (the chain runs one after the other), all above every normal task and below the kernel's
+own real-time threads."""
 OBSERVER_NICENESS: Final = 10
 """The niceness of the services that watch, record or plan rather than close the control loop."""
 ARM_NICENESS: Final = 5
 
 SERVICE_CATALOG: Final[tuple[ServiceInfo, ...]] = (
-    ServiceInfo("sim", "mulebot.services.sim", "sim", "run the pybullet simulator service", True),
+    ServiceInfo("sim", "mulebot.services.sim", "sim", "run the pybullet simulator service", True,
+                realtime_priority=CONTROL_PRIORITY),
     ServiceInfo(
         "ik", "mulebot.services.ik", "ik", "run the IK service (mulebot/ik/leg, mulebot/ik/arm, and the foot-target "
-        "stream)", True,
+        "stream)", True, realtime_priority=CONTROL_PRIORITY,
     ),
     ServiceInfo("fk", "mulebot.services.fk", "fk", "run the FK service (mulebot/fk, and joint states to frame states)",
                 True, niceness=OBSERVER_NICENESS),
-    ServiceInfo("gait", "mulebot.services.gait", "gait", "run the gait scheduler service", True),
+    ServiceInfo("gait", "mulebot.services.gait", "gait", "run the gait scheduler service", True,
+                realtime_priority=CONTROL_PRIORITY),
     ServiceInfo(
         "arms", "mulebot.services.arms", "arms", "run the arm-control service: Cartesian tool goals → planned joint "
         "commands", True, niceness=ARM_NICENESS,

@@ -82,10 +82,16 @@ class SimControlRequest(StrictModel):
 
 class SimTiming(StrictModel):
     """The real-time loop's deadline record since the last reset, while a controller was in the loop: each tick
-    should apply a leg command answering the state of the tick before (sense → act within one tick)."""
+    should have, by its end, a leg command answering the state of its start (sense → act within one tick)."""
 
     ticks: int = Field(default=0, ge=0, description="Real-time ticks counted.")
     deadline_misses: int = Field(default=0, ge=0, description="Ticks whose leg command had not arrived in time.")
+    acted_next_tick: int = Field(
+        default=0,
+        ge=0,
+        description="Ticks whose command came in time but after the tick's physics had started, so it "
+        "acted from the next tick on.",
+    )
     sync_wait: bool = Field(default=False, description="True when the loop waits for late commands (--sync-wait-ms).")
     latency_samples: int = Field(default=0, ge=0, description="Leg commands in the latency window.")
     latency_p50_ms: float | None = Field(default=None, ge=0.0, description="Sense → act latency, median, ms.")

@@ -37,6 +37,11 @@ class RateLimiter:
         self.late_ticks = 0
         self._next_ns = clock_ns() + period_ns
 
+    @property
+    def next_tick_ns(self) -> int:
+        """The clock time of the next tick: what the next :meth:`sleep` sleeps to, unless it comes late."""
+        return self._next_ns
+
     def reset(self) -> None:
         """Start the schedule again from now (after a pause or a mode switch)."""
         self._next_ns = self._clock_ns() + self.period_ns

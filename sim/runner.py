@@ -9,23 +9,25 @@ State is published whenever the step count reaches a multiple of ``publish_every
 every ``step`` request, before its reply. Joint commands come from ``pull_targets`` (every pending
 command, oldest first), called at each publish boundary while running and before each control request,
 so a lock-step client that sends commands and then a ``step`` gets them applied before that step.
-In real time the loop never waits for a controller, and it runs as a robot's control loop does: each tick
-it steps the physics to the tick's sim time, paces to that time on the wall clock, publishes the state then
-(a sensor reports the world at the moment it reads it), and applies the joint commands that have arrived,
-so a controller has one whole tick from a state to its answer whatever the physics costs, and its command
-acts one tick after the state it answers, as on hardware. A tick whose leg command is late (none answering
-the state published a tick before has arrived by then, :mod:`.timing`) counts as a deadline miss, while a
-controller is in the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS` old); the
-watchdog still guards longer gaps. Each leg command's arrival is matched to its state's publication for the
-sense → act latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop then publishes each
-state as soon as it is stepped and waits, blocked on the leg feed, for the command that answers it, so the
-command acts at once, as in lock-step; in lock-step, each ``step`` request
-first waits so for the answer to the state the last one published, so a client that steps the sim over the
-bus gets the same run as the nodes in one process. The wait is bounded in total: spent
-over consecutive ticks and refilled when a new leg command arrives, so a stalled service only slows the
-sim's clock for that moment, and a controller that is gone costs that much wall time once. A wait that
-runs out counts as a deadline miss; a stop ends a wait at once (at shutdown the services often exit
-before the sim).
+In real time the loop keeps the wall clock's pace and never slows it for a controller, and it runs as a
+robot's control loop does: it publishes each state at its tick's wall time (a sensor reports the world at
+the moment it reads it), then waits, blocked on the leg feed, for the command that answers it until the
+tick's physics must start to end on time (the tick's end less the physics' recent cost and a margin,
+:data:`PHYSICS_MARGIN_NS`), applies the joint commands that have arrived, steps the tick's physics and paces
+to its end. An answer that comes before the physics starts acts at once, as in lock-step, and while the loop
+waits the physics leaves the sim's core (and the GIL) to the controller; one that comes later acts from the
+next tick on. A tick whose answer has not come by its end is a deadline miss (:mod:`.timing`), counted
+while a controller is in the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS`
+old); the watchdog still guards longer gaps. Each leg command's arrival is matched to its state's
+publication for the sense → act latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop
+then publishes each state as soon as it is stepped and waits, blocked on the leg feed, for the command that
+answers it however long that takes, within the bound below, so the command always acts at once; in
+lock-step, each ``step`` request first waits so for the answer to the state the last one published, so a
+client that steps the sim over the bus gets the same run as the nodes in one process. The sync wait is
+bounded in total: spent over consecutive ticks and refilled when a new leg command arrives, so a stalled
+service only slows the sim's clock for that moment, and a controller that is gone costs that much wall time
+once. A wait that runs out counts as a deadline miss; a stop ends a wait at once (at shutdown the services
+often exit before the sim).
 ``spawn_parcel`` drops a box parcel into the world (:func:`.scene.add_parcel`); tracked parcels go out on
 ``state/objects`` with the state, until the next reset removes them; ``add_doorstep`` lays a static step
 (:func:`.scene.add_doorstep`), also until the next reset.
@@ -56,8 +58,9 @@ CONTROL_TIMEOUT_S: Final = 60.0
 IDLE_POLL_S: Final = 0.05
 """How often an idle (paused or lock-step) loop looks at the stop event."""
 
-Publish = Callable[[SimState, float], None]
-"""Called with the state and the real-time factor at each publish point."""
+Publish = Callable[[SimState, float], int | None]
+"""Called with the state and the real-time factor at each publish point; returns the time on the loop's clock
+at which the state left (its messages built, before the first put), or None for the time of the call."""
 Targets = tuple[Mapping[str, float], Mapping[str, float] | None]
 """One joint command's targets (rad; grippers m) and the velocities to carry some of them on with (or None)."""
 PullTargets = Callable[[int], Iterable[Targets]]
@@ -65,6 +68,12 @@ PullTargets = Callable[[int], Iterable[Targets]]
 """Returns the joint-target commands that arrived since the last call, oldest first."""
 SYNC_ACTIVE_NS: Final = 250_000_000
 """Leg commands count as flowing while the newest answers a state at most this old (the watchdog's window)."""
+PHYSICS_MARGIN_NS: Final = 300_000
+"""Real time: the physics starts this much earlier than its recent cost alone asks, for the jitter of its cost
+and of the wake-up that starts it."""
+PHYSICS_COST_FORGET_NS: Final = 10_000
+"""Real time: how much the kept physics cost (the recent largest) falls each tick, so that one slow tick is
+forgotten over seconds, not at once."""
 
 
 class LegFeed(Protocol):
@@ -122,12 +131,15 @@ class RunnerConfig:
 
 @dataclass(frozen=True)
 class SimIO:
-    """What the loop talks to: the state publisher, the joint-command source, and the leg feed (None: no
-    controller is known, so no deadline is kept)."""
+    """What the loop talks to: the state publisher, the joint-command source, the leg feed (None: no
+    controller is known, so no deadline is kept), and what to tell, on the loop's thread, when the loop starts
+    or stops pacing to the wall clock (the real-time mode against the others; the sim node runs the thread
+    under the real-time policy only then, :func:`mulebot.bus.priority.pace_this_thread`)."""
 
     publish: Publish
     pull_targets: PullTargets
     legs: LegFeed | None = None
+    on_pacing: Callable[[bool], None] | None = None
 
 
 class Logger(Protocol):
@@ -164,6 +176,8 @@ class SimRunner:
         self._wait_left_s = config.sync_wait_s
         self._leg_seen_ns: int | None = None
         self._published_ns: int | None = None
+        self._physics_cost_ns = 0
+        """Real time: the recent largest wall time that a tick's physics took, forgotten slowly."""
         self.rate = RateLimiter(self.publish_every * world.dt_ns, self.clock.monotonic_ns, self.clock.sleep)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
@@ -205,8 +219,12 @@ class SimRunner:
     def run(self, stop: threading.Event) -> None:
         """Loop until ``stop`` is set; then hold the safe stand. Pending requests are failed on the way out."""
         self._stop = stop
+        pacing: bool | None = None
         try:
             while not stop.is_set():
+                if self.io.on_pacing is not None and pacing != (self.mode == "realtime"):
+                    pacing = self.mode == "realtime"
+                    self.io.on_pacing(pacing)
                 if not self._running():
                     self._handle_queue(block=True)
                     continue
@@ -216,11 +234,7 @@ class SimRunner:
                     continue
                 steps = self.publish_every - self.world.step_count % self.publish_every
                 if self.mode == "realtime" and self.sync_wait_s <= 0.0:
-                    self._advance(steps, publish_last=False)
-                    self._pace()
-                    answered_ns = self._published_ns  # the state the controller has had this tick to answer
-                    self._publish()
-                    self._keep_deadline(answered_ns, stop)
+                    self._real_time_tick(steps, stop)
                 else:
                     self._advance(steps)
                     if self.mode == "realtime":  # with a sync wait: the state just published is answered now
@@ -230,6 +244,20 @@ class SimRunner:
             self._closed.set()
             self.world.hold_safe_stand()
             self._fail_pending()
+
+    def _real_time_tick(self, steps: int, stop: threading.Event) -> None:
+        """Wait for the answer to the last state until the physics must start, apply the commands, step, pace to
+        the tick's end, publish, and count the tick on time or late."""
+        answered_ns = self._published_ns  # the state the controller has this tick to answer
+        at_once = self._await_in_tick(answered_ns, stop)
+        self._apply_targets()
+        started_ns = self.clock.monotonic_ns()
+        self._advance(steps, publish_last=False)
+        cost_ns = self.clock.monotonic_ns() - started_ns
+        self._physics_cost_ns = max(cost_ns, self._physics_cost_ns - PHYSICS_COST_FORGET_NS)
+        self._pace()
+        self._publish()
+        self._keep_deadline(answered_ns, stop, at_once)
 
     def _running(self) -> bool:
         return self.mode != "lockstep" and not self.paused
@@ -267,8 +295,24 @@ class SimRunner:
             self.log.warning("real time: behind the wall clock", late_ticks=self.rate.late_ticks,
                              slack_ms=self.rate.slack_ns / 1e6)  # fmt: skip
 
-    def _keep_deadline(self, published_ns: int | None, stop: threading.Event) -> None:
-        """Count this tick on time or late: has the answer to the state stamped ``published_ns`` come?"""
+    def _await_in_tick(self, published_ns: int | None, stop: threading.Event) -> bool:
+        """Real time: wait for the answer to the state stamped ``published_ns`` until the tick's physics must
+        start; True when it has come, so that it acts in this tick."""
+        legs = self.io.legs
+        if legs is None or published_ns is None:
+            return False
+        newest = legs.newest_stamp_ns()
+        if newest is None or published_ns - newest > SYNC_ACTIVE_NS:
+            return False  # no controller in the loop: nothing to wait for
+        if newest >= published_ns:
+            return True
+        start_by_ns = self.rate.next_tick_ns - self._physics_cost_ns - PHYSICS_MARGIN_NS
+        left_ns = start_by_ns - self.clock.monotonic_ns()
+        return left_ns > 0 and legs.wait_for_stamp(published_ns, left_ns * 1e-9, stop)
+
+    def _keep_deadline(self, published_ns: int | None, stop: threading.Event, at_once: bool = True) -> None:
+        """Count this tick on time or late: has the answer to the state stamped ``published_ns`` come? An answer on
+        time that was not there ``at_once`` (when the tick's physics started) acted a tick late."""
         legs = self.io.legs
         if legs is None or published_ns is None:
             return
@@ -283,7 +327,7 @@ class SimRunner:
         if stop.is_set():
             return  # shutting down: the controller may already be gone, and nothing is missed
         self._log_arrivals(legs)
-        self.deadlines.tick(on_time)
+        self.deadlines.tick(on_time, at_once)
         if not on_time and self.deadlines.deadline_misses in (1, 10, 100, 1000, 10000):
             self.log.warning("real time: a tick without its leg command", misses=self.deadlines.deadline_misses,
                              ticks=self.deadlines.ticks, behind_ms=(published_ns - newest) / 1e6)  # fmt: skip
@@ -336,8 +380,8 @@ class SimRunner:
         self._published_ns = self.world.time_ns
         now_ns = self.clock.monotonic_ns()
         factor = self.rtf.update(now_ns, self.world.time_ns)
-        self.io.publish(self.world.state(), factor)
-        self.deadlines.published(self.world.time_ns, now_ns)
+        left_ns = self.io.publish(self.world.state(), factor)
+        self.deadlines.published(self.world.time_ns, now_ns if left_ns is None else left_ns)
 
     def _execute(self, request: SimControlRequest) -> SimControlReply:
         ok, message = True, ""

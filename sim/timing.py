@@ -1,10 +1,12 @@
 """The real-time loop's deadline bookkeeping: which ticks had their command in time, and how long each leg
 command took from the state it answers to its arrival (pure; the caller supplies the wall-clock stamps).
 
-A tick of the real-time loop meets its deadline when, by the time it applies its joint targets, a leg
-command that answers the state published at the previous tick has arrived (its stamp is that state's
-stamp). The sense → act latency of a leg command is its arrival's wall time minus the wall time at which
-the state it answers was published, both on the sim's one monotonic clock.
+A tick of the real-time loop meets its deadline when, by the end of the tick, a leg command that answers
+the state published at the tick's start has arrived (its stamp is that state's stamp). An answer that came
+before the tick's physics started acts in that tick; one that came after acts from the next tick on, and is
+counted as acting a tick late (still on time). The sense → act latency of a leg command is its arrival's
+wall time minus the wall time at which the state it answers left the sim (its messages built, just before
+their first put), both on the sim's one monotonic clock.
 """
 
 from __future__ import annotations
@@ -21,10 +23,12 @@ PUBLISH_MEMORY: Final = 512
 
 @dataclass(frozen=True)
 class TimingSnapshot:
-    """The loop's deadline record so far: ticks counted, misses, and latency percentiles (ms; None before any)."""
+    """The loop's deadline record so far: ticks counted, misses, answers that acted a tick late, and latency
+    percentiles (ms; None before any)."""
 
     ticks: int
     deadline_misses: int
+    acted_next_tick: int
     latency_samples: int
     latency_p50_ms: float | None
     latency_p90_ms: float | None
@@ -43,6 +47,7 @@ class DeadlineLog:
     def __init__(self) -> None:
         self.ticks = 0
         self.deadline_misses = 0
+        self.acted_next_tick = 0
         self._published_at_ns: OrderedDict[int, int] = OrderedDict()
         self._latencies_ms: deque[float] = deque(maxlen=LATENCY_WINDOW)
 
@@ -50,6 +55,7 @@ class DeadlineLog:
         """Forget everything (after a reset, when sim time starts again at zero)."""
         self.ticks = 0
         self.deadline_misses = 0
+        self.acted_next_tick = 0
         self._published_at_ns.clear()
         self._latencies_ms.clear()
 
@@ -65,13 +71,15 @@ class DeadlineLog:
         if sent_ns is not None:
             self._latencies_ms.append((wall_ns - sent_ns) / 1e6)
 
-    def tick(self, on_time: bool) -> None:
-        """One real-time tick with a controller in the loop: it had its command in time, or not."""
+    def tick(self, on_time: bool, acted_at_once: bool = True) -> None:
+        """One real-time tick with a controller in the loop: it had its command in time, or not; an answer in time
+        that came after the tick's physics had started did not act at once."""
         self.ticks += 1
         self.deadline_misses += 0 if on_time else 1
+        self.acted_next_tick += 1 if on_time and not acted_at_once else 0
 
     def snapshot(self) -> TimingSnapshot:
         """The record so far."""
         ordered = sorted(self._latencies_ms)
         stats = [_percentile(ordered, q) for q in (0.5, 0.9, 0.99)] + [ordered[-1]] if ordered else [None] * 4
-        return TimingSnapshot(self.ticks, self.deadline_misses, len(ordered), *stats)
+        return TimingSnapshot(self.ticks, self.deadline_misses, self.acted_next_tick, len(ordered), *stats)

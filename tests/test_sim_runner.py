@@ -45,6 +45,7 @@ class _Controller:
     silent: range = range(0)
     published: list[tuple[int, int]] = field(default_factory=list)  # (stamp, wall ns)
     answered_before_next: list[bool] = field(default_factory=list)
+    applied: list[tuple[int, int]] = field(default_factory=list)  # (answered stamp, sim ns it was applied at)
     _answered: list[tuple[int, int]] = field(default_factory=list)  # (stamp, arrival ns), arrived or due
     _reported: int = 0
     _applied: int = 0
@@ -66,10 +67,11 @@ class _Controller:
         arrived = self._arrived()
         return arrived[-1][0] if arrived else None
 
-    def pull(self, _now_ns: int) -> list[Targets]:
-        arrived = len(self._arrived())
-        fresh, self._applied = arrived - self._applied, arrived
-        return [(stand_leg_targets(), None)] * fresh
+    def pull(self, now_ns: int) -> list[Targets]:
+        arrived = self._arrived()
+        fresh, self._applied = arrived[self._applied :], len(arrived)
+        self.applied += [(stamp, now_ns) for stamp, _wall in fresh]
+        return [(stand_leg_targets(), None)] * len(fresh)
 
     # the LegFeed
     def newest_stamp_ns(self) -> int | None:
@@ -137,23 +139,29 @@ def test_in_real_time_the_loop_never_waits_and_counts_late_commands(world: SimWo
     assert timing.latency_p50_ms == pytest.approx(6.0) and timing.latency_max_ms == pytest.approx(6.0)
 
 
-def test_a_controller_within_the_tick_meets_every_deadline(world: SimWorld) -> None:
-    """Answers 2 ms after each state arrive before the next tick: no miss, latency 2 ms."""
+def test_a_controller_within_the_tick_meets_every_deadline_and_acts_at_once(world: SimWorld) -> None:
+    """Answers 2 ms after each state arrive before the tick's physics starts: no miss, latency 2 ms, and each
+    answer is applied at the sim time of the state it answers (it acts in that tick, as in lock-step), not a
+    tick later."""
     clock = FakeClock()
     controller = _Controller(clock, delay_ns=2_000_000)
     runner = _run(world, controller, clock)
     timing = runner.deadlines.snapshot()
-    assert timing.ticks >= TICKS - 2 and timing.deadline_misses == 0
+    assert timing.ticks >= TICKS - 2 and timing.deadline_misses == 0 and timing.acted_next_tick == 0
     assert timing.latency_p99_ms == pytest.approx(2.0)
     assert all(controller.answered_before_next[1:])
+    assert len(controller.applied) >= TICKS - 2
+    assert all(applied_ns == stamp for stamp, applied_ns in controller.applied)
 
 
 def test_a_controller_has_the_whole_tick_whatever_the_physics_costs(
     world: SimWorld, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The physics takes 3 ms of each 4 ms tick on the wall clock and the controller answers 2 ms after each
-    state: each state goes out at its tick's wall time, after the physics, so every answer comes within its
-    tick (it would not if the state went out when stepped, with only the 1 ms of the tick's rest to go)."""
+    state: each state goes out at its tick's wall time, and the loop stops waiting for the answer in time for
+    the physics to end by the tick's end, so every state goes out on time and every answer comes within its
+    tick (it would not if the state went out when stepped, with only the 1 ms of the tick's rest to go); each
+    answer came after its tick's physics had started, so it acts a tick late."""
     clock = FakeClock()
     step = world.step
 
@@ -168,7 +176,9 @@ def test_a_controller_has_the_whole_tick_whatever_the_physics_costs(
     assert [b - a for a, b in itertools.pairwise(published_ns[1:])] == [TICK_NS] * (TICKS - 2)
     timing = runner.deadlines.snapshot()
     assert timing.ticks >= TICKS - 2 and timing.deadline_misses == 0
+    assert timing.acted_next_tick == timing.ticks - 1  # all but the first state's, which the controller answers at once
     assert timing.latency_p99_ms == pytest.approx(2.0)
+    assert all(applied_ns == stamp + TICK_NS for stamp, applied_ns in controller.applied[1:])
 
 
 def test_with_a_sync_wait_the_loop_waits_for_the_late_command(world: SimWorld) -> None:

@@ -266,6 +266,7 @@ class Walk:
             "lockstep": lockstep,
             "real_time_factor": round((end / NS_PER_S - start) / wall_s, 3),
             "deadline_misses": timing.deadline_misses,
+            "acted_next_tick": timing.acted_next_tick,
             "ticks": timing.ticks,
             "latency_p50_ms": timing.latency_p50_ms,
             "latency_p99_ms": timing.latency_p99_ms,

@@ -159,11 +159,15 @@ class ServiceContext:
         with self._lock:
             self._declarations.append(Declaration(role, key_expr))
 
-    def publisher(self, key: str, congestion_control: zenoh.CongestionControl | None = None) -> zenoh.Publisher:
+    def publisher(
+        self, key: str, congestion_control: zenoh.CongestionControl | None = None, *, express: bool = False
+    ) -> zenoh.Publisher:
         """The (cached) JSON publisher of ``key``: by default BLOCK for cmd/ and state/ keys, else DROP.
 
         ``congestion_control`` overrides that rule (the replay BLOCKs on every key); asking again for a cached
-        key with another one raises :class:`ServiceError`. Also raises once :meth:`close` has begun: a callback
+        key with another one raises :class:`ServiceError`. ``express`` (Zenoh's flag: each put is sent at once,
+        never held to be batched with others) is for the control chain's commands, on the declaration that
+        creates the publisher. Also raises once :meth:`close` has begun: a callback
         still running then must not declare on a session that is being closed (zenoh-python refused that with
         "Already mutably borrowed").
         """
@@ -176,7 +180,9 @@ class ServiceContext:
                 if congestion_control is None:
                     block = any(s in concrete for s in BLOCKING_SEGMENTS)
                     congestion_control = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
-                cached = self.session.declare_publisher(concrete, encoding=JSON, congestion_control=congestion_control)
+                cached = self.session.declare_publisher(
+                    concrete, encoding=JSON, congestion_control=congestion_control, express=express
+                )
                 self._publishers[concrete] = cached
                 self._declarations.append(Declaration("publisher", concrete))
             elif congestion_control is not None and cached.congestion_control != congestion_control:
@@ -208,11 +214,13 @@ class ServiceContext:
                 raise
             self.count("dropped_closing")
 
-    def publish_all(self, messages: Sequence[tuple[str, BaseModel]]) -> None:
+    def publish_all(self, messages: Sequence[tuple[str, BaseModel]]) -> int:
         """Put each ``(key, message)`` as :meth:`publish` does, every one serialised before the first put, so the
         puts go out back to back: a subscriber of several of them wakes once for the lot, and a wake-up, not a
-        message, is most of what a sample costs its receiver."""
+        message, is most of what a sample costs its receiver. Returns ``time.monotonic_ns()`` just before the
+        first put: when the burst left."""
         payloads = [(key, type(message).__pydantic_serializer__.to_json(message)) for key, message in messages]
+        left_ns = time.monotonic_ns()
         try:
             for key, payload in payloads:
                 self._cached(key).put(payload)
@@ -220,6 +228,7 @@ class ServiceContext:
             if not self._closed:
                 raise
             self.count("dropped_closing")
+        return left_ns
 
     def matched(self, key: str) -> bool:
         """True while some subscriber matches the publisher of ``key`` (declared here on first use).

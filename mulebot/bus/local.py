@@ -148,9 +148,13 @@ class LocalBus:
             subscriber.deliver(sample)
 
     def declare_publisher(
-        self, key: str, encoding: Any = None, congestion_control: zenoh.CongestionControl | None = None
+        self,
+        key: str,
+        encoding: Any = None,
+        congestion_control: zenoh.CongestionControl | None = None,
+        express: bool = False,
     ) -> _Publisher:
-        del encoding  # every payload here is JSON bytes; nothing re-encodes it
+        del encoding, express  # every payload here is JSON bytes, nothing re-encodes it; nothing batches it
         publisher = _Publisher(self, key, congestion_control or zenoh.CongestionControl.DROP)
         self.add(publisher)
         return publisher

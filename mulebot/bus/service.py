@@ -25,6 +25,7 @@ from mulebot import __version__
 from mulebot.bus.config import open_session
 from mulebot.bus.context import JSON, ServiceContext
 from mulebot.bus.log import ServiceLogger
+from mulebot.bus.priority import Priority, take_priority
 from mulebot.schemas.catalog import SERVICE_BY_NAME, SUPERVISOR_PID_ENV
 from mulebot.schemas.health import ServiceHealth, ServiceName
 from mulebot.schemas.registry import ALIVE
@@ -121,10 +122,14 @@ def _stop_with_supervisor() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
-def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clock: bool = True) -> int:
+def run_service(
+    name: str, args: argparse.Namespace, setup: Setup, *, follow_clock: bool = True, priority: Priority | None = None
+) -> int:
     """Run service ``name`` until SIGINT or SIGTERM (or ``ctx.shutdown``); return its exit code.
 
-    Any exception in opening the session or in ``setup`` is logged and gives exit code 1.
+    Any exception in opening the session or in ``setup`` is logged and gives exit code 1. ``priority`` is what
+    the process took at start (:func:`mulebot.bus.priority.take_priority`), logged once; a refused real-time
+    policy is a warning.
     """
     stop_requested: list[int] = []
     contexts: list[ServiceContext] = []
@@ -137,6 +142,11 @@ def run_service(name: str, args: argparse.Namespace, setup: Setup, *, follow_clo
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     _stop_with_supervisor()
     log = ServiceLogger(name, args.robot, args.log_level)
+    if priority is not None and priority.refused:
+        log.warning("real-time policy refused: running under the normal one", asked_priority=priority.asked,
+                    reason=priority.refused, niceness=priority.niceness)  # fmt: skip
+    elif priority is not None:
+        log.info("cpu priority", policy=priority.policy, niceness=priority.niceness)
     try:
         with started_service(name, args, setup, follow_clock=follow_clock, log=log) as ctx:
             contexts.append(ctx)
@@ -169,12 +179,12 @@ class Service:
         """Run until SIGINT or SIGTERM (or ``ctx.shutdown``); the exit code (see :func:`run_service`).
 
         This is the service's own process (``python -m``, ``mulebot <service>``), so it first takes the catalog's
-        CPU priority: an observer yields the CPU to the control loop. :func:`run_service` called directly (a
-        test, in its own process) leaves the caller's priority alone."""
+        CPU priority (:mod:`mulebot.bus.priority`): an observer yields the CPU to the control loop, and the
+        control loop takes the real-time policy where it may. :func:`run_service` called directly (a test, in its
+        own process) leaves the caller's priority alone."""
         info = SERVICE_BY_NAME.get(self.name)
-        if info is not None and info.niceness:
-            os.nice(info.niceness)
-        return run_service(self.name, self.args, self.setup, follow_clock=self.follow_clock)
+        priority = None if info is None else take_priority(info)
+        return run_service(self.name, self.args, self.setup, follow_clock=self.follow_clock, priority=priority)
 
     def started(self) -> AbstractContextManager[ServiceContext]:
         """The same service running in-process, without signal handling (see :func:`started_service`)."""

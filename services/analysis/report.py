@@ -88,6 +88,11 @@ class Pacing(ReportModel):
     lockstep: bool = Field(description="Each sim step after the chain's answer (lockstep or in process).")
     real_time_factor: float = Field(description="Sim seconds per wall second over the walk (no unit).")
     deadline_misses: int = Field(description="Sim ticks whose leg command had not arrived in time.")
+    acted_next_tick: int = Field(
+        default=0,
+        description="Sim ticks whose leg command came in time but after the tick's physics had started, "
+        "so it acted from the next tick on.",
+    )
     ticks: int = Field(description="Real-time ticks (4 ms of sim time each) counted with a controller in the loop.")
     latency_p50_ms: float | None = Field(description="Median state → leg command latency, ms of sim time.")
     latency_p99_ms: float | None = Field(description="99th percentile of that latency, ms.")

@@ -23,6 +23,7 @@ from pydantic import BaseModel, ValidationError
 
 from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
+from mulebot.bus.priority import pace_this_thread
 from mulebot.errors import ConfigError
 from mulebot.robot.names import JOINT_GROUPS, JointGroup
 from mulebot.schemas.commands import JointCommand
@@ -123,7 +124,7 @@ def build_runner(ctx: ServiceContext, args: argparse.Namespace, terrain: Terrain
     inbox = CommandInbox(ctx, clock.monotonic_ns, lambda: world.time_ns)
     every = publish_every(args.publish_hz)
     config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
-    return SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox), ctx.log, config, clock)
+    return SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox, pace_this_thread), ctx.log, config, clock)
 
 
 class Outputs:
@@ -135,10 +136,11 @@ class Outputs:
         for key in self.keys.values():
             ctx.publisher(key)
 
-    def __call__(self, state: SimState, real_time_factor: float) -> None:
+    def __call__(self, state: SimState, real_time_factor: float) -> int:
         """Publish ``state`` in one burst (:meth:`ServiceContext.publish_all`): the contacts and the base the gait
         ticks on first, the contacts before the base (the gait takes the contacts queued when the base comes),
-        then the joints, the clock, and the tracked objects if there are any."""
+        then the joints, the clock, and the tracked objects if there are any. Returns the monotonic time at
+        which the burst left (before its first put, its messages built)."""
         keys = self.keys
         messages: list[tuple[str, BaseModel]] = [
             (keys[STATE_CONTACTS], contacts_message(state.contacts)),
@@ -148,7 +150,7 @@ class Outputs:
         ]
         if state.objects:
             messages.append((keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects)))
-        self.ctx.publish_all(messages)
+        return self.ctx.publish_all(messages)
 
 
 def _watchdog_log(ctx: ServiceContext) -> Callable[[bool, int], None]:
