@@ -281,7 +281,7 @@ def render_services_realtime(results: Loader) -> list[str]:
             "real time",
             f"real-time factor **{stack['real_time_factor']:.2f}** ({stack['sim_s']:.1f} s of sim time in "
             f"{stack['wall_s']:.1f} s of wall time); {stack['deadline_misses']:,} of {stack['ticks']:,} ticks "
-            f"without their leg command ({missed})",
+            f"without their leg command ({missed}){_acted_late(stack)}",
             f"factor ≥ {bars['real_time_factor']:.2f}, < {100 * bars['deadline_miss_fraction']:g} % of ticks "
             f"missed: {_met(met['real_time'])}",
         ],
@@ -440,6 +440,12 @@ FIGURES_BY_SCENARIO: dict[str, Callable[[list[Results]], list[str]]] = {
 """What each scenario's cell shows: the figures its check is about; the footfall patterns by default."""
 
 
+def _acted_late(stack: Results) -> str:
+    """The share of ticks whose answer came after their physics had started, where the results have it."""
+    late = stack.get("acted_next_tick_fraction")
+    return "" if late is None else f"; the answer acting a tick late in {100 * late:.1f} %"
+
+
 def _walk_cell(name: str, runs: list[Results]) -> str:
     """One scenario's runs: pass count, then the figures its check is about (ranges over the runs)."""
     ss = [run["summary"] for run in runs]
@@ -449,7 +455,11 @@ def _walk_cell(name: str, runs: list[Results]) -> str:
         misses = _span((100 * p["deadline_misses"] / max(p["ticks"], 1) for p in paced), ".0f", " %")
         p99 = _span((p["latency_p99_ms"] for p in paced), ".0f", " ms")
         rtf = _span((p["real_time_factor"] for p in paced), ".2f")
-        figures.append(f"late leg commands {misses} of ticks, latency p99 {p99}, real-time factor {rtf}")
+        late = ""
+        if all("acted_next_tick" in p for p in paced) and any(p["real_time"] for p in paced):
+            acted = _span((100 * p["acted_next_tick"] / max(p["ticks"], 1) for p in paced), ".0f", " %")
+            late = f", answers acting a tick late {acted} of ticks"
+        figures.append(f"late leg commands {misses} of ticks{late}, latency p99 {p99}, real-time factor {rtf}")
     falls = [s["fall_time_s"] for s in ss if s["fell"]]
     if falls:
         figures.append(f"fell at {_span(falls, '.1f', ' s')}")

@@ -12,18 +12,18 @@ so a lock-step client that sends commands and then a ``step`` gets them applied 
 In real time the loop keeps the wall clock's pace and never slows it for a controller, and it runs as a
 robot's control loop does: it publishes each state at its tick's wall time (a sensor reports the world at
 the moment it reads it), then waits, blocked on the leg feed, for the command that answers it until the
-tick's physics must start to end on time (the tick's end less the physics' recent cost and a margin,
-:data:`PHYSICS_MARGIN_NS`), applies the joint commands that have arrived, steps the tick's physics and paces
-to its end. An answer that comes before the physics starts acts at once, as in lock-step, and while the loop
-waits the physics leaves the sim's core (and the GIL) to the controller; one that comes later acts from the
-next tick on. A tick whose answer has not come by its end is a deadline miss (:mod:`.timing`), counted
-while a controller is in the loop (its newest leg command answers a state at most :data:`SYNC_ACTIVE_NS`
-old); the watchdog still guards longer gaps. Each leg command's arrival is matched to its state's
-publication for the sense → act latency. ``sync_wait_s`` > 0 trades real time for repeatability: the loop
-then publishes each state as soon as it is stepped and waits, blocked on the leg feed, for the command that
-answers it however long that takes, within the bound below, so the command always acts at once; in
-lock-step, each ``step`` request first waits so for the answer to the state the last one published, so a
-client that steps the sim over the bus gets the same run as the nodes in one process. The sync wait is
+tick's physics must start to end on time on most ticks (the tick's end less the physics' expected cost,
+:class:`.timing.PhysicsCost`, and a margin), applies the joint commands that have arrived, steps the
+tick's physics and paces to its end. An answer that comes before the physics starts acts at once, as in
+lock-step, and while the loop waits the physics leaves the sim's core (and the GIL) to the controller; one
+that comes later acts from the next tick on. A tick whose answer has not come by its end is a deadline miss
+(:mod:`.timing`), counted while a controller is in the loop (its newest leg command answers a state at most
+:data:`SYNC_ACTIVE_NS` old); the watchdog still guards longer gaps. Each leg command's arrival is matched to
+its state's publication for the sense → act latency. ``sync_wait_s`` > 0 trades real time for
+repeatability: the loop then publishes each state as soon as it is stepped and waits, blocked on the leg
+feed, for the command that answers it however long that takes, within the bound below, so the command always
+acts at once; in lock-step, each ``step`` request first waits so for the answer to the state the last one
+published, so a client that steps the sim over the bus gets the same run as the nodes in one process. The sync wait is
 bounded in total: spent over consecutive ticks and refilled when a new leg command arrives, so a stalled
 service only slows the sim's clock for that moment, and a controller that is gone costs that much wall time
 once. A wait that runs out counts as a deadline miss; a stop ends a wait at once (at shutdown the services
@@ -49,7 +49,7 @@ from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimMode, Sim
 from mulebot.sim.rate import RateLimiter, RealTimeFactor
 from mulebot.sim.readouts import SimState
 from mulebot.sim.scene import add_doorstep, add_parcel
-from mulebot.sim.timing import DeadlineLog
+from mulebot.sim.timing import DeadlineLog, PhysicsCost
 from mulebot.sim.world import SimWorld
 
 MAX_STEPS_PER_REQUEST: Final = 10_000
@@ -69,11 +69,8 @@ PullTargets = Callable[[int], Iterable[Targets]]
 SYNC_ACTIVE_NS: Final = 250_000_000
 """Leg commands count as flowing while the newest answers a state at most this old (the watchdog's window)."""
 PHYSICS_MARGIN_NS: Final = 300_000
-"""Real time: the physics starts this much earlier than its recent cost alone asks, for the jitter of its cost
-and of the wake-up that starts it."""
-PHYSICS_COST_FORGET_NS: Final = 10_000
-"""Real time: how much the kept physics cost (the recent largest) falls each tick, so that one slow tick is
-forgotten over seconds, not at once."""
+"""Real time: the physics starts this much earlier than its expected cost alone asks
+(:class:`.timing.PhysicsCost`), for the wake-up that starts it and the pacing after it."""
 
 
 class LegFeed(Protocol):
@@ -176,8 +173,7 @@ class SimRunner:
         self._wait_left_s = config.sync_wait_s
         self._leg_seen_ns: int | None = None
         self._published_ns: int | None = None
-        self._physics_cost_ns = 0
-        """Real time: the recent largest wall time that a tick's physics took, forgotten slowly."""
+        self._physics_cost = PhysicsCost()
         self.rate = RateLimiter(self.publish_every * world.dt_ns, self.clock.monotonic_ns, self.clock.sleep)
         self.rtf = RealTimeFactor()
         self._queue: queue.Queue[tuple[SimControlRequest, Future[SimControlReply]]] = queue.Queue()
@@ -253,8 +249,7 @@ class SimRunner:
         self._apply_targets()
         started_ns = self.clock.monotonic_ns()
         self._advance(steps, publish_last=False)
-        cost_ns = self.clock.monotonic_ns() - started_ns
-        self._physics_cost_ns = max(cost_ns, self._physics_cost_ns - PHYSICS_COST_FORGET_NS)
+        self._physics_cost.update(self.clock.monotonic_ns() - started_ns)
         self._pace()
         self._publish()
         self._keep_deadline(answered_ns, stop, at_once)
@@ -306,7 +301,7 @@ class SimRunner:
             return False  # no controller in the loop: nothing to wait for
         if newest >= published_ns:
             return True
-        start_by_ns = self.rate.next_tick_ns - self._physics_cost_ns - PHYSICS_MARGIN_NS
+        start_by_ns = self.rate.next_tick_ns - self._physics_cost.expected_ns - PHYSICS_MARGIN_NS
         left_ns = start_by_ns - self.clock.monotonic_ns()
         return left_ns > 0 and legs.wait_for_stamp(published_ns, left_ns * 1e-9, stop)
 

@@ -15,10 +15,40 @@ from collections import OrderedDict, deque
 from dataclasses import dataclass
 from typing import Final
 
+PHYSICS_COST_GAIN: Final = 1 / 16
+"""How much of each tick's physics cost its running estimate takes in (an exponential average over about 16
+ticks): it follows the machine's load and the gait's contacts within a fraction of a second."""
 LATENCY_WINDOW: Final = 15_000
 """Latency samples kept for the percentiles: a minute of leg commands at 250 Hz."""
 PUBLISH_MEMORY: Final = 512
 """Published states whose wall time is kept, to match late answers: two seconds at 250 Hz."""
+
+
+class PhysicsCost:
+    """A running estimate of the wall time a tick's physics takes: its typical cost plus its typical deviation
+    from that (exponential averages), so that the physics, started that long before the tick's end, ends in
+    time on most ticks. A tick whose physics costs more ends late by the difference, and its state goes out that
+    much after its tick's wall time; a rarer overrun is worth a wider window for the controller, since an answer
+    that misses the physics' start acts a tick late. The first cost seeds the estimate."""
+
+    def __init__(self) -> None:
+        self.mean_ns = 0.0
+        self.deviation_ns = 0.0
+        self._seeded = False
+
+    def update(self, cost_ns: int) -> None:
+        """Take in one tick's physics cost (ns)."""
+        if not self._seeded:
+            self.mean_ns, self._seeded = float(cost_ns), True
+            return
+        error = cost_ns - self.mean_ns
+        self.mean_ns += PHYSICS_COST_GAIN * error
+        self.deviation_ns += PHYSICS_COST_GAIN * (abs(error) - self.deviation_ns)
+
+    @property
+    def expected_ns(self) -> int:
+        """How long before the tick's end the physics should start (ns): the typical cost and deviation."""
+        return round(self.mean_ns + self.deviation_ns)
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ import pytest
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.sim.readouts import SimState
 from mulebot.sim.runner import RunnerConfig, SimIO, SimRunner, Targets
+from mulebot.sim.timing import PhysicsCost
 from mulebot.sim.world import SimWorld
 from tests.fake_clock import FakeClock
 
@@ -259,3 +260,19 @@ def test_a_stop_ends_a_wait_at_once_and_counts_no_miss(world: SimWorld) -> None:
     thread.join(JOIN_S)
     assert not thread.is_alive()
     assert runner.deadlines.snapshot().deadline_misses == 0
+
+
+def test_the_physics_cost_estimate_follows_the_typical_cost_and_its_spread() -> None:
+    """Seeded by the first cost; a steady cost is expected exactly; a cost that alternates between 1 and 2 ms is
+    expected at its mean plus its spread (1.5 + 0.5 ms); after a step up it follows within a second."""
+    steady = PhysicsCost()
+    for _ in range(50):
+        steady.update(1_000_000)
+    assert steady.expected_ns == 1_000_000
+    spread = PhysicsCost()
+    for k in range(400):
+        spread.update(1_000_000 if k % 2 else 2_000_000)
+    assert spread.expected_ns == pytest.approx(2_000_000, rel=0.05)
+    for _ in range(250):  # a second of ticks
+        spread.update(3_000_000)
+    assert spread.expected_ns == pytest.approx(3_000_000, rel=0.01)
