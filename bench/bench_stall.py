@@ -62,8 +62,9 @@ CASES = (
     *(Case(2, ms, every) for ms in (100.0, 200.0, 300.0, 400.0) for every in (1.7, 2.3)),
 )
 """The anchor is ``Case(0)``. A steady latency of one to ten ticks (an answer that misses its tick's physics
-acts one tick after the state; compose's containers were about two late at the median), then stalls as long as the slowest leg
-commands seen in compose, at two periods so that they fall on different phases of the stride."""
+acts one tick after the state; compose's containers were about two late at the median), then stalls as long
+as the slowest leg commands seen in compose, at two periods so that they fall on different phases of the
+stride."""
 
 
 class HeldLegsBus(LocalBus):
