@@ -44,9 +44,12 @@ a context manager without signal handling (tests run a service in-process with i
   and leaves a concrete key alone. Every ``key`` argument below takes either.
 - ``publisher(key)``: cached, ``application/json``; congestion control BLOCK on ``/cmd/`` and ``/state/``
   keys (a lost command or state sample is a wrong robot; a fast burst with DROP loses samples), DROP elsewhere
-  (``publisher(key, congestion_control)`` overrides the rule). A node declares its publishers in ``setup``, so
-  that what it declares is known at readiness.
-- ``publish(key, model)``: ``model.model_dump_json()`` on that publisher.
+  (``publisher(key, congestion_control)`` overrides the rule; ``express=True`` sends each put at once, for the
+  control chain's commands). A node declares its publishers in ``setup``, so that what it declares is known at
+  readiness.
+- ``publish(key, model)``: ``model.model_dump_json()`` on that publisher; ``publish_all([(key, model), ...])``:
+  all serialised first, then put back to back (one wake-up for a subscriber of several), returning the
+  monotonic time just before the first put.
 - ``subscribe(key, model, callback)``: validates each sample into ``model``; invalid samples and callback
   exceptions are logged (rate-limited) and counted in ``counters`` (``invalid:<key>``,
   ``callback_error:<key>``), never raised. Callbacks run on Zenoh's threads, each subscription's on a thread
@@ -80,6 +83,11 @@ Also: ``open_session(args)``, ``zenoh_config(args)``, ``router_config(listen, co
 ``client_config(connect, wait_s=0)``, ``wait_token(session, key, timeout_s)``, ``wait_for_stop(event)`` (a
 process's main thread waiting to be stopped by a signal: it wakes to run the handler),
 ``free_loopback_endpoint()`` (a ``tcp/127.0.0.1:<free port>`` endpoint, for tests, benches and ``mulebot walk``).
+
+CPU priority (:mod:`mulebot.bus.priority`): :meth:`Service.run` takes the catalog entry's niceness and, for the
+control loop's processes, the real-time scheduling policy where granted (``take_priority``), before the session
+opens; :func:`run_service` logs what was taken, a refusal as a warning. ``pace_this_thread(real_time)`` lets a
+thread that turns to batch work give the policy up (the sim's loop, run free or in lock-step).
 """
 
 from mulebot.bus.config import (
