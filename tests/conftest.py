@@ -3,6 +3,12 @@ and the markers' guard.
 
 More helpers (services in-process or as child processes, liveliness waits) are in ``tests/zenoh_fixtures.py``.
 
+The services that the tests start run under the normal scheduling policy (``MULEBOT_REALTIME_PRIORITY=0``,
+unless the environment sets it already): the suite runs several stacks side by side (``pytest -n auto``), and
+under the real-time policy their control loops kept the cores from the normal processes of the others (a run
+of the mission and walk-transport tests took several times as long, and failed). ``tests/test_priority.py``
+asks for the policy where it tests it.
+
 The guard: a test that opens a Zenoh session (or takes the router fixtures) carries ``integration``, and
 one that connects pybullet carries ``sim``. It counts the real calls (``zenoh.open``, ``pybullet.connect``)
 made in this process during the test, so ``pytest -m "not integration and not sim"`` (``make check``) is
@@ -11,6 +17,7 @@ the pure layer, and stays so. A test whose child process opens them is marked by
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -19,9 +26,11 @@ import pytest
 import zenoh
 from hypothesis import settings
 
+from mulebot.bus.priority import REALTIME_PRIORITY_ENV
 from mulebot.sim.pybullet_quiet import import_pybullet
 from tests.zenoh_fixtures import TokenWatch, client_session, free_endpoint, router_session
 
+os.environ.setdefault(REALTIME_PRIORITY_ENV, "0")
 settings.register_profile("mulebot", derandomize=True, deadline=None)
 settings.load_profile("mulebot")  # the same examples on every run: CI on a clean clone sees what we saw
 

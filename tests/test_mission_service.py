@@ -144,20 +144,25 @@ def test_a_killed_mission_service_leaves_the_robot_standing_and_a_new_one_takes_
     stack: dict[str, subprocess.Popen[bytes]], router: str, zenoh_client: zenoh.Session, tokens: TokenWatch
 ) -> None:
     """SIGKILL of the mission service while its delivery runs: the gait service's dead man's switch keeps the robot
-    standing (the base stays up), and a mission service started again accepts a new delivery."""
-    mission_id = _accepted(zenoh_client, gait=None, seed=3)
-    status = query_json(zenoh_client, key_for(MISSION_STATUS, robot=ROBOT), {}, QUERY_S, reply_model=MissionStatus)
-    assert isinstance(status, MissionStatus) and status.state == "running" and status.mission_id == mission_id
-    stack["mission"].kill()
-    tokens.wait_gone(f"mulebot/{ROBOT}/alive/mission")
-    bases = Inbox(zenoh_client, key_for(STATE_BASE, robot=ROBOT), BaseState)
-    try:
-        after = bases.wait(lambda items: len(items) >= 250)  # a second of sim time without the mission
-    finally:
-        bases.close()
-    assert min(b.position_m[2] for b in after) > 0.12, "the robot went down without its mission service"
-    with service_process("mission", router, tokens, robot=ROBOT):
-        assert _accepted(zenoh_client, gait=None, seed=4)
+    standing (the base stays up), and a mission service started again accepts a new delivery. The delivery
+    needs the arms: where an earlier test of this module killed the module's arms service, one is started for
+    this test."""
+    with ExitStack() as arms:
+        if stack["arms"].poll() is not None:
+            arms.enter_context(service_process("arms", router, tokens, robot=ROBOT))
+        mission_id = _accepted(zenoh_client, gait=None, seed=3)
+        status = query_json(zenoh_client, key_for(MISSION_STATUS, robot=ROBOT), {}, QUERY_S, reply_model=MissionStatus)
+        assert isinstance(status, MissionStatus) and status.state == "running" and status.mission_id == mission_id
+        stack["mission"].kill()
+        tokens.wait_gone(f"mulebot/{ROBOT}/alive/mission")
+        bases = Inbox(zenoh_client, key_for(STATE_BASE, robot=ROBOT), BaseState)
+        try:
+            after = bases.wait(lambda items: len(items) >= 250)  # a second of sim time without the mission
+        finally:
+            bases.close()
+        assert min(b.position_m[2] for b in after) > 0.12, "the robot went down without its mission service"
+        with service_process("mission", router, tokens, robot=ROBOT):
+            assert _accepted(zenoh_client, gait=None, seed=4)
 
 
 def _speed_m_s(base: BaseState) -> float:

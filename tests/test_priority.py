@@ -2,9 +2,11 @@
 run under the real-time policy where the system grants it, refused they keep the normal one and say why, and
 the sim's loop gives it up while it runs free.
 
-Each case takes the priority in a child process (taking it here would change the test runner's own). Granting
-needs ``CAP_SYS_NICE``: the cases that expect a grant run as root, and the refusal is a root child that has
-given up root (``os.setuid`` to nobody, which drops every capability) before it asks."""
+Each case takes the priority in a child process (taking it here would change the test runner's own), with
+``MULEBOT_REALTIME_PRIORITY`` set for the case: the suite turns the policy off for the services it starts
+(``tests/conftest.py``). Granting needs ``CAP_SYS_NICE``: the cases that expect a grant run as root, and the
+refusal is a root child that has given up root (``os.setuid`` to nobody, which drops every capability) before
+it asks."""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import pytest
 import zenoh
 
 from mulebot.bus import query_json
+from mulebot.bus.priority import REALTIME_PRIORITY_ENV
 from mulebot.schemas.registry import SIM_CONTROL, key_for
 from mulebot.schemas.sim import SimControlReply
 from tests.zenoh_fixtures import REPO, TokenWatch, client_session, poll_until, python_env, service_process
@@ -37,9 +40,10 @@ print(json.dumps({"granted": taken.granted, "refused": taken.refused, "policy": 
 """
 
 
-def _take(service: str, privileged: bool) -> dict[str, object]:
+def _take(service: str, privileged: bool, turned_off: bool = False) -> dict[str, object]:
     mode = "privileged" if privileged else "unprivileged"
-    done = subprocess.run([sys.executable, "-c", TAKE, service, mode, str(NOBODY)], cwd=REPO, env=python_env(),
+    env = {**python_env(), REALTIME_PRIORITY_ENV: "0" if turned_off else "1"}
+    done = subprocess.run([sys.executable, "-c", TAKE, service, mode, str(NOBODY)], cwd=REPO, env=env,
                           capture_output=True, text=True, timeout=WAIT_S, check=True)  # fmt: skip
     result: dict[str, object] = json.loads(done.stdout)
     return result
@@ -57,6 +61,12 @@ def test_a_refused_real_time_policy_leaves_the_normal_one_and_says_why() -> None
     taken = _take("gait", privileged=False)
     assert taken["granted"] is False and taken["policy"] == "normal" and taken["scheduler"] == os.SCHED_OTHER
     assert "PermissionError" in str(taken["refused"])
+
+
+def test_the_environment_turns_the_real_time_policy_off() -> None:
+    """``MULEBOT_REALTIME_PRIORITY=0``: the gait asks for no real-time policy, and none is refused."""
+    taken = _take("gait", privileged=True, turned_off=True)
+    assert taken["granted"] is False and taken["refused"] == "" and taken["scheduler"] == os.SCHED_OTHER
 
 
 @pytest.mark.parametrize("service", ["viz", "recorder"])
@@ -80,11 +90,14 @@ def _normal_threads(pid: int) -> int:
 @pytest.mark.integration
 @pytest.mark.sim
 @pytest.mark.skipif(not ROOT, reason="granting the real-time policy needs CAP_SYS_NICE")
-def test_the_sim_loop_gives_up_the_real_time_policy_while_it_runs_free(router: str) -> None:
+def test_the_sim_loop_gives_up_the_real_time_policy_while_it_runs_free(
+    router: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The sim service in real time, then switched to the free mode, where its loop runs as fast as it can:
     the loop turns to the normal policy, one thread more under it than before (a library's thread started at
     import, before the policy was taken, may run under it all along); back in real time, it takes the
     real-time policy again."""
+    monkeypatch.setenv(REALTIME_PRIORITY_ENV, "1")  # the suite's services run without it (tests/conftest.py)
     with client_session(router, wait_s=WAIT_S) as session:
         tokens = TokenWatch(session)
         with service_process("sim", router, tokens, ["--log-level", "warning"], robot=ROBOT) as process:

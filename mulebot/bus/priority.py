@@ -8,14 +8,22 @@ budget) or an ``RLIMIT_RTPRIO`` at least the priority; refused, the process keep
 niceness, and says so once at start (:class:`Priority`). Threads inherit the policy of the thread that starts
 them, so it is taken before the Zenoh session opens, and Zenoh's threads run under it too. A thread that turns
 to batch work (the sim's loop, run free or in lock-step) gives it up for itself with :func:`pace_this_thread`.
+
+:data:`REALTIME_PRIORITY_ENV` set to ``0`` turns the real-time policy off (niceness still applies): for a machine
+that runs several stacks side by side, whose control loops would otherwise keep its cores from every normal
+process (the test suite does so, ``tests/conftest.py``).
 """
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Final
 
 from mulebot.schemas.catalog import ServiceInfo
+
+REALTIME_PRIORITY_ENV: Final = "MULEBOT_REALTIME_PRIORITY"
+"""The environment variable that turns the real-time policy off when ``0``."""
 
 _granted_priority = 0
 """The real-time priority this process was granted at start (0: none), for :func:`pace_this_thread`."""
@@ -37,11 +45,12 @@ class Priority:
 
 
 def take_priority(info: ServiceInfo) -> Priority:
-    """Take ``info``'s niceness, then its real-time priority if it has one; never raises for a refusal."""
+    """Take ``info``'s niceness, then its real-time priority if it has one and :data:`REALTIME_PRIORITY_ENV` does
+    not turn it off; never raises for a refusal."""
     global _granted_priority
     if info.niceness:
         os.nice(info.niceness)
-    if not info.realtime_priority:
+    if not info.realtime_priority or os.environ.get(REALTIME_PRIORITY_ENV) == "0":
         return Priority(info.niceness, 0, False)
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(info.realtime_priority))
