@@ -44,9 +44,8 @@ a context manager without signal handling (tests run a service in-process with i
   and leaves a concrete key alone. Every ``key`` argument below takes either.
 - ``publisher(key)``: cached, ``application/json``; congestion control BLOCK on ``/cmd/`` and ``/state/``
   keys (a lost command or state sample is a wrong robot; a fast burst with DROP loses samples), DROP elsewhere
-  (``publisher(key, congestion_control)`` overrides the rule; ``express=True`` sends each put at once, for the
-  control chain's commands). A node declares its publishers in ``setup``, so that what it declares is known at
-  readiness.
+  (``publisher(key, congestion_control)`` overrides the rule). A node declares its publishers in ``setup``, so
+  that what it declares is known at readiness.
 - ``publish(key, model)``: ``model.model_dump_json()`` on that publisher; ``publish_all([(key, model), ...])``:
   all serialised first, then put back to back (one wake-up for a subscriber of several), returning the
   monotonic time just before the first put.

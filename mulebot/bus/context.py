@@ -159,15 +159,11 @@ class ServiceContext:
         with self._lock:
             self._declarations.append(Declaration(role, key_expr))
 
-    def publisher(
-        self, key: str, congestion_control: zenoh.CongestionControl | None = None, *, express: bool = False
-    ) -> zenoh.Publisher:
+    def publisher(self, key: str, congestion_control: zenoh.CongestionControl | None = None) -> zenoh.Publisher:
         """The (cached) JSON publisher of ``key``: by default BLOCK for cmd/ and state/ keys, else DROP.
 
         ``congestion_control`` overrides that rule (the replay BLOCKs on every key); asking again for a cached
-        key with another one raises :class:`ServiceError`. ``express`` (Zenoh's flag: each put is sent at once,
-        never held to be batched with others) is for the control chain's commands, on the declaration that
-        creates the publisher. Also raises once :meth:`close` has begun: a callback
+        key with another one raises :class:`ServiceError`. Also raises once :meth:`close` has begun: a callback
         still running then must not declare on a session that is being closed (zenoh-python refused that with
         "Already mutably borrowed").
         """
@@ -180,9 +176,7 @@ class ServiceContext:
                 if congestion_control is None:
                     block = any(s in concrete for s in BLOCKING_SEGMENTS)
                     congestion_control = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
-                cached = self.session.declare_publisher(
-                    concrete, encoding=JSON, congestion_control=congestion_control, express=express
-                )
+                cached = self.session.declare_publisher(concrete, encoding=JSON, congestion_control=congestion_control)
                 self._publishers[concrete] = cached
                 self._declarations.append(Declaration("publisher", concrete))
             elif congestion_control is not None and cached.congestion_control != congestion_control:

@@ -152,9 +152,8 @@ class LocalBus:
         key: str,
         encoding: Any = None,
         congestion_control: zenoh.CongestionControl | None = None,
-        express: bool = False,
     ) -> _Publisher:
-        del encoding, express  # every payload here is JSON bytes, nothing re-encodes it; nothing batches it
+        del encoding  # every payload here is JSON bytes; nothing re-encodes it
         publisher = _Publisher(self, key, congestion_control or zenoh.CongestionControl.DROP)
         self.add(publisher)
         return publisher

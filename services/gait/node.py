@@ -165,7 +165,7 @@ def build_setup(args: argparse.Namespace, config: PlannerConfig | None = None) -
                     publish(node.on_contacts(sample))
                 publish(node.on_base(msg))
 
-        ctx.publisher(CMD_FEET, express=True)
+        ctx.publisher(CMD_FEET)
         ctx.subscribe_in_order(STATE_BASE, BaseState, on_base)
 
     return node, setup

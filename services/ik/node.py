@@ -23,7 +23,7 @@ def setup(ctx: ServiceContext) -> None:
     declare_json_queryable(ctx, IK_LEG_BATCH, IkLegBatchRequest, solve_leg_batch)
     declare_json_queryable(ctx, IK_ARM, IkArmRequest, solve_arm)
     declare_json_queryable(ctx, IK_ARM_BATCH, IkArmBatchRequest, solve_arm_batch)
-    ctx.publisher(CMD_JOINTS["legs"], express=True)
+    ctx.publisher(CMD_JOINTS["legs"])
     stream = FootStream()
     lock = threading.Lock()
 
