@@ -49,7 +49,7 @@ class Inbox:
 @pytest.fixture(scope="module")
 def arms(router: str, tokens: TokenWatch) -> Iterator[ServiceContext]:
     args = service_args(router, "--robot", ROBOT)
-    with started_service(NAME, args, setup_with(200.0, 10)) as ctx:
+    with started_service(NAME, args, setup_with(200.0, 10), follow_clock=False) as ctx:
         tokens.wait(f"mulebot/{ROBOT}/alive/{NAME}")
         yield ctx
 

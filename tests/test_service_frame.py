@@ -152,7 +152,7 @@ def test_now_ns_follows_the_published_sim_clock(router: str, zenoh_client: zenoh
         assert ctx.now_ns() > 10**18
         clock = SimClock(stamp_ns=123_000, step=123, real_time_factor=1.0)
         zenoh_client.put(ctx.key(CLOCK), clock.model_dump_json())
-        poll_until(lambda: ctx.now_ns() == 123_000, WAIT_S)  # the callback runs on a Zenoh thread
+        poll_until(lambda: ctx.now_ns() == 123_000, WAIT_S)  # Zenoh keeps the newest sample; now_ns reads it
         assert ctx.now_ns() == 123_000
 
 

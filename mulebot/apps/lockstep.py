@@ -150,7 +150,7 @@ class LockstepStack:
             ik_setup(self.context("ik"))
         if "arms" in services:
             arms = service_args(arms_node.configure, robot)
-            arms_node.setup_with(arms.control_hz, arms.hold_every)(self.context("arms", True))
+            arms_node.setup_with(arms.control_hz, arms.hold_every)(self.context("arms"))
         if "mission" in services:
             mission = self.context("mission")
             self.mission = MissionNode(mission, LockstepPort(mission, self.runner))

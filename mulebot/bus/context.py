@@ -75,6 +75,11 @@ class Latest(Generic[M]):
 
     def get(self) -> M | None:
         """The latest valid message, or None before the first (an invalid latest sample keeps the one before)."""
+        self.take()
+        return self._value
+
+    def take(self) -> M | None:
+        """The valid message that came since the last read, if one did (else None)."""
         with self._lock:
             newest = None
             while (sample := self._subscriber.try_recv()) is not None:
@@ -82,7 +87,7 @@ class Latest(Generic[M]):
             decoded = None if newest is None else self._decode(newest)
             if decoded is not None:
                 self._value = decoded
-            return self._value
+            return decoded
 
 
 QUEUED_CAPACITY = 64
@@ -128,6 +133,8 @@ class ServiceContext:
         self._declared: list[Any] = []
         self._declarations: list[Declaration] = []
         self._closed = False
+        self._sim_clock: Latest[SimClock] | None = None
+        self._clock_lock = threading.Lock()
 
     def key(self, pattern: str, **params: str) -> str:
         """The concrete key of a registered ``pattern`` for this robot (``mulebot.schemas.registry.key_for``)."""
@@ -385,12 +392,23 @@ class ServiceContext:
         return self.keep(self.session.liveliness().declare_token(concrete))  # type: ignore[no-any-return]
 
     def follow_sim_clock(self) -> None:
-        """Make :meth:`now_ns` follow ``mulebot/<robot>/clock`` (see :mod:`mulebot.bus.clock`)."""
-        self.subscribe(CLOCK, SimClock, lambda c: self.clock.observe(c.stamp_ns, time.time_ns()))
+        """Make :meth:`now_ns` follow ``mulebot/<robot>/clock`` (see :mod:`mulebot.bus.clock`).
+
+        The clock is sampled, not followed sample by sample: Zenoh keeps its newest sample (:meth:`latest`, so
+        the sim's clock wakes no thread here), and :meth:`now_ns` reads it. A sample counts as seen when it is
+        read, so the clock goes stale :data:`~mulebot.bus.clock.CLOCK_STALE_NS` after the last read that found
+        a new one."""
+        self._sim_clock = self.latest(CLOCK, SimClock)
 
     def now_ns(self) -> int:
         """Sim time while the sim clock is being published (after :meth:`follow_sim_clock`), else wall time."""
-        return self.clock.now_ns(time.time_ns())
+        wall_ns = time.time_ns()
+        if self._sim_clock is not None:
+            with self._clock_lock:
+                clock = self._sim_clock.take()
+                if clock is not None:
+                    self.clock.observe(clock.stamp_ns, wall_ns)
+        return self.clock.now_ns(wall_ns)
 
     def shutdown(self, exit_code: int = 0) -> None:
         """Ask the service to stop with ``exit_code`` (callable from any thread)."""

@@ -69,6 +69,11 @@ class ArmController:
         self._contact_m = None if goal.clamp_width_m is None else contact_opening_m(Parcel(width_m=goal.clamp_width_m))
         return self._status(now_ns, "moving", 0.0)
 
+    @property
+    def active(self) -> bool:
+        """True while a goal runs: only then does :meth:`tick` emit targets or read the measured joints."""
+        return self.goal is not None and not self._finished
+
     def tick(self, now_ns: int, measured_rad: Mapping[str, float]) -> Tick:
         """Targets at ``now_ns`` and, when the goal ends or fails now, its status."""
         if self.goal is None or self._finished:

@@ -58,7 +58,6 @@ class _ArmsNode:
         self.period_s = 1.0 / control_hz
         self.period_ns = round(1e9 / control_hz)
         self.next_tick_ns = 0
-        self.clock_ns: int | None = None
         self.hold_every = hold_every
         self.controller = ArmController()
         self.lock = threading.Lock()
@@ -83,14 +82,13 @@ class _ArmsNode:
             self.ctx.log.warning("arm goal refused", goal_id=goal.goal_id, error=status.error, detail=status.message)
 
     def now_ns(self) -> int:
-        """The latest clock sample's sim time while the sim runs, else the service's time."""
-        if self.clock_ns is not None and self.ctx.clock.following_sim(time.time_ns()):
-            return self.clock_ns
+        """The latest clock sample's sim time while the sim runs, else the wall clock."""
         return self.ctx.now_ns()
 
     def on_clock(self, clock: SimClock) -> None:
-        """Tick at the sim time of a clock sample when it reaches the next control period of sim time."""
-        self.clock_ns = clock.stamp_ns
+        """Follow the clock (the service's time) and tick at the sim time of a clock sample when it reaches the
+        next control period of sim time."""
+        self.ctx.clock.observe(clock.stamp_ns, time.time_ns())
         if clock.stamp_ns < self.next_tick_ns - self.period_ns:  # the sim went back: a reset
             self.next_tick_ns = clock.stamp_ns
         if clock.stamp_ns >= self.next_tick_ns:
@@ -106,7 +104,7 @@ class _ArmsNode:
     def tick(self, now_ns: int) -> None:
         """Publish the trajectory's targets at ``now_ns`` (or the held ones when due) and any status change."""
         with self.lock:
-            tick = self.controller.tick(now_ns, self.measured())
+            tick = self.controller.tick(now_ns, self.measured() if self.controller.active else {})
             if tick.status is not None and tick.status.state != "moving":
                 self.ctx.publish(self.status_key, tick.status)
         if tick.grippers_m:
@@ -153,8 +151,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def service(args: argparse.Namespace) -> Service:
-    """The arm-control node; it follows the sim clock (its trajectories run in sim time)."""
-    return Service(NAME, args, setup_with(args.control_hz, args.hold_every))
+    """The arm-control node; it follows the sim clock (its trajectories run in sim time) with the clock
+    subscription it ticks on."""
+    return Service(NAME, args, setup_with(args.control_hz, args.hold_every), follow_clock=False)
 
 
 def run(args: argparse.Namespace) -> int:
