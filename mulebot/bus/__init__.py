@@ -28,9 +28,9 @@ and the commands' own stacks start theirs with ``--mode peer --listen tcp/127.0.
 tells each peer of the others, and they link directly.
 
 :func:`run_service` ``(name, args, setup, *, follow_clock=True) -> int`` (what :meth:`Service.run` calls): opens
-the session (``with``), builds the :class:`ServiceContext`, subscribes the sim clock (unless
-``follow_clock=False``), calls ``setup(ctx)``, then declares the liveliness token ``mulebot/<robot>/alive/<name>``
-(readiness = token present) plus a queryable on the same key answering
+the session (``with``), builds the :class:`ServiceContext`, keeps the sim clock's newest sample for
+``ctx.now_ns()`` (unless ``follow_clock=False``), calls ``setup(ctx)``, then declares the liveliness token
+``mulebot/<robot>/alive/<name>`` (readiness = token present) plus a queryable on the same key answering
 :class:`mulebot.schemas.health.ServiceHealth`. It waits on ``ctx.stop`` (set by SIGINT/SIGTERM or
 ``ctx.shutdown(code)``), undeclares everything, closes the session and returns the exit code; an exception while
 opening or in ``setup`` is logged and returns 1. :func:`started_service` (:meth:`Service.started`) is the same as
