@@ -138,6 +138,11 @@ class _Chain:
         return {self.kind: self.limb.name.removesuffix("_arm")}
 
     @cached_property
+    def joint_name_set(self) -> frozenset[str]:
+        """The joint names as a set, for checking the names a caller gives."""
+        return frozenset(self.joint_names)
+
+    @cached_property
     def bounds(self) -> tuple[tuple[float, float], ...]:
         """(lower, upper) of each joint, for the fast limit check."""
         return tuple((lim.lower, lim.upper) for lim in self.limits)
@@ -431,22 +436,24 @@ def _branch_order(chain: _Chain, candidates: dict[str, tuple[float, ...]], choic
         return [choice.branch]
     current_rad = choice.current_rad
     if current_rad:
-        unknown = sorted(set(current_rad) - set(chain.joint_names))
-        if unknown:
+        names = chain.joint_names
+        if not chain.joint_name_set.issuperset(current_rad):
+            unknown = sorted(set(current_rad) - chain.joint_name_set)
             raise UnknownNameError(
                 f"{chain.limb.name}: current names {unknown} are not this limb's joints",
                 names=unknown,
-                valid=list(chain.joint_names),
+                valid=list(names),
             )
 
         def distance(name: str) -> float:
             return sum(
                 wrap_angle_rad(a - current_rad[j]) ** 2
-                for j, a in zip(chain.joint_names, candidates[name], strict=True)
+                for j, a in zip(names, candidates[name], strict=True)
                 if j in current_rad
             )
 
-        return sorted(chain.branches, key=distance)
+        first, second = chain.branches
+        return [first, second] if distance(first) <= distance(second) else [second, first]
     return list(chain.branches)
 
 

@@ -20,7 +20,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 
 def clamp(value: float, limit: float) -> float:
@@ -127,8 +127,7 @@ def step_feedback(
     if walking:
         limit = gains.speed_trim_fraction * abs(inputs.speed_cmd_m_s)
         trim = clamp(trim + gains.speed_ki_per_s * (inputs.speed_cmd_m_s - speed) * dt_s, limit)
-    new_state = replace(
-        state,
+    new_state = FeedbackState(
         roll_integral_rad=roll_i,
         pitch_integral_rad=pitch_i,
         heading_ref_rad=next_ref,

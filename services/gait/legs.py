@@ -25,7 +25,7 @@ frame: x (m) from the neutral point, z (m) from the nominal stance height.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from mulebot.services.gait.feedback import clamp
 from mulebot.services.gait.swing import min_jerk, swing_point
@@ -132,7 +132,10 @@ def step_leg(ls: LegState, inp: LegInputs, dt_s: float, p: LegParams) -> LegStat
         if progress >= 1.0 or early:
             press = min(max(foot[1], 0.0), inp.press_m) if early else 0.0
             return LegState(False, in_zone, 0.0, 0.0, foot, foot, touching is False, off_ground, press_m=press)
-        return replace(ls, in_zone=in_zone, progress=progress, foot_xz_m=foot, off_ground_s=off_ground)
+        return LegState(
+            True, in_zone, progress, ls.swing_s, ls.start_xz_m, foot, ls.reaching, off_ground,
+            ls.unload_m, ls.keep_m, ls.press_m,
+        )  # fmt: skip
     x, z = ls.foot_xz_m[0], ls.foot_xz_m[1] - ls.unload_m + ls.keep_m
     x = clamp(x - inp.back_speed_m_s * dt_s, p.step_limit_m)
     reaching = ls.reaching and touching is False and z > -p.reach_down_m

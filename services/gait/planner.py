@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from functools import lru_cache
 
 from mulebot.errors import ConfigError
 from mulebot.robot.kinematics import leg_limb
@@ -109,6 +110,12 @@ def initial_state(command: Command = Command()) -> PlannerState:
     return PlannerState(GaitClock(0.0, stand, stand), (LegState(),) * 4, height_m=command.height_m)
 
 
+@lru_cache(maxsize=8)
+def _hips_in_base_m(spec: RobotSpec) -> tuple[Vec3, ...]:
+    """Each leg's hip in the base frame, in :data:`LEGS` order (a spec is immutable and hashed by identity)."""
+    return tuple(spec.hip_in_base_m(leg) for leg in LEGS)
+
+
 def _ramp(current: float, target: float, rate: float, dt_s: float) -> float:
     return current + clamp(target - current, rate * dt_s)
 
@@ -195,8 +202,8 @@ def _step_legs(
     duty, period = gait.duty, gait.period_s
     stepped: list[LegState] = []
     now: dict[LegName, LegNow] = {}
-    for leg, ls in zip(LEGS, legs, strict=True):
-        hip_y = config.spec.hip_in_base_m(leg)[1]
+    for leg, ls, hip in zip(LEGS, legs, _hips_in_base_m(config.spec), strict=True):
+        hip_y = hip[1]
         v_leg = v_plan - yaw_eff * hip_y
         v_leg_meas = v_meas - yaw_eff * hip_y
         raibert = 0.5 * v_leg * duty * period + config.gains.touchdown_kv_s * (v_leg_meas - v_leg)
@@ -257,8 +264,7 @@ def _feet_in_base(
     z_nominal = -(s.height_m - spec.leg.foot_radius_m)
     tan_pitch, tan_roll = math.tan(corr.plane_pitch_rad), math.tan(corr.plane_roll_rad)
     feet: dict[LegName, Vec3] = {}
-    for leg, ls in zip(LEGS, legs, strict=True):
-        hx, hy, _ = spec.hip_in_base_m(leg)
+    for leg, ls, (hx, hy, _) in zip(LEGS, legs, _hips_in_base_m(spec), strict=True):
         x = hx + s.neutral_x_m + ls.foot_xz_m[0] - sway_m
         z = z_nominal + ls.foot_xz_m[1] + x * tan_pitch - hy * tan_roll
         feet[leg] = _clamp_to_reach(leg, (x, hy, z), config)
@@ -276,8 +282,7 @@ def step(
     feedback, corr = step_feedback(state.feedback, sensing.base, references, dt_s, config.gains)
     legs, now = _step_legs(state.legs, s, corr, config)
     sway_state, sway = _step_sway(state, s, legs, now, config)
-    new_state = replace(
-        state,
+    new_state = PlannerState(
         clock=s.clock,
         legs=tuple(legs),  # type: ignore[arg-type]
         feedback=feedback,
