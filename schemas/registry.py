@@ -48,6 +48,7 @@ from mulebot.schemas.topology import (
     STATE_FRAMES,
     STATE_JOINTS,
     STATE_OBJECTS,
+    STATE_SNAPSHOT,
     VIZ_SCENE,
     VIZ_TF,
     KeySpec,
@@ -58,7 +59,7 @@ __all__ = [
     "IK_ARM_BATCH", "IK_LEG", "IK_LEG_BATCH", "MISSION_CANCEL", "MISSION_DELIVER", "MISSION_RESULT", "MISSION_STAGE",
     "MISSION_STATUS", "RECORDER_CONTROL", "RESERVED_ROBOT_IDS", "SIM_CONTROL",
     "STATE_ARM_STATUS", "STATE_BASE", "STATE_CONTACTS", "STATE_FRAMES", "STATE_JOINTS", "STATE_OBJECTS",
-    "VIZ_SCENE", "VIZ_TF", "KeySpec",
+    "STATE_SNAPSHOT", "VIZ_SCENE", "VIZ_TF", "KeySpec",
     "all_models", "all_specs", "key_for", "liveliness_selector", "markdown_table", "match_key",
     "model_for_key", "render_doc", "spec_for_key",
 ]  # fmt: skip

@@ -176,3 +176,28 @@ class ObjectStates(StrictModel):
 
     stamp_ns: StampNs = Field(description="Sim time of the measurement, ns.")
     objects: dict[str, ObjectPose] = Field(description="Object name (e.g. parcel_0) -> size and pose.")
+
+
+class StateSnapshot(StrictModel):
+    """The sim's state at one instant in one message, for the services that only observe it (FK, the viz) at
+    their rate: the base, the joints, the contacts and the tracked objects, each stamped with this stamp.
+
+    The sim sends it at its snapshot rate (``--snapshot-hz`` of sim time) while some subscriber takes it, beside
+    the per-stream keys that the controller, the recorder and outside clients take at the full rate: an observer
+    then wakes a few times less often, and once for the lot.
+    """
+
+    stamp_ns: StampNs = Field(description="Sim time of the measurement, ns (the stamp of each part).")
+    base: BaseState = Field(description="As on state/base.")
+    joints: JointState = Field(description="As on state/joints.")
+    contacts: FootContacts = Field(description="As on state/contacts.")
+    objects: ObjectStates | None = Field(default=None, description="As on state/objects; none while none is tracked.")
+
+    @model_validator(mode="after")
+    def _one_instant(self) -> StateSnapshot:
+        parts = {"base": self.base, "joints": self.joints, "contacts": self.contacts, "objects": self.objects}
+        off = [name for name, part in parts.items() if part is not None and part.stamp_ns != self.stamp_ns]
+        if off:
+            message = "every part must carry the snapshot's stamp; {parts} do not"
+            raise PydanticCustomError("stamp_mismatch", message, {"parts": ", ".join(off)})
+        return self

@@ -44,7 +44,15 @@ from mulebot.schemas.mission import (
 )
 from mulebot.schemas.recorder import RecorderControlRequest, RecorderStatus
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
-from mulebot.schemas.state import BaseState, FootContacts, FrameStates, JointState, ObjectStates, SimClock
+from mulebot.schemas.state import (
+    BaseState,
+    FootContacts,
+    FrameStates,
+    JointState,
+    ObjectStates,
+    SimClock,
+    StateSnapshot,
+)
 
 Kind = Literal["pub", "query", "liveliness"]
 PLACEHOLDERS: Final[tuple[str, ...]] = ("<robot>", "<service>")
@@ -84,6 +92,7 @@ STATE_BASE: Final = "mulebot/<robot>/state/base"
 STATE_CONTACTS: Final = "mulebot/<robot>/state/contacts"
 STATE_FRAMES: Final = "mulebot/<robot>/state/frames"
 STATE_OBJECTS: Final = "mulebot/<robot>/state/objects"
+STATE_SNAPSHOT: Final = "mulebot/<robot>/state/snapshot"
 CLOCK: Final = "mulebot/<robot>/clock"
 CMD_JOINTS: Final[dict[JointGroup, str]] = {
     "legs": "mulebot/<robot>/cmd/joints/legs",
@@ -122,19 +131,22 @@ _OPERATORS: tuple[ServiceName, ...] = ("client", "mission")
 
 # fmt: off
 SPECS: Final[tuple[KeySpec, ...]] = (
-    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("fk", "arms", "viz", "mission", "recorder"),
+    KeySpec(STATE_JOINTS, JointState, "pub", ("sim",), ("arms", "mission", "recorder"),
             "Measured joint positions, velocities and efforts."),
-    KeySpec(STATE_BASE, BaseState, "pub", ("sim",), ("gait", "viz", "mission", "recorder"),
+    KeySpec(STATE_BASE, BaseState, "pub", ("sim",), ("gait", "mission", "recorder"),
             "Base pose and velocity in the world frame, IMU-like rates and specific force."),
-    KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "viz", "recorder"),
+    KeySpec(STATE_CONTACTS, FootContacts, "pub", ("sim",), ("gait", "recorder"),
             "Contact flag and normal force of each foot."),
-    KeySpec(STATE_OBJECTS, ObjectStates, "pub", ("sim",), ("viz", "mission", "recorder"),
+    KeySpec(STATE_OBJECTS, ObjectStates, "pub", ("sim",), ("mission", "recorder"),
             "Free objects the sim tracks (parcels): size and pose in the world."),
+    KeySpec(STATE_SNAPSHOT, StateSnapshot, "pub", ("sim",), ("fk", "viz", "recorder"),
+            "Base, joints, contacts and objects at one stamp, at the observers' rate (the sim's --snapshot-hz), "
+            "while subscribed."),
     KeySpec(STATE_FRAMES, FrameStates, "pub", ("fk",), ("recorder",),
             "Foot and tool frames in the base frame, from FK of the measured joints."),
-    KeySpec(CLOCK, SimClock, "pub", ("sim",), ("arms", "viz", "recorder"),
+    KeySpec(CLOCK, SimClock, "pub", ("sim",), ("arms", "recorder"),
             "Sim time; the services that follow it take their time from here, never from the wall clock "
-            "(ik, fk and gait stamp with their inputs' stamps)."),
+            "(ik, fk, gait and viz stamp with their inputs' stamps)."),
     KeySpec(CMD_JOINTS["legs"], JointCommand, "pub", ("ik",), ("sim", "recorder"),
             "Leg joint targets (group 'legs')."),
     KeySpec(CMD_JOINTS["arms"], JointCommand, "pub", ("arms",), ("sim", "recorder"),

@@ -1,5 +1,5 @@
 """The FK service over real Zenoh: the query agrees with frames_in_base, bad requests get typed errors, and
-joint states stream into frame states with the same stamp, at the frame rate's grid of stamps."""
+the sim's snapshots stream into frame states with the same stamp, at the frame rate's grid of stamps."""
 
 from __future__ import annotations
 
@@ -17,9 +17,10 @@ from mulebot.errors import ConfigError, ServiceError
 from mulebot.robot.kinematics import frames_in_base
 from mulebot.robot.names import ARM_JOINTS, GRIPPER_JOINTS, LEG_JOINTS
 from mulebot.schemas.kinematics import FkReply
-from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS, key_for
-from mulebot.schemas.state import FrameStates, JointState
+from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_SNAPSHOT, key_for
+from mulebot.schemas.state import FrameStates
 from mulebot.services.fk.node import build_setup, configure
+from tests.state_samples import snapshot
 from tests.zenoh_fixtures import TokenWatch, poll_until
 
 pytestmark = pytest.mark.integration
@@ -91,8 +92,9 @@ def test_bad_fk_requests_get_typed_error_replies(
     assert caught.value.details["reply"]["error"] == code
 
 
-def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client: zenoh.Session) -> None:
-    """A JointState on state/joints gives FrameStates on state/frames with the same stamp and FK poses."""
+def test_snapshots_stream_into_frame_states(fk: ServiceContext, zenoh_client: zenoh.Session) -> None:
+    """A snapshot on state/snapshot gives FrameStates on state/frames with its stamp and the FK poses of its
+    joints."""
     frames: queue.Queue[FrameStates] = queue.Queue()
     subscriber = zenoh_client.declare_subscriber(
         f"mulebot/{ROBOT}/state/frames", lambda s: frames.put(FrameStates.model_validate_json(s.payload.to_bytes()))
@@ -100,8 +102,7 @@ def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client:
     try:
         assert poll_until(lambda: fk.matched(STATE_FRAMES), WAIT_S)
         joints = _joints(np.random.default_rng(6))
-        state = JointState(stamp_ns=987_654_321, position_rad=joints)
-        zenoh_client.put(f"mulebot/{ROBOT}/state/joints", state.model_dump_json())
+        zenoh_client.put(key_for(STATE_SNAPSHOT, robot=ROBOT), snapshot(987_654_321, joints).model_dump_json())
         got = frames.get(timeout=WAIT_S)
         assert got.stamp_ns == 987_654_321
         local = frames_in_base(joints)
@@ -111,7 +112,7 @@ def test_joint_states_stream_into_frame_states(fk: ServiceContext, zenoh_client:
         subscriber.undeclare()  # type: ignore[no-untyped-call]
 
 
-def test_frame_rate_takes_the_first_joint_state_of_each_slot() -> None:
+def test_frame_rate_takes_the_first_state_of_each_slot() -> None:
     """At 50 Hz, 250 Hz stamps give one frame state in five, on the 20 ms grid, wherever the stream starts."""
     stamps = [i * TICK_NS for i in range(250)]
     grid = [t for t in stamps if t % 20_000_000 == 0]
@@ -123,19 +124,19 @@ def test_frame_rate_takes_the_first_joint_state_of_each_slot() -> None:
     assert rate.would(grid[-1] + 20_000_000) and rate.would(grid[-1] + 20_000_000)  # would() remembers nothing
     assert not rate.would(grid[-1] + TICK_NS)
     every = StampRate(0.0)
-    assert all(every.due(t) for t in (5, 5, 5))  # 0: every joint state, repeats included
+    assert all(every.due(t) for t in (5, 5, 5))  # 0: every state, repeats included
     with pytest.raises(ConfigError):
         StampRate(-1.0)
 
 
-def test_joint_states_stream_into_frame_states_at_the_rate_grid(
+def test_snapshots_stream_into_frame_states_at_the_rate_grid(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
 ) -> None:
-    """At 50 Hz the FK answers the first joint state of each 20 ms slot of stamps, wherever the stream starts.
+    """At 50 Hz the FK answers the first snapshot of each 20 ms slot of stamps, wherever the stream starts.
     (That nothing is read while nothing matches is the context's filter, tested in test_bus_hot_paths.py.)"""
     robot = "fkrate"
     args = _fk_args(router, "--robot", robot, "--frames-rate-hz", "50")
-    joints_key = key_for(STATE_JOINTS, robot=robot)
+    snapshot_key = key_for(STATE_SNAPSHOT, robot=robot)
     got: list[int] = []
     with started_service("fk", args, build_setup(args), follow_clock=False) as ctx:
         tokens.wait(f"mulebot/{robot}/alive/fk", WAIT_S)
@@ -149,11 +150,11 @@ def test_joint_states_stream_into_frame_states_at_the_rate_grid(
             start = 10_000 * 20_000_000 + 2 * TICK_NS  # mid-slot: the grid, not the first stamp, sets the picks
             sent = [start + i * TICK_NS for i in range(25)]
             for stamp in sent:
-                zenoh_client.put(joints_key, JointState(stamp_ns=stamp, position_rad=joints).model_dump_json())
+                zenoh_client.put(snapshot_key, snapshot(stamp, joints).model_dump_json())
             expected = [sent[0], *(t for t in sent[1:] if t % 20_000_000 == 0)]
             assert poll_until(lambda: len(got) >= len(expected), WAIT_S)
-            zenoh_client.put(joints_key, b'{"stamp_ns": -1}')
-            assert poll_until(lambda: ctx.counters[f"invalid:{joints_key}"] == 1, WAIT_S)  # all handled by now
+            zenoh_client.put(snapshot_key, b'{"stamp_ns": -1}')
+            assert poll_until(lambda: ctx.counters[f"invalid:{snapshot_key}"] == 1, WAIT_S)  # all handled by now
         finally:
             subscriber.undeclare()  # type: ignore[no-untyped-call]
     assert got == expected

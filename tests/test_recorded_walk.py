@@ -2,12 +2,12 @@
 
 * Validity: an independent reader (the ``mcap`` library's indexed ``make_reader``) opens it, and every
   message validates against its channel's JSON Schema (``foxglove.*`` channels: Foxglove's official ones).
-* Replay: its joint states, replayed and remapped onto another robot id into a fresh FK service, give
-  exactly the frame states the live FK service published, at the same stamps: the first joint state of each
-  50 Hz slot (the FK's default frame rate). The live FK answers the first joint state *it received* in a slot;
+* Replay: its state snapshots, replayed and remapped onto another robot id into a fresh FK service, give
+  exactly the frame states the live FK service published, at the same stamps: the first snapshot of each
+  50 Hz slot (the FK's default frame rate). The live FK answers the first snapshot *it received* in a slot;
   one the recorder took before the live FK's subscription was routed (at start-up) makes that slot's live frame
-  a later one, which the replay rightly does not reproduce, so the exact claim covers the slots whose live frame
-  answers the slot's first recorded joint state, and those must be nearly all.
+  a later one, or none, which the replay rightly does not reproduce, so the exact claim covers the slots whose
+  live frame answers the slot's first recorded snapshot, and those must be nearly all.
 """
 
 from __future__ import annotations
@@ -26,14 +26,14 @@ from mcap.reader import make_reader
 
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
-from mulebot.schemas.registry import STATE_FRAMES, STATE_JOINTS, key_for
-from mulebot.schemas.state import FrameStates, JointState
+from mulebot.schemas.registry import STATE_FRAMES, STATE_SNAPSHOT, key_for
+from mulebot.schemas.state import FrameStates, StateSnapshot
 from mulebot.services.recorder.reader import iter_messages
 from tests.zenoh_fixtures import REPO, TokenWatch, python_env, service_process
 
 LIVE, REPLAYED = "mule1", "replayed"
 FRAME_SLOT_NS = 20_000_000
-"""The FK service's default --frames-rate-hz, 50: it answers the first joint state of each 20 ms slot."""
+"""The FK service's default --frames-rate-hz, 50: it answers the first snapshot of each 20 ms slot."""
 WAIT_S = 120.0
 
 
@@ -66,20 +66,21 @@ def test_every_message_validates_against_its_channel_schema(recording: Path) -> 
         name, official = schema_for(model)
         assert counts.get(name, 0) > 0 and registered[name] == official
     assert {"mulebot.JointState", "mulebot.BaseState", "mulebot.FootContacts", "mulebot.FrameStates"} <= set(counts)
+    assert counts.get("mulebot.StateSnapshot", 0) > 0
 
 
 def _live_frames(recording: Path) -> tuple[dict[int, object], int]:
-    """The live FK's frames that answer their slot's first recorded joint state, by stamp, and how many
-    frame-rate slots the recorded joint states fill."""
-    live_key, joints_key = key_for(STATE_FRAMES, robot=LIVE), key_for(STATE_JOINTS, robot=LIVE)
+    """The live FK's frames that answer their slot's first recorded snapshot, by stamp, and how many
+    frame-rate slots the recorded snapshots fill."""
+    live_key, snapshot_key = key_for(STATE_FRAMES, robot=LIVE), key_for(STATE_SNAPSHOT, robot=LIVE)
     live: dict[int, object] = {}
     first_of_slot: dict[int, int] = {}
     for message in iter_messages(recording):
         if message.key == live_key:
             frames = FrameStates.model_validate_json(message.payload)
             live[frames.stamp_ns] = frames.frames
-        elif message.key == joints_key:
-            stamp = JointState.model_validate_json(message.payload).stamp_ns
+        elif message.key == snapshot_key:
+            stamp = StateSnapshot.model_validate_json(message.payload).stamp_ns
             first_of_slot[stamp // FRAME_SLOT_NS] = min(stamp, first_of_slot.get(stamp // FRAME_SLOT_NS, stamp))
     firsts = set(first_of_slot.values())
     return {stamp: frames for stamp, frames in live.items() if stamp in firsts}, len(first_of_slot)
@@ -87,10 +88,10 @@ def _live_frames(recording: Path) -> tuple[dict[int, object], int]:
 
 @pytest.mark.integration
 @pytest.mark.sim
-def test_replayed_joint_states_reproduce_the_live_fk_frames(
+def test_replayed_snapshots_reproduce_the_live_fk_frames(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session, recording: Path
 ) -> None:
-    """Every FrameStates from replayed joint states equals the live one of the same stamp."""
+    """Every FrameStates from replayed snapshots equals the live one of the same stamp."""
     live, n_slots = _live_frames(recording)
     assert n_slots > 100 and len(live) > 0.9 * n_slots  # the live FK answered (nearly) every slot's first
 
@@ -116,7 +117,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
                     "--connect",
                     router,
                     "--include",
-                    key_for(STATE_JOINTS, robot=LIVE),
+                    key_for(STATE_SNAPSHOT, robot=LIVE),
                     "--remap",
                     f"mulebot/{LIVE}/=mulebot/{REPLAYED}/",
                 ],
@@ -129,7 +130,7 @@ def test_replayed_joint_states_reproduce_the_live_fk_frames(
             done.wait(WAIT_S)  # the event it needs; the bound only ends a failing run
     finally:
         subscriber.undeclare()  # type: ignore[no-untyped-call]
-    assert len(replayed) == n_slots  # one frame state per replayed joint state, none lost
+    assert len(replayed) == n_slots  # one frame state per replayed snapshot, none lost
     common = set(live) & set(replayed)
     assert len(common) == len(live)
     assert all(replayed[stamp] == live[stamp] for stamp in common)

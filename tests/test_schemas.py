@@ -64,7 +64,7 @@ from mulebot.schemas.mission import (
     MissionStatusRequest,
 )
 from mulebot.schemas.registry import all_models
-from mulebot.schemas.state import ObjectPose, ObjectStates, rpy_from_xyzw, xyzw_from_rpy
+from mulebot.schemas.state import ObjectPose, ObjectStates, StateSnapshot, rpy_from_xyzw, xyzw_from_rpy
 
 GOLDEN = Path(__file__).parent / "golden_foxglove"
 PACKAGE_COPY = Path(__file__).parents[1] / "schemas" / "foxglove_jsonschema"
@@ -190,6 +190,31 @@ SAMPLES: list[StrictModel] = [
     ServiceHealth(service="gait", robot="mule1", pid=42, started_ns=1_700_000_000_000_000_000, version="0.1.0"),
     ErrorReply.from_error(UnreachableTargetError("foot out of reach", leg="left_front", distance_m=0.05)),
 ]
+
+
+def _snapshot(stamp_ns: int = 5) -> StateSnapshot:
+    """A snapshot of the state samples above, restamped to one instant."""
+    parts = {type(s): s.model_copy(update={"stamp_ns": stamp_ns}) for s in SAMPLES}
+    return StateSnapshot(
+        stamp_ns=stamp_ns,
+        base=parts[BaseState],  # type: ignore[arg-type]
+        joints=parts[JointState],  # type: ignore[arg-type]
+        contacts=parts[FootContacts],  # type: ignore[arg-type]
+        objects=parts[ObjectStates],  # type: ignore[arg-type]
+    )
+
+
+SAMPLES.append(_snapshot())
+
+
+def test_a_snapshot_holds_one_instant() -> None:
+    """A snapshot whose parts carry another stamp than its own is rejected, naming them."""
+    data = json.loads(_snapshot().model_dump_json())
+    data["contacts"]["stamp_ns"] = data["objects"]["stamp_ns"] = 6
+    with pytest.raises(ValidationError) as exc:
+        StateSnapshot.model_validate(data)
+    assert _errors(exc) == ["stamp_mismatch"]
+    assert "contacts, objects" in str(exc.value)
 
 
 def _id(sample: StrictModel) -> str:

@@ -167,13 +167,13 @@ def _alive(service: ServiceName) -> list[Declaration]:
 FK_RECORD = [
     Declaration("queryable", "mulebot/fk"),
     Declaration("publisher", "mulebot/r1/state/frames"),
-    Declaration("subscriber", "mulebot/r1/state/joints"),
+    Declaration("subscriber", "mulebot/r1/state/snapshot"),
     *_alive("fk"),
 ]
 
 
 def test_a_complete_record_passes() -> None:
-    """fk's record (its queryable, its frames, its joint states and its liveliness) matches the topology."""
+    """fk's record (its queryable, its frames, its snapshots and its liveliness) matches the topology."""
     assert topology_mismatches("fk", R, FK_RECORD) == []
 
 
@@ -188,9 +188,9 @@ def test_a_missing_declaration_fails_naming_the_service_and_key() -> None:
 
 
 def test_a_key_of_another_robot_or_name_is_not_the_services() -> None:
-    """fk subscribing another robot's joints, or a token under another service's name, matches nothing of fk's."""
-    other_robot = [*FK_RECORD, Declaration("subscriber", "mulebot/r2/state/joints")]
-    assert [m.key_expr for m in topology_mismatches("fk", R, other_robot)] == ["mulebot/r2/state/joints"]
+    """fk subscribing another robot's snapshots, or a token under another service's name, matches nothing of fk's."""
+    other_robot = [*FK_RECORD, Declaration("subscriber", "mulebot/r2/state/snapshot")]
+    assert [m.key_expr for m in topology_mismatches("fk", R, other_robot)] == ["mulebot/r2/state/snapshot"]
     assert topology_mismatches("fk", R, other_robot)[0].pattern is None
     other_name = [*FK_RECORD, Declaration("liveliness", key_for(ALIVE, robot=R, service="sim"))]
     assert [m.key_expr for m in topology_mismatches("fk", R, other_name)] == ["mulebot/r1/alive/sim"]

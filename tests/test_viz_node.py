@@ -17,10 +17,10 @@ from mulebot.robot.model import build_model
 from mulebot.robot.names import ALL_JOINTS
 from mulebot.schemas.export import schema_for
 from mulebot.schemas.foxglove import FrameTransforms, SceneUpdate
-from mulebot.schemas.registry import SIM_CONTROL, STATE_JOINTS, VIZ_SCENE, VIZ_TF, key_for
+from mulebot.schemas.registry import SIM_CONTROL, STATE_SNAPSHOT, VIZ_SCENE, VIZ_TF, key_for
 from mulebot.schemas.sim import SimControlReply, SimControlRequest
-from mulebot.schemas.state import JointState
 from mulebot.services.viz.node import build_setup, configure
+from tests.state_samples import snapshot
 from tests.zenoh_fixtures import TokenWatch, poll_until, service_process
 
 pytestmark = pytest.mark.integration
@@ -84,8 +84,8 @@ def test_viz_draws_the_robot_terrain_support_and_parcels(
 def test_a_late_scene_subscriber_gets_the_terrain_and_tf_comes_on_the_stamp_grid(
     router: str, tokens: TokenWatch, zenoh_client: zenoh.Session
 ) -> None:
-    """The first subscriber of viz/scene gets the terrain entity (no sim running); joint states at 250 Hz of
-    stamps give viz/tf at 30 Hz, the first joint state of each 1/30 s slot. (That nothing is read while nothing
+    """The first subscriber of viz/scene gets the terrain entity (no sim running); snapshots at 250 Hz of stamps
+    give viz/tf at 30 Hz, the first snapshot of each 1/30 s slot. (That nothing is read while nothing
     matches is the context's filter, tested in test_bus_hot_paths.py: unmatched, there is nothing to observe.)"""
     robot = "vizlate"
     parser = argparse.ArgumentParser()
@@ -93,7 +93,7 @@ def test_a_late_scene_subscriber_gets_the_terrain_and_tf_comes_on_the_stamp_grid
     args = parser.parse_args(["--connect", router, "--robot", robot])
     scenes: list[SceneUpdate] = []
     tf_stamps: list[int] = []
-    with started_service("viz", args, build_setup(args)) as ctx:
+    with started_service("viz", args, build_setup(args), follow_clock=False) as ctx:
         tokens.wait(f"mulebot/{robot}/alive/viz", WAIT_S)
         subscribers = [
             zenoh_client.declare_subscriber(
@@ -112,8 +112,7 @@ def test_a_late_scene_subscriber_gets_the_terrain_and_tf_comes_on_the_stamp_grid
             zero = dict.fromkeys(ALL_JOINTS, 0.0)
             sent = [1_000_000_000 + i * 4_000_000 for i in range(50)]
             for stamp in sent:
-                joints = JointState(stamp_ns=stamp, position_rad=zero)
-                zenoh_client.put(key_for(STATE_JOINTS, robot=robot), joints.model_dump_json())
+                zenoh_client.put(key_for(STATE_SNAPSHOT, robot=robot), snapshot(stamp, zero).model_dump_json())
             slot_ns = round(1e9 / 30)
             expected = [t for i, t in enumerate(sent) if i == 0 or t // slot_ns != sent[i - 1] // slot_ns]
             assert poll_until(lambda: len(tf_stamps) >= len(expected), WAIT_S)

@@ -138,7 +138,7 @@ class LockstepStack:
         recorder = RecorderNode(service_args(recorder_configure, robot, "--out", str(path)), lambda: self.world.time_ns)
         recorder.setup(self.context("recorder"))
         fk_node.build_setup(service_args(fk_node.configure, robot))(self.context("fk"))
-        viz_node.build_setup(service_args(viz_node.configure, robot, "--terrain", terrain))(self.context("viz", True))
+        viz_node.build_setup(service_args(viz_node.configure, robot, "--terrain", terrain))(self.context("viz"))
 
     def _nodes(self, options: StackOptions) -> None:
         """The nodes of ``options.services``, each with its service's defaults."""

@@ -1,9 +1,10 @@
-"""The FK node: declares ``mulebot/fk`` and turns ``state/joints`` into ``state/frames``.
+"""The FK node: declares ``mulebot/fk`` and turns the joints of ``state/snapshot`` into ``state/frames``.
 
 Frame states are derived data (the joint states they come from are on the bus and in every recording, and the
 query gives the frames of any joint state), so the node makes them only while some subscriber matches
-``state/frames``, and at ``--frames-rate-hz`` of message time (:class:`mulebot.bus.rate.StampRate`); a joint state
-that is not due is dropped on its stamp, before it is decoded.
+``state/frames``, from the sim's snapshots (the observers' stream, at the sim's ``--snapshot-hz``, not the
+joint states' full rate), at ``--frames-rate-hz`` of message time (:class:`mulebot.bus.rate.StampRate`); a
+snapshot that is not due is dropped on its stamp, before it is decoded.
 """
 
 from __future__ import annotations
@@ -17,29 +18,29 @@ from mulebot.bus.rate import StampRate
 from mulebot.bus.service import Setup
 from mulebot.errors import MulebotError
 from mulebot.schemas.kinematics import FkRequest
-from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_JOINTS
-from mulebot.schemas.state import JointState
+from mulebot.schemas.registry import FK, STATE_FRAMES, STATE_SNAPSHOT
+from mulebot.schemas.state import StateSnapshot
 from mulebot.services.fk.frames import frame_states, solve_fk
 
 NAME: Final = "fk"
 DEFAULT_FRAMES_RATE_HZ = 50.0
-"""A monitoring and plotting rate: what Foxglove plots and a live view need; a client that needs the frames of
-every joint state asks for them (``--frames-rate-hz 0``, or the ``mulebot/fk`` query)."""
+"""A monitoring and plotting rate: what Foxglove plots and a live view need (and the sim's default snapshot
+rate); a client that needs the frames of every joint state asks the ``mulebot/fk`` query for them."""
 
 
 def build_setup(args: argparse.Namespace) -> Setup:
-    """The node's setup for ``args``: the FK queryable, the joint-state stream and the frame states it feeds."""
+    """The node's setup for ``args``: the FK queryable, the snapshot stream and the frame states it feeds."""
     rate = StampRate(args.frames_rate_hz)
 
     def setup(ctx: ServiceContext) -> None:
         declare_json_queryable(ctx, FK, FkRequest, solve_fk)
         ctx.publisher(STATE_FRAMES)
 
-        def on_joints(state: JointState) -> None:
-            if not rate.due(state.stamp_ns):
+        def on_snapshot(snapshot: StateSnapshot) -> None:
+            if not rate.due(snapshot.stamp_ns):
                 return
             try:
-                frames = frame_states(state)
+                frames = frame_states(snapshot.joints)
             except MulebotError as exc:
                 n = ctx.count(f"stream_error:{exc.code}")
                 if should_log(n):
@@ -48,7 +49,9 @@ def build_setup(args: argparse.Namespace) -> Setup:
             if frames is not None:
                 ctx.publish(STATE_FRAMES, frames)
 
-        ctx.subscribe(STATE_JOINTS, JointState, on_joints, when=lambda: ctx.matched(STATE_FRAMES), wants=rate.would)
+        ctx.subscribe(
+            STATE_SNAPSHOT, StateSnapshot, on_snapshot, when=lambda: ctx.matched(STATE_FRAMES), wants=rate.would
+        )
 
     return setup
 
@@ -58,7 +61,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_service_flags(parser)
     parser.add_argument(
         "--frames-rate-hz", type=_rate_hz, default=DEFAULT_FRAMES_RATE_HZ,
-        help=f"state/frames rate, Hz of message time; 0: one per joint state (default {DEFAULT_FRAMES_RATE_HZ:g})",
+        help=f"state/frames rate, Hz of message time, at most the sim's --snapshot-hz; 0: one per snapshot "
+        f"(default {DEFAULT_FRAMES_RATE_HZ:g})",
     )  # fmt: skip
 
 

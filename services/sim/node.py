@@ -3,7 +3,8 @@
 Subscribes ``mulebot/<robot>/cmd/joints/{legs,arms,grippers}`` (JointCommand); publishes
 ``state/joints``, ``state/base``, ``state/contacts`` (BLOCK), ``state/objects`` while it tracks objects, and
 ``clock`` (DROP: the frame's rule for keys outside cmd/ and state/) every ``physics_hz / publish_hz`` steps,
-each publisher declared at setup; serves ``sim/control``
+and ``state/snapshot`` (all of the state in one message, for the observers) at ``--snapshot-hz`` while some
+subscriber takes it, each publisher declared at setup; serves ``sim/control``
 (SimControlRequest → SimControlReply). The physics runs on one thread of its own; on SIGINT/SIGTERM the
 loop ends, the robot is left in the safe stand, then the world and the session close. An exception in
 the loop is logged, leaves the safe stand and stops the service with exit code 1.
@@ -24,6 +25,7 @@ from pydantic import BaseModel, ValidationError
 from mulebot.bus import Service, ServiceContext, add_service_flags, declare_json_queryable
 from mulebot.bus.context import should_log
 from mulebot.bus.priority import pace_this_thread
+from mulebot.bus.rate import StampRate
 from mulebot.errors import ConfigError
 from mulebot.robot.names import JOINT_GROUPS, JointGroup
 from mulebot.schemas.commands import JointCommand
@@ -35,8 +37,10 @@ from mulebot.schemas.registry import (
     STATE_CONTACTS,
     STATE_JOINTS,
     STATE_OBJECTS,
+    STATE_SNAPSHOT,
 )
 from mulebot.schemas.sim import SimControlRequest, SimMode
+from mulebot.schemas.state import StateSnapshot
 from mulebot.sim.extrapolation import caught_up
 from mulebot.sim.messages import (
     base_state_message,
@@ -53,6 +57,9 @@ from mulebot.terrain import Terrain, parse_terrain
 T = TypeVar("T")
 NAME: Final = "sim"
 DEFAULT_PUBLISH_HZ = 250
+DEFAULT_SNAPSHOT_HZ = 50.0
+"""The observers' rate (``state/snapshot``): FK's frames and the viz's drawings need no more (a Foxglove view
+draws at 30-60 Hz)."""
 DEFAULT_SYNC_WAIT_MS = 0.0
 """Real time by default: the loop never waits for a leg command (``mulebot.sim.runner``); a wait trades real
 time for repeatability, and a run that asks for one says so in its log."""
@@ -124,15 +131,20 @@ def build_runner(ctx: ServiceContext, args: argparse.Namespace, terrain: Terrain
     inbox = CommandInbox(ctx, clock.monotonic_ns, lambda: world.time_ns)
     every = publish_every(args.publish_hz)
     config = RunnerConfig(mode=args.sim_mode, publish_every=every, sync_wait_s=args.sync_wait_ms / 1000.0)
-    return SimRunner(world, SimIO(Outputs(ctx), inbox.pending, inbox, pace_this_thread), ctx.log, config, clock)
+    outputs = Outputs(ctx, args.snapshot_hz)
+    return SimRunner(world, SimIO(outputs, inbox.pending, inbox, pace_this_thread), ctx.log, config, clock)
 
 
 class Outputs:
-    """The state keys and the clock, their publishers declared at setup; called with each state to publish."""
+    """The state keys, the clock and the snapshot, their publishers declared at setup; called with each state to
+    publish. The snapshot goes with the first state of each slot of its rate (:class:`StampRate`, by the stamps
+    alone), and only while some subscriber takes it."""
 
-    def __init__(self, ctx: ServiceContext) -> None:
+    def __init__(self, ctx: ServiceContext, snapshot_hz: float) -> None:
         self.ctx = ctx
-        self.keys = {p: ctx.key(p) for p in (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_OBJECTS, CLOCK)}
+        patterns = (STATE_JOINTS, STATE_BASE, STATE_CONTACTS, STATE_OBJECTS, CLOCK, STATE_SNAPSHOT)
+        self.keys = {p: ctx.key(p) for p in patterns}
+        self.snapshots = StampRate(snapshot_hz)
         for key in self.keys.values():
             ctx.publisher(key)
 
@@ -141,15 +153,22 @@ class Outputs:
         ticks on first, the contacts before the base (the gait takes the contacts queued when the base comes),
         then the joints, the clock, and the tracked objects if there are any. Returns the monotonic time at
         which the burst left (before its first put, its messages built)."""
-        keys = self.keys
+        keys, stamp_ns = self.keys, state.clock.stamp_ns
+        contacts, base = contacts_message(state.contacts), base_state_message(state.base)
+        joints = joint_state_message(state.joints)
         messages: list[tuple[str, BaseModel]] = [
-            (keys[STATE_CONTACTS], contacts_message(state.contacts)),
-            (keys[STATE_BASE], base_state_message(state.base)),
-            (keys[STATE_JOINTS], joint_state_message(state.joints)),
+            (keys[STATE_CONTACTS], contacts),
+            (keys[STATE_BASE], base),
+            (keys[STATE_JOINTS], joints),
             (keys[CLOCK], clock_message(state.clock, real_time_factor)),
         ]
-        if state.objects:
-            messages.append((keys[STATE_OBJECTS], objects_message(state.clock.stamp_ns, state.objects)))
+        objects = objects_message(stamp_ns, state.objects) if state.objects else None
+        if objects is not None:
+            messages.append((keys[STATE_OBJECTS], objects))
+        if self.snapshots.would(stamp_ns) and self.ctx.matched(keys[STATE_SNAPSHOT]):
+            self.snapshots.due(stamp_ns)
+            snapshot = StateSnapshot(stamp_ns=stamp_ns, base=base, joints=joints, contacts=contacts, objects=objects)
+            messages.append((keys[STATE_SNAPSHOT], snapshot))
         return self.ctx.publish_all(messages)
 
 
@@ -297,6 +316,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,
         help=f"state publish rate in sim time, dividing the {DEFAULT_PHYSICS_HZ} Hz physics (default: 250)",
     )  # fmt: skip
+    group.add_argument(
+        "--snapshot-hz", type=_checked(_snapshot_hz), default=DEFAULT_SNAPSHOT_HZ,
+        help="state/snapshot rate in sim time, for the observers (FK, viz), while subscribed; 0: with every "
+        f"published state (default: {DEFAULT_SNAPSHOT_HZ:g})",
+    )  # fmt: skip
 
 
 def _publish_hz(text: str) -> int:
@@ -305,6 +329,15 @@ def _publish_hz(text: str) -> int:
     except ValueError:
         raise ConfigError(f"--publish-hz must be an integer, got {text!r}") from None
     publish_every(hz)
+    return hz
+
+
+def _snapshot_hz(text: str) -> float:
+    try:
+        hz = float(text)
+    except ValueError:
+        raise ConfigError(f"--snapshot-hz must be a number, got {text!r}") from None
+    StampRate(hz)
     return hz
 
 

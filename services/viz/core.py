@@ -14,7 +14,7 @@ from mulebot.services.viz.transforms import frame_transforms
 
 NS_PER_S = 1_000_000_000
 DEFAULT_TF_RATE_HZ = 30.0
-"""What a Foxglove 3D view needs (its frame rate); the joint states come at the sim's publish rate."""
+"""What a Foxglove 3D view needs (its frame rate); the sim's snapshots come at a higher one."""
 DEFAULT_SCENE_RATE_HZ = 10.0
 
 
@@ -67,9 +67,11 @@ class VizCore:
         return objects_scene(objects)
 
     def wants(self, stamp_ns: int, tf: bool = True, scene: bool = True) -> bool:
-        """Whether :meth:`on_joints` with these flags would make anything of a joint state stamped ``stamp_ns``
-        (so a caller reads the base state and contacts only then)."""
-        return (tf and self._tf.would(stamp_ns)) or (scene and self._scene.would(stamp_ns))
+        """Whether :meth:`on_joints` or :meth:`on_objects` with these flags would make anything of a state
+        stamped ``stamp_ns`` (so a caller decodes it only then)."""
+        return (tf and self._tf.would(stamp_ns)) or (
+            scene and (self._scene.would(stamp_ns) or self._objects.would(stamp_ns))
+        )
 
     def on_joints(
         self, joints: JointState, tf: bool = True, scene: bool = True

@@ -1,27 +1,27 @@
 """The viz node: Foxglove transforms and scene entities from the sim's state, for recording and live view.
 
-Subscribes ``state/base``, ``state/contacts``, ``state/joints`` and ``state/objects``; publishes ``viz/tf`` and
-``viz/scene`` at their rates of message time (:class:`.core.VizCore`), and the terrain entity on ``viz/scene``
-when a subscriber first matches it and every :data:`TERRAIN_REPEAT_S`, stamped with ``ctx.now_ns()`` (it
-follows the sim clock).
+Subscribes ``state/snapshot`` (the base, joints, contacts and parcels at one stamp, at the sim's observer
+rate); publishes ``viz/tf`` and ``viz/scene`` at their rates of message time (:class:`.core.VizCore`), and the
+terrain entity on ``viz/scene`` when a subscriber first matches it and every :data:`TERRAIN_REPEAT_S`, stamped
+with ``ctx.now_ns()``: sim time, from the stamps of the snapshots it draws (the snapshots are its clock, so it
+takes no clock stream of its own).
 
-It draws for someone or not at all, at its rates: a joint state that would give no drawing somebody takes
-(none matches ``viz/tf`` or ``viz/scene``, or none is due at its stamp) is dropped on its stamp, before it is
-decoded; the base state and contacts, which only the drawings use, are decoded only when one is due
-(:meth:`mulebot.bus.ServiceContext.latest`); the parcels only while the scene is matched.
+It draws for someone or not at all, at its rates: a snapshot that would give no drawing somebody takes (none
+matches ``viz/tf`` or ``viz/scene``, or none is due at its stamp) is dropped on its stamp, before it is
+decoded; the parcels are drawn only while the scene is matched.
 """
 
 from __future__ import annotations
 
 import argparse
 import threading
+import time
 from typing import Final
 
 from mulebot.bus import Service, ServiceContext, add_service_flags
-from mulebot.bus.context import Latest
 from mulebot.bus.service import Setup
-from mulebot.schemas.registry import STATE_BASE, STATE_CONTACTS, STATE_JOINTS, STATE_OBJECTS, VIZ_SCENE, VIZ_TF
-from mulebot.schemas.state import BaseState, FootContacts, JointState, ObjectStates
+from mulebot.schemas.registry import STATE_SNAPSHOT, VIZ_SCENE, VIZ_TF
+from mulebot.schemas.state import StateSnapshot
 from mulebot.services.viz.core import DEFAULT_SCENE_RATE_HZ, DEFAULT_TF_RATE_HZ, VizCore
 from mulebot.services.viz.scene import terrain_scene
 from mulebot.terrain import Terrain, parse_terrain
@@ -58,47 +58,32 @@ def configure(parser: argparse.ArgumentParser) -> None:
 class _VizNode:
     """The core between the subscribers' callbacks (they hold ``lock``), and the terrain it draws."""
 
-    def __init__(
-        self,
-        ctx: ServiceContext,
-        core: VizCore,
-        terrain: Terrain,
-        base: Latest[BaseState],
-        contacts: Latest[FootContacts],
-    ) -> None:
+    def __init__(self, ctx: ServiceContext, core: VizCore, terrain: Terrain) -> None:
         self.ctx = ctx
         self.core = core
         self.terrain = terrain
-        self.base = base
-        self.contacts = contacts
         self.lock = threading.Lock()
 
     def wants(self, stamp_ns: int) -> bool:
-        """Whether a joint state stamped ``stamp_ns`` would give a drawing that somebody takes (a pre-filter on
-        the stamp; :meth:`on_joints` decides again, under the lock)."""
+        """Whether a snapshot stamped ``stamp_ns`` would give a drawing that somebody takes (a pre-filter on the
+        stamp; :meth:`on_snapshot` decides again, under the lock)."""
         tf_on, scene_on = self.ctx.matched(VIZ_TF), self.ctx.matched(VIZ_SCENE)
         return self.core.wants(stamp_ns, tf=tf_on, scene=scene_on)
 
-    def on_joints(self, joints: JointState) -> None:
-        """Publish the transforms and the support scene due at this joint state, those somebody takes."""
+    def on_snapshot(self, snapshot: StateSnapshot) -> None:
+        """Publish the transforms, the support scene and the parcels due at this snapshot, those somebody takes;
+        its stamp is the service's sim time."""
+        self.ctx.clock.observe(snapshot.stamp_ns, time.time_ns())
         tf_on, scene_on = self.ctx.matched(VIZ_TF), self.ctx.matched(VIZ_SCENE)
         with self.lock:
-            if not self.core.wants(joints.stamp_ns, tf=tf_on, scene=scene_on):
-                return
-            self.core.base = self.base.get()
-            self.core.contacts = self.contacts.get()
-            tf, scene = self.core.on_joints(joints, tf=tf_on, scene=scene_on)
-        if tf is not None:
-            self.ctx.publish(VIZ_TF, tf)
-        if scene is not None:
-            self.ctx.publish(VIZ_SCENE, scene)
-
-    def on_objects(self, objects: ObjectStates) -> None:
-        """Publish the parcels' scene entity when due."""
-        with self.lock:
-            scene = self.core.on_objects(objects)
-        if scene is not None:
-            self.ctx.publish(VIZ_SCENE, scene)
+            self.core.base, self.core.contacts = snapshot.base, snapshot.contacts
+            tf, scene = self.core.on_joints(snapshot.joints, tf=tf_on, scene=scene_on)
+            objects = None
+            if scene_on and snapshot.objects is not None:
+                objects = self.core.on_objects(snapshot.objects)
+        for key, drawing in ((VIZ_TF, tf), (VIZ_SCENE, scene), (VIZ_SCENE, objects)):
+            if drawing is not None:
+                self.ctx.publish(key, drawing)
 
     def publish_terrain(self) -> None:
         """Publish the terrain entity, stamped now, if somebody takes the scene."""
@@ -124,10 +109,8 @@ def build_setup(args: argparse.Namespace) -> Setup:
     def setup(ctx: ServiceContext) -> None:
         for key in (VIZ_TF, VIZ_SCENE):
             ctx.publisher(key)
-        base, contacts = ctx.latest(STATE_BASE, BaseState), ctx.latest(STATE_CONTACTS, FootContacts)
-        node = _VizNode(ctx, core, terrain, base, contacts)
-        ctx.subscribe(STATE_JOINTS, JointState, node.on_joints, wants=node.wants)
-        ctx.subscribe(STATE_OBJECTS, ObjectStates, node.on_objects, when=lambda: ctx.matched(VIZ_SCENE))
+        node = _VizNode(ctx, core, terrain)
+        ctx.subscribe(STATE_SNAPSHOT, StateSnapshot, node.on_snapshot, wants=node.wants)
         ctx.on_matching(VIZ_SCENE, node.on_scene_matching)
         node.publish_terrain()
         threading.Thread(target=node.repeat_terrain, name="viz-terrain", daemon=True).start()
@@ -136,8 +119,8 @@ def build_setup(args: argparse.Namespace) -> Setup:
 
 
 def service(args: argparse.Namespace) -> Service:
-    """The viz service; it follows the sim clock (the terrain entity's stamp)."""
-    return Service(NAME, args, build_setup(args))
+    """The viz service; its sim time comes from the snapshots it draws (the terrain entity's stamp)."""
+    return Service(NAME, args, build_setup(args), follow_clock=False)
 
 
 def run(args: argparse.Namespace) -> int:
