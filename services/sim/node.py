@@ -55,6 +55,7 @@ from mulebot.sim.world import DEFAULT_PHYSICS_HZ, SimWorld
 from mulebot.terrain import Terrain, parse_terrain
 
 T = TypeVar("T")
+N = TypeVar("N", int, float)
 NAME: Final = "sim"
 DEFAULT_PUBLISH_HZ = 250
 DEFAULT_SNAPSHOT_HZ = 50.0
@@ -313,32 +314,31 @@ def configure(parser: argparse.ArgumentParser) -> None:
         f"(default: {DEFAULT_SYNC_WAIT_MS:g}, never wait)",
     )  # fmt: skip
     group.add_argument(
-        "--publish-hz", type=_checked(_publish_hz), default=DEFAULT_PUBLISH_HZ,
+        "--publish-hz", type=_checked(_number("--publish-hz", int, "an integer", publish_every)),
+        default=DEFAULT_PUBLISH_HZ,
         help=f"state publish rate in sim time, dividing the {DEFAULT_PHYSICS_HZ} Hz physics (default: 250)",
     )  # fmt: skip
     group.add_argument(
-        "--snapshot-hz", type=_checked(_snapshot_hz), default=DEFAULT_SNAPSHOT_HZ,
+        "--snapshot-hz", type=_checked(_number("--snapshot-hz", float, "a number", StampRate)),
+        default=DEFAULT_SNAPSHOT_HZ,
         help="state/snapshot rate in sim time, for the observers (FK, viz), while subscribed; 0: with every "
         f"published state (default: {DEFAULT_SNAPSHOT_HZ:g})",
     )  # fmt: skip
 
 
-def _publish_hz(text: str) -> int:
-    try:
-        hz = int(text)
-    except ValueError:
-        raise ConfigError(f"--publish-hz must be an integer, got {text!r}") from None
-    publish_every(hz)
-    return hz
+def _number(flag: str, convert: Callable[[str], N], kind: str, check: Callable[[N], object]) -> Callable[[str], N]:
+    """A flag's parser: ``convert`` the text (a ConfigError naming ``flag`` and ``kind`` if it cannot), then
+    ``check`` the value (which raises ConfigError if it is out of range)."""
 
+    def parse(text: str) -> N:
+        try:
+            value = convert(text)
+        except ValueError:
+            raise ConfigError(f"{flag} must be {kind}, got {text!r}") from None
+        check(value)
+        return value
 
-def _snapshot_hz(text: str) -> float:
-    try:
-        hz = float(text)
-    except ValueError:
-        raise ConfigError(f"--snapshot-hz must be a number, got {text!r}") from None
-    StampRate(hz)
-    return hz
+    return parse
 
 
 def _checked(parse: Callable[[str], T]) -> Callable[[str], T]:
