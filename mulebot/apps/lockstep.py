@@ -162,12 +162,10 @@ class LockstepStack:
         self.runner.tick()
         return self.world.time_ns
 
-    def context(self, name: str, follow_clock: bool = False) -> ServiceContext:
-        """A new node's context on the bus; ``follow_clock``: its clock follows the sim's ``clock``."""
+    def context(self, name: str) -> ServiceContext:
+        """A new node's context on the bus (its clock never goes stale: a lock-step run may pause for long)."""
         ctx = ServiceContext(self.session, name, self.robot, self.log)
         ctx.clock = ServiceClock(stale_ns=NEVER_STALE_NS)
-        if follow_clock:
-            ctx.follow_sim_clock()
         self.contexts.append(ctx)
         return ctx
 
