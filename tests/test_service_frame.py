@@ -347,3 +347,33 @@ def test_a_sigterm_delivered_to_another_thread_still_stops_the_wait() -> None:
         [sys.executable, "-c", STOPPED_BY_A_THREADS_SIGNAL], env=python_env(), capture_output=True, timeout=30
     )
     assert done.returncode == 0 and done.stdout == b"stopped\n", done.stderr.decode()[-500:]
+
+
+HANGING_CLEANUP = """
+import argparse, sys, threading
+from mulebot.bus import add_service_flags, run_service
+class Hangs:
+    def undeclare(self):
+        threading.Event().wait()  # a close that never returns
+def setup(ctx):
+    ctx.keep(Hangs())
+parser = argparse.ArgumentParser()
+add_service_flags(parser)
+sys.exit(run_service("fk", parser.parse_args(sys.argv[1:]), setup, follow_clock=False))
+"""
+
+
+@pytest.mark.integration
+def test_a_stopped_service_whose_cleanup_hangs_still_exits(router: str, tokens: TokenWatch) -> None:
+    """SIGTERM to a service whose cleanup never finishes: the bound ends the process with its exit code, and it
+    says so (a killed supervisor's children close towards peers that are going away too)."""
+    command = [sys.executable, "-c", HANGING_CLEANUP, "--connect", router, "--robot", "frame9"]
+    process = subprocess.Popen(command, cwd=REPO, env=python_env(), stderr=subprocess.PIPE)
+    try:
+        tokens.wait("mulebot/frame9/alive/fk")
+        os.kill(process.pid, signal.SIGTERM)
+        _, stderr = process.communicate(timeout=WAIT_S)  # the bound only ends a failing run
+        assert process.returncode == 0
+        assert "cleanup did not finish" in stderr.decode()
+    finally:
+        stop_process(process)

@@ -125,7 +125,9 @@ def _stop_with_supervisor() -> None:
 def run_service(
     name: str, args: argparse.Namespace, setup: Setup, *, follow_clock: bool = True, priority: Priority | None = None
 ) -> int:
-    """Run service ``name`` until SIGINT or SIGTERM (or ``ctx.shutdown``); return its exit code.
+    """Run service ``name`` until SIGINT or SIGTERM (or ``ctx.shutdown``); return its exit code. The cleanup after
+    the stop is bounded (:func:`bound_cleanup`): a session closing towards peers that are themselves going away
+    (a killed supervisor's router and siblings) must not keep the process alive.
 
     Any exception in opening the session or in ``setup`` is logged and gives exit code 1. ``priority`` is what
     the process took at start (:func:`mulebot.bus.priority.take_priority`), logged once; a refused real-time
@@ -154,6 +156,7 @@ def run_service(
                 ctx.stop.set()
             wait_for_stop(ctx.stop)
             log.info("stopping", signal=stop_requested[0] if stop_requested else None, exit_code=ctx.exit_code)
+            bound_cleanup(log, ctx.exit_code)
             return ctx.exit_code
     except Exception as exc:
         log.exception("service failed", error=getattr(exc, "code", type(exc).__name__))
