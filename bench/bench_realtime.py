@@ -4,11 +4,13 @@ through a trot that an outside client commands, each figure beside its anchor fr
 1. Anchor, bare physics: a :class:`mulebot.sim.world.SimWorld` scene stepped by ``pybullet.stepSimulation`` at
    its 1 kHz, with the stand's joint-control call every 4 steps, in this process: CPU seconds per sim second,
    the mean of a measurement before the stack and one after it.
-2. Anchor, bare Zenoh chain: three processes with the stack's hops and payload sizes: this one publishes a
-   base-sized and a contacts-sized message at 250 Hz, an echo standing in for the gait answers each pair with
-   a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one, back
-   here; all through a router process opened as ``mulebot up`` opens it. Its round-trip percentiles, and each echo
-   process's CPU per second: the floor that a Python process woken every tick costs, before any work of its own.
+2. Anchor, bare Zenoh chain: three processes with the stack's hops, payload sizes and transport: this one
+   publishes a base-sized and a contacts-sized message at 250 Hz, an echo standing in for the gait answers each
+   pair with a foot-target-sized message, an echo standing in for IK answers that with a leg-command-sized one,
+   back here; each a Zenoh peer as ``mulebot up`` starts its children (linked directly, having learned of each
+   other from a router process's gossip), each put as the stack puts its state and commands (congestion control
+   BLOCK, not express). Its round-trip percentiles, and each echo process's CPU per second: the floor that a
+   Python process woken every tick costs, before any work of its own.
 3. The stack: ``mulebot up --record`` (its router and every service the catalog starts with it, the sim without a
    sync wait, and the recorder as one more of its services), in a working directory of its own; this process sends
    ``cmd/gait`` trot and ``cmd/velocity`` every 0.1 s, and over ``--seconds`` of wall time measures the real-time
@@ -50,7 +52,16 @@ import psutil
 import zenoh
 
 from bench.results import Run, add_results_flags
-from mulebot.bus import client_config, free_loopback_endpoint, query_json, router_config, wait_for_stop, wait_token
+from mulebot.bus import (
+    add_service_flags,
+    client_config,
+    free_loopback_endpoint,
+    query_json,
+    router_config,
+    wait_for_stop,
+    wait_token,
+    zenoh_config,
+)
 from mulebot.robot.pose import stand_leg_targets
 from mulebot.schemas.catalog import SERVICE_CATALOG
 from mulebot.schemas.commands import GaitCommand, VelocityCommand
@@ -58,6 +69,7 @@ from mulebot.schemas.registry import CLOCK, CMD_GAIT, CMD_VELOCITY, SIM_CONTROL,
 from mulebot.schemas.sim import SimControlReply, SimControlRequest, SimTiming
 from mulebot.services.recorder.reader import iter_messages
 from mulebot.services.supervisor.children import stop_process
+from mulebot.services.supervisor.up import child_flags
 from mulebot.sim.world import SimWorld
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,14 +114,21 @@ def serve_router(endpoint: str) -> int:
     return 0
 
 
+def chain_peer_config(endpoint: str) -> zenoh.Config:
+    """The Zenoh config of a process of the bare chain: the one ``mulebot up`` gives its children (a peer on a
+    loopback port, connected to the router at ``endpoint``), from the supervisor's own flags."""
+    parser = argparse.ArgumentParser()
+    add_service_flags(parser)
+    return zenoh_config(parser.parse_args(child_flags(endpoint, ROBOT, "warning")))
+
+
 def serve_hop(args: argparse.Namespace) -> int:
     """Child mode: answer every message on ``--hop-in`` (every second one with ``--pairs``) with a message of
     ``--hop-bytes`` on ``--hop-out`` that carries the same leading sequence number, until SIGTERM."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
-    conf = client_config([args.connect], READY_S)
-    with zenoh.open(conf) as session:
-        publisher = session.declare_publisher(args.hop_out, express=True)
+    with zenoh.open(chain_peer_config(args.connect)) as session:
+        publisher = session.declare_publisher(args.hop_out, congestion_control=zenoh.CongestionControl.BLOCK)
         filler = b" " * args.hop_bytes
 
         def on(sample: zenoh.Sample) -> None:
@@ -144,7 +163,7 @@ def chain_latencies_ms(session: zenoh.Session, endpoint: str, seconds: float) ->
 
     subscriber = session.declare_subscriber("bench/chain/legs", on_legs)
     with _hops(session, endpoint, hops) as processes:
-        publisher = session.declare_publisher("bench/chain/state", express=True)
+        publisher = session.declare_publisher("bench/chain/state", congestion_control=zenoh.CongestionControl.BLOCK)
         base, contacts = (b" " * PAYLOAD_BYTES[k] for k in ("base", "contacts"))
         hop_pids = {str(i): process.pid for i, process in enumerate(processes)}
         cpu_before = _cpu_s(hop_pids)
@@ -371,7 +390,8 @@ def measure(args: argparse.Namespace) -> Figures:
     endpoint = free_loopback_endpoint()
     router = subprocess.Popen([sys.executable, "-m", "bench", "realtime", "--serve-router", endpoint], cwd=ROOT)
     try:
-        with zenoh.open(client_config([endpoint], READY_S)) as session:
+        _wait_listening(endpoint, READY_S)  # a peer that finds no router at its start would stay alone
+        with zenoh.open(chain_peer_config(endpoint)) as session:
             chain, hop_cpu = chain_latencies_ms(session, endpoint, args.chain_seconds)
     finally:
         stop_process(router)
