@@ -39,6 +39,7 @@ import zenoh
 
 from bench.results import NO_SIM, Run, add_results_flags
 from mulebot.bus import (
+    SignalStop,
     add_service_flags,
     free_loopback_endpoint,
     open_session,
@@ -78,7 +79,7 @@ def serve_echo(args: argparse.Namespace) -> int:
     With ``--parse`` it serves ``bench/echo_parsed`` and validates each payload as an ``IkLegRequest`` first.
     """
     stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    SignalStop(lambda _signum: stop.set(), (signal.SIGTERM,))
     key, alive = (PARSE_KEY, PARSE_TOKEN) if args.parse else (ECHO_KEY, ECHO_TOKEN)
     with open_session(args) as session:
 

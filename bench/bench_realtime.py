@@ -53,6 +53,7 @@ import zenoh
 
 from bench.results import Run, add_results_flags
 from mulebot.bus import (
+    SignalStop,
     add_service_flags,
     client_config,
     free_loopback_endpoint,
@@ -108,7 +109,7 @@ def bare_physics_cpu_per_sim_s(sim_s: float) -> float:
 def serve_router(endpoint: str) -> int:
     """Child mode: a router as ``mulebot up`` opens it, on ``endpoint``, until SIGTERM."""
     stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    SignalStop(lambda _signum: stop.set(), (signal.SIGTERM,))
     with zenoh.open(router_config([endpoint])):
         wait_for_stop(stop)
     return 0
@@ -126,7 +127,7 @@ def serve_hop(args: argparse.Namespace) -> int:
     """Child mode: answer every message on ``--hop-in`` (every second one with ``--pairs``) with a message of
     ``--hop-bytes`` on ``--hop-out`` that carries the same leading sequence number, until SIGTERM."""
     stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda _s, _f: stop.set())
+    SignalStop(lambda _signum: stop.set(), (signal.SIGTERM,))
     with zenoh.open(chain_peer_config(args.connect)) as session:
         publisher = session.declare_publisher(args.hop_out, congestion_control=zenoh.CongestionControl.BLOCK)
         filler = b" " * args.hop_bytes

@@ -322,14 +322,14 @@ def test_every_declaration_is_recorded_in_order(router: str) -> None:
 
 STOPPED_BY_A_THREADS_SIGNAL = """
 import signal, threading
-from mulebot.bus import wait_for_stop
+from mulebot.bus import SignalStop, wait_for_stop
 class Stop(threading.Event):
     entered = threading.Event()
     def wait(self, timeout=None):
         self.entered.set()  # the main thread keeps the GIL from here until it blocks in the wait below
         return super().wait(timeout)
 stop = Stop()
-signal.signal(signal.SIGTERM, lambda *_: stop.set())
+SignalStop(lambda _signum: stop.set(), (signal.SIGTERM,))
 def other_thread():
     stop.entered.wait()  # readiness, not time: the main thread is in its wait
     signal.pthread_kill(threading.get_ident(), signal.SIGTERM)  # delivered to this thread, not the main one
@@ -377,3 +377,26 @@ def test_a_stopped_service_whose_cleanup_hangs_still_exits(router: str, tokens: 
         assert "cleanup did not finish" in stderr.decode()
     finally:
         stop_process(process)
+
+
+SIGNALLED_INSIDE_THE_EVENTS_LOCK = """
+import signal, threading
+from mulebot.bus import SignalStop, wait_for_stop
+stop = threading.Event()
+SignalStop(lambda _signum: stop.set(), (signal.SIGTERM,))
+with stop._cond:  # what Event.wait holds while it looks at the flag: the handler runs here, on this thread
+    signal.raise_signal(signal.SIGTERM)
+wait_for_stop(stop)
+print("stopped")
+"""
+"""With a handler that sets the event itself, the script waits for a lock it holds; the bound only ends that."""
+
+
+def test_a_signal_inside_the_stop_events_own_lock_still_stops() -> None:
+    """A SIGTERM whose handler runs while the main thread is inside the stop event's lock (as in
+    ``Event.wait``): the handler only queues the signal, so nothing waits for itself and the wait returns (a
+    handler that called ``Event.set()`` there hung a killed supervisor's child)."""
+    done = subprocess.run(
+        [sys.executable, "-c", SIGNALLED_INSIDE_THE_EVENTS_LOCK], env=python_env(), capture_output=True, timeout=30
+    )
+    assert done.returncode == 0 and done.stdout == b"stopped\n", done.stderr.decode()[-500:]

@@ -102,7 +102,7 @@ from mulebot.bus.context import JSON, ServiceContext
 from mulebot.bus.declarations import Declaration, TopologyMismatchError, check_declarations
 from mulebot.bus.log import ServiceLogger
 from mulebot.bus.query import declare_json_queryable, query_json
-from mulebot.bus.service import Service, bound_cleanup, run_service, started_service, wait_for_stop
+from mulebot.bus.service import Service, SignalStop, bound_cleanup, run_service, started_service, wait_for_stop
 from mulebot.bus.tokens import wait_token
 
 __all__ = [
@@ -112,6 +112,7 @@ __all__ = [
     "Service",
     "ServiceContext",
     "ServiceLogger",
+    "SignalStop",
     "TopologyMismatchError",
     "add_service_flags",
     "bound_cleanup",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import os
+import queue
 import signal
 import sys
 import threading
@@ -79,6 +80,40 @@ STOP_POLL_S = 0.5
 """How often a process waiting to be stopped looks at its signals (see :func:`wait_for_stop`)."""
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class SignalStop:
+    """Calls ``on_stop(signum)`` for each of ``signals``, on a thread of its own, until :meth:`restore`.
+
+    Python runs a signal handler on the main thread between two of its bytecodes, and that may be inside the
+    lock of the very Event the handler would set: ``Event.wait`` holds its lock while it looks at the flag, so an
+    ``Event.set()`` in the handler then waits for itself, and the process never stops (a killed supervisor's
+    child did). The handler here only puts the signal's number in a ``queue.SimpleQueue``, whose put is
+    reentrant, and the thread does the rest.
+    """
+
+    def __init__(self, on_stop: Callable[[int], None], signals: tuple[signal.Signals, ...] = STOP_SIGNALS) -> None:
+        self._on_stop = on_stop
+        self._queue: queue.SimpleQueue[int | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="signal-stop", daemon=True)
+        self._thread.start()
+        self._previous = {s: signal.signal(s, self._handle) for s in signals}
+
+    def _handle(self, signum: int, _frame: FrameType | None) -> None:
+        self._queue.put_nowait(signum)
+
+    def _run(self) -> None:
+        while (signum := self._queue.get()) is not None:
+            self._on_stop(signum)
+
+    def restore(self) -> None:
+        """Put the previous handlers back and end the thread."""
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._queue.put(None)
+
+
 def wait_for_stop(stop: threading.Event) -> None:
     """Return once ``stop`` is set, waking every :data:`STOP_POLL_S`. The kernel may deliver SIGTERM to any
     thread, most often one of Zenoh's; Python's handler then only marks it pending, and the main thread runs it
@@ -136,12 +171,12 @@ def run_service(
     stop_requested: list[int] = []
     contexts: list[ServiceContext] = []
 
-    def on_signal(signum: int, _frame: FrameType | None) -> None:
+    def on_signal(signum: int) -> None:
         stop_requested.append(signum)
         for ctx in contexts:
             ctx.stop.set()
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    signals = SignalStop(on_signal)
     _stop_with_supervisor()
     log = ServiceLogger(name, args.robot, args.log_level)
     if priority is not None and priority.refused:
@@ -162,8 +197,7 @@ def run_service(
         log.exception("service failed", error=getattr(exc, "code", type(exc).__name__))
         return 1
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        signals.restore()
         log.close()
 
 

@@ -10,15 +10,13 @@ from __future__ import annotations
 import argparse
 import os
 import queue
-import signal
 import threading
 import time
 from pathlib import Path
-from types import FrameType
 
 import zenoh
 
-from mulebot.bus import DEFAULT_ROUTER, ServiceLogger, router_config
+from mulebot.bus import DEFAULT_ROUTER, ServiceLogger, SignalStop, router_config
 from mulebot.bus.config import CONFIG_ENV, LOG_LEVELS
 from mulebot.errors import ConfigError, ServiceError
 from mulebot.schemas.base import DEFAULT_ROBOT
@@ -185,17 +183,13 @@ def run(args: argparse.Namespace) -> int:
     with session:
         supervisor = Supervisor(session, [Child(e, flags) for e in entries], args.robot, log)
 
-        def on_signal(_signum: int, _frame: FrameType | None) -> None:
-            supervisor.stop.set()
-
-        previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        signals = SignalStop(lambda _signum: supervisor.stop.set())
         try:
             log.info("router up", listen=listen, connect=args.connect, services=[e.name for e in entries])
             supervisor.run(args.ready_timeout)
             log.info("stopping")
         finally:
             supervisor.close()
-            for signum, handler in previous.items():
-                signal.signal(signum, handler)
+            signals.restore()
             log.close()
     return 0

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import threading
 import time
 from collections.abc import Callable
@@ -71,7 +70,15 @@ from mulebot.apps.live.bridge_core import (
 from mulebot.apps.live.gated import ingress_rates, subscribe_gated
 from mulebot.apps.live.json_schema import foxglove_readable
 from mulebot.apps.live.teleop import Velocity
-from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, bound_cleanup, open_session, query_json
+from mulebot.bus import (
+    ServiceContext,
+    ServiceLogger,
+    SignalStop,
+    add_service_flags,
+    bound_cleanup,
+    open_session,
+    query_json,
+)
 from mulebot.errors import MulebotError
 from mulebot.robot.urdf import urdf_text
 from mulebot.schemas.base import StrictModel
@@ -508,8 +515,7 @@ def run(args: argparse.Namespace) -> int:
     log = ServiceLogger("live", args.robot, args.log_level)
     with open_session(args, ingress_rates(args.robot, config.stream_rates_hz())) as session:
         ctx = ServiceContext(session, "client", args.robot, log)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda _signum, _frame: ctx.shutdown(0))
+        SignalStop(lambda _signum: ctx.shutdown(0))
         bridge = LiveBridge(ctx, config)
         try:
             bridge.declare()

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import signal
 import threading
 from typing import Final, get_args
 
@@ -24,7 +23,15 @@ from viser.extras import ViserUrdf
 
 from mulebot.apps.live.gated import ingress_rates, subscribe_gated
 from mulebot.apps.live.teleop import Velocity
-from mulebot.bus import ServiceContext, ServiceLogger, add_service_flags, bound_cleanup, open_session, query_json
+from mulebot.bus import (
+    ServiceContext,
+    ServiceLogger,
+    SignalStop,
+    add_service_flags,
+    bound_cleanup,
+    open_session,
+    query_json,
+)
 from mulebot.errors import MulebotError
 from mulebot.robot.spec import DEFAULT_SPEC
 from mulebot.robot.urdf import committed_urdf_path
@@ -313,8 +320,7 @@ def run(args: argparse.Namespace) -> int:
     log = ServiceLogger("console", args.robot, args.log_level)
     with open_session(args, ingress_rates(args.robot, STREAM_RATES_HZ)) as session:
         ctx = ServiceContext(session, "client", args.robot, log)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda _signum, _frame: ctx.shutdown(0))
+        SignalStop(lambda _signum: ctx.shutdown(0))
         server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
         console: Console | None = None
         try:
