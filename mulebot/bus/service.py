@@ -90,12 +90,14 @@ class SignalStop:
     lock of the very Event the handler would set: ``Event.wait`` holds its lock while it looks at the flag, so an
     ``Event.set()`` in the handler then waits for itself, and the process never stops (a killed supervisor's
     child did). The handler here only puts the signal's number in a ``queue.SimpleQueue``, whose put is
-    reentrant, and the thread does the rest.
+    reentrant, and the thread does the rest. After :meth:`restore` the thread stays blocked on the empty queue, a
+    daemon never woken again: woken at the process's exit, it would race the interpreter's shutdown (glibc
+    aborted a replay that way, "exception not rethrown").
     """
 
     def __init__(self, on_stop: Callable[[int], None], signals: tuple[signal.Signals, ...] = STOP_SIGNALS) -> None:
         self._on_stop = on_stop
-        self._queue: queue.SimpleQueue[int | None] = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[int] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._run, name="signal-stop", daemon=True)
         self._thread.start()
         self._previous = {s: signal.signal(s, self._handle) for s in signals}
@@ -104,14 +106,13 @@ class SignalStop:
         self._queue.put_nowait(signum)
 
     def _run(self) -> None:
-        while (signum := self._queue.get()) is not None:
-            self._on_stop(signum)
+        while True:
+            self._on_stop(self._queue.get())
 
     def restore(self) -> None:
-        """Put the previous handlers back and end the thread."""
+        """Put the previous handlers back."""
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
-        self._queue.put(None)
 
 
 def wait_for_stop(stop: threading.Event) -> None:
